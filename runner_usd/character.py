@@ -1,0 +1,284 @@
+"""The character: the 11 joints of the paper's Figure 1 plus end joints, with human proportions.
+
+Axes follow the project convention: x forward (running direction), y up, z lateral (+z is the
+runner's right, so that x, y, z is right-handed). Lengths in metres, masses in kilograms.
+
+The 11 joints of Figure 1 are named as a rigger expects::
+
+    pelvis ─ spine ─ neck ─ (head)                 trunk, neck
+           │       ├ l_shoulder ─ l_elbow ─ (l_wrist)
+           │       └ r_shoulder ─ r_elbow ─ (r_wrist)
+           ├ l_hip ─ l_knee ─ (l_ankle ─ l_toe)
+           └ r_hip ─ r_knee ─ (r_ankle ─ r_toe)
+
+Joints in parentheses are *end joints*: they carry no degree of freedom of the model, but make
+the hands, head top, ankles and toes readable (contacts can be pinned and retargeted in a DCC).
+The ankle is the hopper's FOOT point; the toe lies on the ground when the foot is flat.
+
+Proportions, segment masses, centre-of-mass positions and radii of gyration come from
+D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed. (Wiley 2009),
+Fig. 4.1 (segment lengths as fractions of height H, after Drillis & Contini) and Table 4.1
+(segment mass / total mass, centre of mass and radius of gyration as fractions of segment length,
+after Dempster 1955). Where the table lumps segments (forearm and hand) we use its lumped row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Segment", "Character", "human", "default_character", "JOINTS", "PARENTS"]
+
+JOINTS: tuple[str, ...] = (
+    "pelvis", "spine", "neck", "head",
+    "l_shoulder", "l_elbow", "l_wrist",
+    "r_shoulder", "r_elbow", "r_wrist",
+    "l_hip", "l_knee", "l_ankle", "l_toe",
+    "r_hip", "r_knee", "r_ankle", "r_toe",
+)
+_P = {n: i for i, n in enumerate(JOINTS)}
+PARENTS: tuple[int, ...] = tuple(
+    -1 if n == "pelvis" else _P[p]
+    for n, p in [
+        ("pelvis", None), ("spine", "pelvis"), ("neck", "spine"), ("head", "neck"),
+        ("l_shoulder", "spine"), ("l_elbow", "l_shoulder"), ("l_wrist", "l_elbow"),
+        ("r_shoulder", "spine"), ("r_elbow", "r_shoulder"), ("r_wrist", "r_elbow"),
+        ("l_hip", "pelvis"), ("l_knee", "l_hip"), ("l_ankle", "l_knee"), ("l_toe", "l_ankle"),
+        ("r_hip", "pelvis"), ("r_knee", "r_hip"), ("r_ankle", "r_knee"), ("r_toe", "r_ankle"),
+    ]
+)
+# The 11 joints of Figure 1 (the ones the model drives).
+MODEL_JOINTS: tuple[str, ...] = (
+    "pelvis", "spine", "neck", "l_shoulder", "l_elbow", "r_shoulder", "r_elbow",
+    "l_hip", "l_knee", "r_hip", "r_knee",
+)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A rigid body segment between two joints, one mass point of eq 10.
+
+    Attributes
+    ----------
+    name : str
+    proximal, distal : int
+        Joint indices; the segment's centre of mass lies on the line between them.
+    mass_fraction : float
+        Segment mass / body mass (Winter Table 4.1).
+    com_fraction : float
+        Centre of mass position from the proximal joint, as a fraction of segment length.
+    gyration : float
+        Radius of gyration about the centre of mass, as a fraction of segment length.
+    """
+
+    name: str
+    proximal: int
+    distal: int
+    mass_fraction: float
+    com_fraction: float
+    gyration: float
+
+
+# Winter (2009) Table 4.1: mass fraction, COM from proximal, radius of gyration about COM.
+# The trunk's radius of gyration is not tabulated alone; the "trunk-head-neck" row's 0.503 is used.
+SEGMENTS: tuple[Segment, ...] = (
+    Segment("trunk", _P["spine"], _P["neck"], 0.497, 0.50, 0.503),
+    Segment("head", _P["neck"], _P["head"], 0.081, 0.55, 0.495),
+    Segment("l_upper_arm", _P["l_shoulder"], _P["l_elbow"], 0.028, 0.436, 0.322),
+    Segment("l_forearm", _P["l_elbow"], _P["l_wrist"], 0.022, 0.682, 0.468),
+    Segment("r_upper_arm", _P["r_shoulder"], _P["r_elbow"], 0.028, 0.436, 0.322),
+    Segment("r_forearm", _P["r_elbow"], _P["r_wrist"], 0.022, 0.682, 0.468),
+    Segment("l_thigh", _P["l_hip"], _P["l_knee"], 0.100, 0.433, 0.323),
+    Segment("l_shank", _P["l_knee"], _P["l_ankle"], 0.0465, 0.433, 0.302),
+    Segment("l_foot", _P["l_ankle"], _P["l_toe"], 0.0145, 0.50, 0.475),
+    Segment("r_thigh", _P["r_hip"], _P["r_knee"], 0.100, 0.433, 0.323),
+    Segment("r_shank", _P["r_knee"], _P["r_ankle"], 0.0465, 0.433, 0.302),
+    Segment("r_foot", _P["r_ankle"], _P["r_toe"], 0.0145, 0.50, 0.475),
+)
+
+
+def _rest_positions(height: float) -> np.ndarray:
+    """World rest pose (standing, arms down), (J, 3) float64 metres, from Winter Fig. 4.1."""
+    H = height
+    hip_y, knee_y, ankle_y = 0.530 * H, 0.285 * H, 0.039 * H
+    shoulder_y, elbow_y, wrist_y = 0.818 * H, 0.632 * H, 0.486 * H  # upper arm .186H, forearm .146H
+    half_shoulder = 0.259 * H / 2  # shoulder width 0.259H
+    half_hip = 0.05 * H  # hip joint centres (narrower than the 0.191H trochanter width)
+    toe_x = 0.152 * H * 0.75  # foot length 0.152H, ankle a quarter of it ahead of the heel
+    side = {"l": -1.0, "r": 1.0}  # +z is the runner's right
+    pos = {
+        "pelvis": (0, hip_y, 0),
+        "spine": (0, hip_y + 0.03 * H, 0),
+        "neck": (0, 0.840 * H, 0),
+        "head": (0, 1.0 * H, 0),
+    }
+    for s, sz in side.items():
+        pos[f"{s}_shoulder"] = (0, shoulder_y, sz * half_shoulder)
+        pos[f"{s}_elbow"] = (0, elbow_y, sz * half_shoulder)
+        pos[f"{s}_wrist"] = (0, wrist_y, sz * half_shoulder)
+        pos[f"{s}_hip"] = (0, hip_y, sz * half_hip)
+        pos[f"{s}_knee"] = (0, knee_y, sz * half_hip)
+        pos[f"{s}_ankle"] = (0, ankle_y, sz * half_hip)
+        pos[f"{s}_toe"] = (toe_x, 0.0, sz * half_hip)
+    return np.array([pos[n] for n in JOINTS], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Character:
+    """A skeleton with its mass distribution.
+
+    Attributes
+    ----------
+    name : str
+    height : float
+        Standing height, m.
+    mass : float
+        Body mass, kg.
+    rest_positions : (J, 3) float64
+        World joint positions in the rest pose (standing, arms down), m. Joint frames are aligned
+        with the world at rest, so the bind/rest rotations are identities.
+    """
+
+    name: str
+    height: float
+    mass: float
+    rest_positions: np.ndarray
+
+    joint_names = JOINTS
+    parents = PARENTS
+    segments = SEGMENTS
+
+    @property
+    def num_joints(self) -> int:
+        return len(JOINTS)
+
+    def index(self, joint: str) -> int:
+        return _P[joint]
+
+    @property
+    def local_offsets(self) -> np.ndarray:
+        """Rest translation of each joint from its parent, (J, 3) float64 m (root: world)."""
+        p = self.rest_positions
+        out = p.copy()
+        par = np.array(self.parents)
+        out[1:] = p[1:] - p[par[1:]]
+        return out
+
+    def _length(self, a: str, b: str) -> float:
+        return float(np.linalg.norm(self.rest_positions[_P[a]] - self.rest_positions[_P[b]]))
+
+    @property
+    def thigh(self) -> float:
+        """Hip-to-knee length, m."""
+        return self._length("l_hip", "l_knee")
+
+    @property
+    def shank(self) -> float:
+        """Knee-to-ankle length, m."""
+        return self._length("l_knee", "l_ankle")
+
+    @property
+    def leg_length(self) -> float:
+        """Hip-to-ankle length of the straight leg (the hopper's l), m."""
+        return self.thigh + self.shank
+
+    @property
+    def ankle_height(self) -> float:
+        """Height of the ankle above the ground when the foot is flat, m."""
+        return float(self.rest_positions[_P["l_ankle"], 1])
+
+    @property
+    def hip_half_width(self) -> float:
+        """Lateral distance of each hip joint (and foot) from the mid-plane, m."""
+        return float(abs(self.rest_positions[_P["l_hip"], 2]))
+
+    def scaled_to_leg(self, leg_length) -> np.ndarray:
+        """Uniform scale factors that give the leg length(s) asked for.
+
+        Parameters
+        ----------
+        leg_length : float or (B,) array, m
+
+        Returns
+        -------
+        float or (B,) float64
+        """
+        return np.asarray(leg_length, dtype=np.float64) / self.leg_length
+
+    def segment_arrays(self) -> dict[str, np.ndarray]:
+        """The segment table as arrays, (S,) each: proximal, distal, mass_fraction, com, gyration."""
+        s = self.segments
+        return {
+            "proximal": np.array([x.proximal for x in s]),
+            "distal": np.array([x.distal for x in s]),
+            "mass_fraction": np.array([x.mass_fraction for x in s]),
+            "com": np.array([x.com_fraction for x in s]),
+            "gyration": np.array([x.gyration for x in s]),
+        }
+
+    def segment_com(self, joint_positions: np.ndarray) -> np.ndarray:
+        """Segment centres of mass for posed joints.
+
+        Parameters
+        ----------
+        joint_positions : (..., J, 3) float64, m
+
+        Returns
+        -------
+        (..., S, 3) float64, m
+        """
+        a = self.segment_arrays()
+        p0 = joint_positions[..., a["proximal"], :]
+        p1 = joint_positions[..., a["distal"], :]
+        return p0 + (p1 - p0) * a["com"][:, None]
+
+    def inertia_about(self, joint: str, axis: int) -> float:
+        """Moment of inertia of everything distal to ``joint`` about an axis through it, at rest.
+
+        Used as I_i in E_r (eq 14). Point masses at the segment centres plus each segment's own
+        inertia m·(ρ·L)² (parallel-axis theorem), for this character's mass.
+
+        Parameters
+        ----------
+        joint : str
+        axis : int
+            0, 1 or 2 for the world x, y or z axis through the joint.
+
+        Returns
+        -------
+        float, kg·m²
+        """
+        j = _P[joint]
+        desc = self._descendants(j)
+        a = self.segment_arrays()
+        com = self.segment_com(self.rest_positions)
+        total = 0.0
+        for k in range(len(self.segments)):
+            if a["proximal"][k] not in desc:
+                continue
+            m = a["mass_fraction"][k] * self.mass
+            seg_len = np.linalg.norm(self.rest_positions[a["distal"][k]]
+                                     - self.rest_positions[a["proximal"][k]])
+            r = com[k] - self.rest_positions[j]
+            perp2 = float(np.sum(np.delete(r, axis) ** 2))
+            total += m * ((a["gyration"][k] * seg_len) ** 2 + perp2)
+        return total
+
+    def _descendants(self, j: int) -> set[int]:
+        out = {j}
+        for i, p in enumerate(self.parents):  # parents precede children in JOINTS
+            if p in out:
+                out.add(i)
+        return out
+
+
+def human(height: float = 1.75, mass: float = 70.0, name: str = "human") -> Character:
+    """An adult human of the given height (m) and mass (kg), proportions from Winter (2009)."""
+    return Character(name=name, height=float(height), mass=float(mass),
+                     rest_positions=_rest_positions(float(height)))
+
+
+def default_character() -> Character:
+    """The default runner: 1.75 m, 70 kg, leg (hip to ankle) 0.859 m."""
+    return human()

@@ -1,0 +1,185 @@
+"""The gene table: every parameter of the running model with its unit, bounds and default.
+
+The gene of the paper's §4 is the sequence (l, ẋ, κ, θ₀, m, α, S_x, S_y, L⃗, η). This module is
+the single source of truth for it: the model, the genetic algorithm, the USD schema attributes
+(``runner:gene:<usd_name>``) and the command line all read this table.
+
+A population is a ``(B, G)`` float64 array whose columns follow :data:`GENES`; a single gene is a
+batch of one. Nothing here knows about simulation, USD or the command line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ParameterError
+
+__all__ = [
+    "Gene",
+    "GENES",
+    "NAMES",
+    "INDEX",
+    "G",
+    "LOW",
+    "HIGH",
+    "DEFAULT",
+    "ALPHA_SINGULAR_BAND",
+    "default_gene",
+    "as_batch",
+    "check",
+    "to_dict",
+    "gene_hash",
+]
+
+
+@dataclass(frozen=True)
+class Gene:
+    """One gene: a named, bounded model parameter.
+
+    Attributes
+    ----------
+    name : str
+        Python name (also the key in spec files and JSON).
+    symbol : str
+        The paper's symbol.
+    unit : str
+        SI unit ("1" for dimensionless).
+    low, high : float
+        Closed bounds; values outside are a :class:`~runner_usd.errors.ParameterError`.
+    default : float
+        Value used when neither the user nor the character sets it.
+    usd_name : str
+        Attribute suffix in the RunnerGeneAPI schema: ``runner:gene:<usd_name>``.
+    doc : str
+        One sentence for help texts and the schema documentation.
+    """
+
+    name: str
+    symbol: str
+    unit: str
+    low: float
+    high: float
+    default: float
+    usd_name: str
+    doc: str
+
+
+# Defaults describe an adult human runner (leg 0.86 m, 70 kg) that has a steady cycle at 5 m/s.
+GENES: tuple[Gene, ...] = (
+    Gene("leg_length", "l", "m", 0.3, 3.0, 0.86, "legLength",
+         "Rest length of the leg from hip joint to ankle (the hopper's spring length)."),
+    Gene("speed", "ẋ", "m/s", 0.3, 15.0, 5.0, "speed",
+         "Constant horizontal speed of the hip (§3.1.1)."),
+    Gene("stiffness", "κ", "N/m", 200.0, 200000.0, 20000.0, "stiffness",
+         "Spring constant of the supporting leg (eq 2)."),
+    Gene("landing_angle", "θ₀", "rad", 0.05, 1.2, 0.35, "landingAngle",
+         "Angle between the landing leg and the vertical at touchdown (eq 1)."),
+    Gene("mass", "m", "kg", 20.0, 200.0, 70.0, "mass",
+         "Body mass carried by the hopper (eq 2) and shared out over the segments (eq 10)."),
+    Gene("alpha", "α", "1", 0.0, 1.5, 0.9, "alpha",
+         "Time of the extremum of the leg-swing blend B_c as a fraction of flight (eq 8)."),
+    Gene("swing_scale_x", "S_x", "1", 0.0, 4.0, 1.5, "swingScaleX",
+         "Lifted-foot horizontal velocity as a multiple of the hip's (eq 6)."),
+    Gene("swing_scale_y", "S_y", "1", -4.0, 4.0, 1.0, "swingScaleY",
+         "Lifted-foot vertical velocity as a multiple of the hip's (eq 6)."),
+    Gene("swing_start_x", "L⃗x", "m", -2.0, 2.0, -0.30, "swingStartX",
+         "Forward component of L⃗ = FOOT − HIP of the lifted foot at touchdown (§3.2)."),
+    Gene("swing_start_y", "L⃗y", "m", -3.0, 0.0, -0.65, "swingStartY",
+         "Vertical component of L⃗ = FOOT − HIP of the lifted foot at touchdown (§3.2)."),
+    Gene("eta", "η", "rad/s^2", 0.0, 50.0, 5.0, "eta",
+         "Balance sensitivity: trunk rotation rate per unit centre-of-mass error (eq 13)."),
+)
+
+NAMES: tuple[str, ...] = tuple(g.name for g in GENES)
+INDEX: dict[str, int] = {g.name: i for i, g in enumerate(GENES)}
+G = len(GENES)
+LOW = np.array([g.low for g in GENES])  # (G,) float64
+HIGH = np.array([g.high for g in GENES])  # (G,) float64
+DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
+
+# Eq 8 divides by (1 − 2α); α within this distance of 0.5 is rejected as singular.
+ALPHA_SINGULAR_BAND = 0.02
+
+
+def default_gene(**overrides: float) -> np.ndarray:
+    """The default gene with some values replaced.
+
+    Returns
+    -------
+    (G,) float64
+    """
+    g = DEFAULT.copy()
+    for k, v in overrides.items():
+        if k not in INDEX:
+            raise ParameterError(k, v, "one of " + ", ".join(NAMES))
+        g[INDEX[k]] = v
+    return g
+
+
+def as_batch(genes) -> np.ndarray:
+    """Turn a gene, a list of genes or a population into a ``(B, G)`` float64 array.
+
+    Parameters
+    ----------
+    genes : mapping, sequence of mappings, (G,) or (B, G) array-like
+        Mappings may give any subset of :data:`NAMES`; missing genes take their default.
+
+    Returns
+    -------
+    (B, G) float64
+        A new array (the input is never modified).
+    """
+    if isinstance(genes, Mapping):
+        return default_gene(**genes)[None, :]
+    if isinstance(genes, Sequence) and genes and isinstance(genes[0], Mapping):
+        return np.stack([default_gene(**g) for g in genes])
+    arr = np.array(genes, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != G:
+        raise ParameterError("genes", f"array of shape {arr.shape}", f"(B, {G}) or ({G},)")
+    return arr
+
+
+def check(batch: np.ndarray, where: str = "") -> None:
+    """Raise :class:`ParameterError` for the first non-finite, out-of-range or singular value.
+
+    Parameters
+    ----------
+    batch : (B, G) float64
+    where : str
+        Context for the message (a file name, a spec key).
+    """
+    bad = ~np.isfinite(batch) | (batch < LOW) | (batch > HIGH)
+    alpha = batch[:, INDEX["alpha"]]
+    singular = np.abs(alpha - 0.5) < ALPHA_SINGULAR_BAND
+    if bad.any():
+        b, j = np.argwhere(bad)[0]
+        gene = GENES[j]
+        ctx = where or (f"individual {b}" if len(batch) > 1 else "")
+        raise ParameterError(gene.name, float(batch[b, j]),
+                             f"[{gene.low:g}, {gene.high:g}] {gene.unit}", ctx)
+    if singular.any():
+        b = int(np.argmax(singular))
+        ctx = where or (f"individual {b}" if len(batch) > 1 else "")
+        raise ParameterError(
+            "alpha", float(alpha[b]),
+            f"[0, 1.5] except |alpha - 0.5| < {ALPHA_SINGULAR_BAND} (eq 8 is singular at 0.5)",
+            ctx)
+
+
+def to_dict(gene: np.ndarray) -> dict[str, float]:
+    """``{name: value}`` for one gene, ``(G,)`` array."""
+    gene = np.asarray(gene, dtype=np.float64).reshape(G)
+    return {n: float(v) for n, v in zip(NAMES, gene, strict=True)}
+
+
+def gene_hash(gene: np.ndarray) -> str:
+    """A short, stable hash of one gene's exact float64 values (16 hex digits)."""
+    import hashlib
+
+    data = np.ascontiguousarray(np.asarray(gene, dtype="<f8").reshape(G)).tobytes()
+    return hashlib.sha256(data).hexdigest()[:16]

@@ -1,0 +1,90 @@
+"""Quaternions and rotation matrices, batched over any leading axes.
+
+Quaternions are stored as ``(..., 4)`` float64 in **x y z w** order (the layout of
+``Vt.QuatfArray.FromNumpy``); matrices are ``(..., 3, 3)`` acting on column vectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["axis_angle", "quat_multiply", "quat_to_matrix", "matrix_to_quat", "hemisphere_align",
+           "rot_z", "rot_x"]
+
+
+def axis_angle(axis: int, angle) -> np.ndarray:
+    """Quaternion for a rotation by ``angle`` (rad, any shape) about world axis 0, 1 or 2.
+
+    Returns
+    -------
+    (*angle.shape, 4) float64, x y z w
+    """
+    angle = np.asarray(angle, dtype=np.float64)
+    q = np.zeros(angle.shape + (4,))
+    q[..., axis] = np.sin(angle / 2)
+    q[..., 3] = np.cos(angle / 2)
+    return q
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a ⊗ b (apply b, then a), (..., 4) x y z w."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) for unit quaternions (..., 4) x y z w."""
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=-2)
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) x y z w for rotation matrices (..., 3, 3) (Shepperd's method)."""
+    m = np.asarray(m, dtype=np.float64)
+    tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    cands = np.stack([
+        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
+                  m[..., 1, 0] - m[..., 0, 1], 1 + tr], -1),
+        np.stack([1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2], m[..., 0, 1] + m[..., 1, 0],
+                  m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]], -1),
+        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 + m[..., 1, 1] - m[..., 0, 0] - m[..., 2, 2],
+                  m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]], -1),
+        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
+                  1 + m[..., 2, 2] - m[..., 0, 0] - m[..., 1, 1], m[..., 1, 0] - m[..., 0, 1]], -1),
+    ], axis=-2)
+    best = np.argmax(np.stack([tr, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], -1), axis=-1)
+    q = np.take_along_axis(cands, best[..., None, None], axis=-2)[..., 0, :]
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def hemisphere_align(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Flip signs so that successive quaternions along ``axis`` lie in the same hemisphere.
+
+    q and −q are the same rotation; interpolators (and importers) take the short way only when
+    neighbours have a non-negative dot product.
+    """
+    q = np.moveaxis(np.array(q, dtype=np.float64), axis, 0)
+    for i in range(1, len(q)):  # along time, not over individuals
+        flip = np.sum(q[i] * q[i - 1], axis=-1) < 0
+        q[i][flip] *= -1
+    return np.moveaxis(q, 0, axis)
+
+
+def rot_z(angle) -> np.ndarray:
+    """(..., 3, 3) rotation about z by ``angle`` rad (+: x toward y)."""
+    return quat_to_matrix(axis_angle(2, angle))
+
+
+def rot_x(angle) -> np.ndarray:
+    """(..., 3, 3) rotation about x by ``angle`` rad (+: y toward z)."""
+    return quat_to_matrix(axis_angle(0, angle))
