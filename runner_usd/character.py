@@ -28,7 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Segment", "Character", "human", "default_character", "JOINTS", "PARENTS"]
+__all__ = ["Segment", "Character", "human", "default_character", "JOINTS", "PARENTS",
+           "SPRING_RATIO"]
+
+# Hopper spring rest length l / anatomical leg (thigh + shank). With l equal to the leg, eq 5
+# makes the knee straighten completely at every touchdown and takeoff, where its angular
+# velocity is infinite (dθ/dt ∝ 1/√(l − d)). At 0.985 the knee keeps about 20° of flexion at
+# contact, as runners' knees do (Novacheck, Gait & Posture 7, 1998).
+SPRING_RATIO = 0.985
 
 JOINTS: tuple[str, ...] = (
     "pelvis", "spine", "neck", "head",
@@ -193,18 +200,24 @@ class Character:
         """Lateral distance of each hip joint (and foot) from the mid-plane, m."""
         return float(abs(self.rest_positions[_P["l_hip"], 2]))
 
+    @property
+    def spring_length(self) -> float:
+        """The hopper's rest length l for this body (the leg-length gene's default), m."""
+        return SPRING_RATIO * self.leg_length
+
     def scaled_to_leg(self, leg_length) -> np.ndarray:
-        """Uniform scale factors that give the leg length(s) asked for.
+        """Uniform scale factors that give the spring rest length(s) l asked for.
 
         Parameters
         ----------
-        leg_length : float or (B,) array, m
+        leg_length : float or (B,) array
+            The leg-length gene l, m.
 
         Returns
         -------
         float or (B,) float64
         """
-        return np.asarray(leg_length, dtype=np.float64) / self.leg_length
+        return np.asarray(leg_length, dtype=np.float64) / self.spring_length
 
     def segment_arrays(self) -> dict[str, np.ndarray]:
         """The segment table as arrays, (S,) each: proximal, distal, mass_fraction, com, gyration."""
@@ -280,5 +293,5 @@ def human(height: float = 1.75, mass: float = 70.0, name: str = "human") -> Char
 
 
 def default_character() -> Character:
-    """The default runner: 1.75 m, 70 kg, leg (hip to ankle) 0.859 m."""
+    """The default runner: 1.75 m, 70 kg, leg (hip to ankle) 0.859 m, spring l = 0.846 m."""
     return human()

@@ -67,15 +67,15 @@ class Gene:
     doc: str
 
 
-# Defaults describe an adult human runner (leg 0.86 m, 70 kg) that has a steady cycle at 5 m/s.
+# Defaults describe an adult human runner (spring 0.846 m, 70 kg) that has a steady cycle at 5 m/s.
 GENES: tuple[Gene, ...] = (
-    Gene("leg_length", "l", "m", 0.3, 3.0, 0.86, "legLength",
-         "Rest length of the leg from hip joint to ankle (the hopper's spring length)."),
+    Gene("leg_length", "l", "m", 0.3, 3.0, 0.846, "legLength",
+         "Rest length of the leg spring, hip joint to ankle (eq 1-5); the body is scaled to it."),
     Gene("speed", "ẋ", "m/s", 0.3, 15.0, 5.0, "speed",
          "Constant horizontal speed of the hip (§3.1.1)."),
     Gene("stiffness", "κ", "N/m", 200.0, 200000.0, 20000.0, "stiffness",
          "Spring constant of the supporting leg (eq 2)."),
-    Gene("landing_angle", "θ₀", "rad", 0.05, 1.2, 0.35, "landingAngle",
+    Gene("landing_angle", "θ₀", "rad", 0.05, 1.2, 0.45, "landingAngle",
          "Angle between the landing leg and the vertical at touchdown (eq 1)."),
     Gene("mass", "m", "kg", 20.0, 200.0, 70.0, "mass",
          "Body mass carried by the hopper (eq 2) and shared out over the segments (eq 10)."),

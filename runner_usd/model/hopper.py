@@ -1,0 +1,257 @@
+"""The planar spring hopper of §3.1: standing phase (eq 2), flight (eq 3, 4) and the step map.
+
+Coordinates are the hopper's plane: x forward, y up, measured from the FOOT point (the ankle).
+Everything is batched: parameters are arrays that broadcast together (a population ``(B,)``, or
+``(B, M)`` when several candidate touchdown velocities are tried at once).
+
+A *step* starts at touchdown with the leg at rest length l and angle θ₀ (eq 1), compresses and
+rebounds on the fixed foot (eq 2) until the leg is longer than l again, then flies ballistically
+(eq 3) for the jump time T (eq 4) until the hip is back at the touchdown height l·cos θ₀.
+Because ẋ is held constant (§3.1.1) the step map v_td → v_td' does not conserve vertical energy;
+a steady run is a fixed point of it (:func:`steady_touchdown_velocity`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GRAVITY", "Stance", "stance", "jump_time", "step_map", "steady_touchdown_velocity",
+           "REASON_OK", "REASON_HIP_GROUND", "REASON_NO_FLIGHT", "REASON_NO_CYCLE"]
+
+GRAVITY = -9.81  # m/s², signed along +y (errata: eq 2–4 need g < 0)
+
+# Infeasibility codes shared with the rest of the model (see runner_usd.model.REASONS).
+REASON_OK = 0
+REASON_HIP_GROUND = 1  # the hip reached the ground during stance
+REASON_NO_FLIGHT = 2  # eq 4 has no positive real jump time
+REASON_NO_CYCLE = 3  # no touchdown velocity repeats itself (no steady run)
+
+
+@dataclass
+class Stance:
+    """One standing phase per element of a batch (all arrays broadcast to shape S).
+
+    Attributes
+    ----------
+    y : (*S, K) float64
+        Hip height at t = k·h from touchdown, m (samples past ``n + 2`` are padding).
+    v : (*S, K) float64
+        Hip vertical velocity at the samples (central differences), m/s.
+    n : (*S,) int
+        Index of the last sample with the leg compressed (d ≤ l).
+    duration : (*S,) float64
+        Time from touchdown to takeoff (d = l), s; interpolated between samples n and n+1.
+    y_takeoff, v_takeoff : (*S,) float64
+        Hip height (m) and vertical velocity (m/s) at takeoff.
+    x_takeoff : (*S,) float64
+        Hip x relative to the foot at takeoff, m (negative: the foot is ahead).
+    reason : (*S,) int
+        REASON_OK or REASON_HIP_GROUND.
+    """
+
+    y: np.ndarray
+    v: np.ndarray
+    n: np.ndarray
+    duration: np.ndarray
+    y_takeoff: np.ndarray
+    v_takeoff: np.ndarray
+    x_takeoff: np.ndarray
+    reason: np.ndarray
+
+
+def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
+    """Simulate standing phases by eq 2, from touchdown (eq 1) to takeoff, all at once.
+
+    Parameters
+    ----------
+    l, xdot, kappa, m, theta0 : array-like, broadcastable
+        Leg length (m), horizontal speed (m/s), spring constant (N/m), mass (kg), landing
+        angle (rad).
+    v_td : array-like
+        Vertical hip velocity at touchdown, m/s (negative: landing).
+    h : float
+        Integration step, s.
+    keep_samples : bool
+        Keep the sampled trajectory (needed for kinematics; the fixed-point search does not).
+
+    Returns
+    -------
+    Stance
+    """
+    l, xdot, kappa, m, theta0, v_td = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (l, xdot, kappa, m, theta0, v_td)))
+    shape = l.shape
+    x0 = -l * np.sin(theta0)  # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0)
+    y_cur = l * np.cos(theta0)
+    y_prev = y_cur - v_td * h  # the touchdown velocity seeds the two-step recursion of eq 2
+    # The hip passes the foot and the leg lengthens past l no later than x = l.
+    max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0))) / (xdot * h)))) + 3
+    k_over_m = kappa / m
+
+    n = np.full(shape, -1, dtype=np.int64)  # last compressed sample, -1 while running
+    reason = np.zeros(shape, dtype=np.int64)
+    running = np.ones(shape, dtype=bool)
+    zeros = np.zeros(shape)
+    # Samples around the crossing (n−1, n, n+1, n+2) and leg lengths at n, n+1.
+    y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = (zeros.copy() for _ in range(6))
+    ys = [y_prev, y_cur] if keep_samples else None  # samples −1 and 0
+    y_prev2 = y_prev
+    d_prev = l.copy()
+    for k in range(max_steps):
+        x = x0 + xdot * (k * h)
+        d = np.sqrt(x * x + y_cur * y_cur)
+        # eq 2: y_t = g h² + κ(l − d) h² cos θ / m + 2 y_{t−h} − y_{t−2h}; the spring only
+        # pushes (a leg longer than l is off the ground and cannot pull the hip down).
+        cos_t = y_cur / np.maximum(d, 1e-12)
+        push = np.maximum(l - d, 0.0)
+        y_next = GRAVITY * h * h + k_over_m * push * h * h * cos_t + 2 * y_cur - y_prev
+        if k > 0:
+            crossed = running & (d > l)
+            if crossed.any():
+                n = np.where(crossed, k - 1, n)
+                y_nm1 = np.where(crossed, y_prev2, y_nm1)
+                y_n = np.where(crossed, y_prev, y_n)
+                y_n1 = np.where(crossed, y_cur, y_n1)
+                y_n2 = np.where(crossed, y_next, y_n2)
+                d_n = np.where(crossed, d_prev, d_n)
+                d_n1 = np.where(crossed, d, d_n1)
+                running &= ~crossed
+            ground = running & (y_cur <= 0)
+            reason = np.where(ground, REASON_HIP_GROUND, reason)
+            running &= ~ground
+        y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
+        d_prev = d
+        if keep_samples:
+            ys.append(y_cur)
+        if not running.any():
+            break
+    # The loop bound guarantees a crossing; anything still running is degenerate.
+    reason = np.where(running, REASON_HIP_GROUND, reason)
+    d_at_n, d_at_n1, y_at_n, y_at_n1 = d_n, d_n1, y_n, y_n1
+    y_at_nm1, y_at_n2 = y_nm1, y_n2
+
+    # Interpolate the crossing d = l between samples n and n+1 (continuous in v_td, so the
+    # fixed-point search sees a continuous step map). Velocities at n and n+1 are central
+    # differences; the takeoff velocity interpolates them.
+    tau = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
+    v_n = (y_at_n1 - y_at_nm1) / (2 * h)
+    v_n1 = (y_at_n2 - y_at_n) / (2 * h)
+    n_safe = np.maximum(n, 0)
+    duration = (n_safe + tau) * h
+    y_to = y_at_n + tau * (y_at_n1 - y_at_n)
+    v_to = v_n + tau * (v_n1 - v_n)
+    x_to = x0 + xdot * duration
+
+    if keep_samples:
+        Y = np.stack(ys[1:], axis=-1)  # drop sample -1
+        Yp = np.concatenate([ys[0][..., None], Y], axis=-1)
+        V = np.empty_like(Y)
+        V[..., :-1] = (Yp[..., 2:] - Yp[..., :-2]) / (2 * h)
+        V[..., -1] = V[..., -2]
+    else:
+        Y = V = np.zeros(shape + (0,))
+    bad = reason != REASON_OK
+    return Stance(y=Y, v=V, n=np.where(bad, 0, n_safe), duration=np.where(bad, 0.0, duration),
+                  y_takeoff=np.where(bad, 0.0, y_to), v_takeoff=np.where(bad, 0.0, v_to),
+                  x_takeoff=np.where(bad, 0.0, x_to), reason=reason)
+
+
+def jump_time(y0, v0, y_f):
+    """Flight time T of eq 4, batched.
+
+    T = (−ẏ₀ − √(ẏ₀² + 2·g·c)) / g with c = y_f − y₀ (g < 0): the later root of
+    y₀ + ẏ₀ t + g t²/2 = y_f.
+
+    Returns
+    -------
+    T : ndarray, s
+        NaN where there is no positive real root.
+    ok : ndarray of bool
+    """
+    y0, v0, y_f = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (y0, v0, y_f)))
+    disc = v0 * v0 + 2 * GRAVITY * (y_f - y0)
+    ok = disc >= 0
+    T = np.where(ok, (-v0 - np.sqrt(np.where(ok, disc, 0.0))) / GRAVITY, np.nan)
+    ok &= T > 0
+    return np.where(ok, T, np.nan), ok
+
+
+def step_map(l, xdot, kappa, m, theta0, v_td, h):
+    """The touchdown velocity of the next step for touchdown velocity ``v_td`` (eq 2–4).
+
+    Returns
+    -------
+    v_next : ndarray, m/s
+        NaN where the step fails.
+    reason : ndarray of int
+    """
+    st = stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=False)
+    y_f = np.asarray(l) * np.cos(theta0)
+    T, ok = jump_time(st.y_takeoff, st.v_takeoff, y_f)
+    reason = np.where(st.reason != REASON_OK, st.reason,
+                      np.where(ok, REASON_OK, REASON_NO_FLIGHT))
+    v_next = np.where(reason == REASON_OK, st.v_takeoff + GRAVITY * T, np.nan)
+    return v_next, reason
+
+
+def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
+    """The touchdown velocity that the step map returns unchanged (a steady run), batched.
+
+    Scans v_td on a geometric grid from −0.01 m/s to about three times the free-fall speed
+    from leg height, takes the first sign change of f(v) = step(v) − v (the lowest steady
+    hop) and refines it by regula falsi. The step map is continuous in v because the takeoff is
+    interpolated between integration samples.
+
+    Parameters
+    ----------
+    l, xdot, kappa, m, theta0 : (B,) float64
+    h : float
+        Integration step of eq 2, s.
+
+    Returns
+    -------
+    v : (B,) float64
+        Steady touchdown velocity, m/s (NaN where none).
+    reason : (B,) int
+        REASON_OK, REASON_NO_CYCLE, or the failure of the steps tried.
+    """
+    l, xdot, kappa, m, theta0 = (np.asarray(a, dtype=np.float64) for a in
+                                 (l, xdot, kappa, m, theta0))
+    vmax = 3.0 * np.sqrt(2 * -GRAVITY * l) + 1.0
+    frac = np.geomspace(0.01, 1.0, grid)
+    cand = -(frac[None, :] * vmax[:, None])  # (B, M), from small |v| to large
+    P = [a[:, None] for a in (l, xdot, kappa, m, theta0)]
+    vn, reason = step_map(*P, cand, h)
+    f = vn - cand
+    sign_change = (f[:, :-1] * f[:, 1:] <= 0) & np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:])
+    has = sign_change.any(axis=1)
+    first = np.argmax(sign_change, axis=1)
+    rows = np.arange(len(l))
+    a, b = cand[rows, first], cand[rows, first + 1]
+    fa, fb = f[rows, first], f[rows, first + 1]
+    fa, fb = np.where(has, fa, -1.0), np.where(has, fb, 1.0)
+    side = np.zeros(len(l))
+    c = 0.5 * (a + b)
+    # Illinois regula falsi for a fixed number of rounds, the same for every individual, so a
+    # gene's result does not depend on the rest of its batch.
+    for _ in range(iters):
+        den = fb - fa
+        c = np.where(den != 0, (a * fb - b * fa) / np.where(den != 0, den, 1.0), 0.5 * (a + b))
+        vc, _ = step_map(l, xdot, kappa, m, theta0, c, h)
+        fc = np.nan_to_num(vc - c)
+        right = fc * fb > 0  # c replaces b
+        left = ~right & (fc * fa > 0)  # c replaces a
+        exact = ~right & ~left
+        fa = np.where(right & (side == -1), fa / 2, fa)
+        fb = np.where(left & (side == 1), fb / 2, fb)
+        b, fb = np.where(right, c, b), np.where(right, fc, fb)
+        a, fa = np.where(left, c, a), np.where(left, fc, fa)
+        a, b = np.where(exact, c, a), np.where(exact, c, b)
+        fa, fb = np.where(exact, 0.0, fa), np.where(exact, 0.0, fb)
+        side = np.where(right, -1.0, np.where(left, 1.0, side))
+    v = np.where(has, c, np.nan)
+    # Report why a gene has no cycle: the failure seen for most candidates, else NO_CYCLE.
+    fail = np.where((reason != REASON_OK).all(axis=1), reason[:, 0], REASON_NO_CYCLE)
+    return v, np.where(has, REASON_OK, fail)

@@ -1,0 +1,496 @@
+"""simulate: genes -> a batched Simulation of the whole running model (hopper + legs + balance).
+
+A population ``(B, G)`` moves through every stage as arrays; a single gene is a batch of one.
+The legs' kinematics are closed-form functions of time given the hopper's steps, so only two
+things are integrated in time: the hopper's stance (eq 2, step h) and the balance rule (eq 12),
+which runs on a grid that divides each individual's run into the same number N of steps
+(``h_i = duration_i / N ≤ h``) so that the population's arrays stay rectangular.
+
+Steady runs solve for the periodic orbit of the balance rule (the trunk's state at the end of a
+cycle equals its state at the start), so a cycle loops without a seam.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import genes as G
+from ..character import Character, default_character
+from ..errors import ParameterError
+from ..motion import Motion
+from ..rotation import axis_angle, hemisphere_align, quat_multiply
+from . import balance, legs
+from .steps import Steps, free_steps, steady_steps
+
+__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H"]
+
+DEFAULT_H = 1.0 / 240.0  # s, integration step of eq 2
+
+# Why a gene is infeasible; index = reason code.
+REASONS = (
+    "ok",
+    "hip_ground",  # the hip reached the ground in stance
+    "no_flight",  # eq 4 has no positive real jump time
+    "no_cycle",  # no steady touchdown velocity (step map has no fixed point)
+    "no_knee",  # the lifted foot is out of the leg's reach (eq 5 has no solution)
+    "foot_below_ground",  # a lifted foot would go below the ground
+    "no_balance",  # the balance rule falls over or has no periodic orbit
+)
+R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE = 4, 5, 6
+
+# Joint angles scored by the fitness (E_r over all; γ over the legs, whose rule changes at the
+# phase switches — the arms follow the thighs by a fixed ratio and the trunk is continuous).
+FIT_ANGLES = ("l_hip", "l_knee", "r_hip", "r_knee", "l_shoulder", "r_shoulder",
+              "spine_z", "spine_x")
+_LEG_ANGLES = 4
+# Inertia of each scored angle: (joint, axis) for Character.inertia_about.
+_INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
+               ("l_shoulder", 2), ("r_shoulder", 2), ("spine", 2), ("spine", 0))
+
+_FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
+_REACH_TOL = 1e-6  # relative, lifted-foot distance beyond l
+
+
+@dataclass
+class Geometry:
+    """Per-individual body dimensions, (B,) arrays (m, kg)."""
+
+    scale: np.ndarray
+    thigh: np.ndarray
+    shank: np.ndarray
+    half_width: np.ndarray
+    ankle_height: np.ndarray
+    toe: np.ndarray  # (B, 2) toe offset from the ankle (x, y), foot flat
+    mass: np.ndarray
+    seg_mass: dict  # name -> (B,) kg
+
+    def as_dict(self):
+        return {"thigh": self.thigh, "shank": self.shank, "half_width": self.half_width}
+
+
+def _geometry(character: Character, genes: np.ndarray) -> Geometry:
+    l = genes[:, G.INDEX["leg_length"]]
+    m = genes[:, G.INDEX["mass"]]
+    s = character.scaled_to_leg(l)
+    P = character.rest_positions
+    ix = character.index
+    toe = (P[ix("l_toe")] - P[ix("l_ankle")])[:2]
+    return Geometry(
+        scale=s, thigh=s * character.thigh, shank=s * character.shank,
+        half_width=s * character.hip_half_width, ankle_height=s * character.ankle_height,
+        toe=s[:, None] * toe[None, :], mass=m,
+        seg_mass={seg.name: m * seg.mass_fraction for seg in character.segments})
+
+
+@dataclass
+class Simulation:
+    """The result of :func:`simulate` for a population.
+
+    Attributes
+    ----------
+    genes : (B, G) float64
+    character : Character
+    steps : Steps
+        The hopper's steps (steady: one cycle of two steps).
+    feasible : (B,) bool
+    reason : (B,) int
+        Index into :data:`REASONS`.
+    grid_t : (B, N+1) float64
+        Balance/scoring grid times, s.
+    grid_h : (B,) float64
+        Grid step, s (≤ the integration step h).
+    grid_n : (B,) int
+        Number of grid steps of each individual (``grid_t[:, grid_n:]`` is padding).
+    angles : (B, K, N+1) float64
+        The :data:`FIT_ANGLES` on the grid, rad.
+    smooth : (B, N+1) bool
+        True where the 3-sample stencil around a grid point stays in one phase.
+    inertia : (B, K) float64
+        Moment of inertia of each scored angle, kg·m².
+    switch_rates : dict of (B, W, 4) float64
+        At every phase switch W of the cycle: ``before`` θ̇_s and ``before_acc`` θ̈_s at the end
+        of the phase, ``after`` θ̇ at the start of the next one (eq 14), for the four leg angles.
+    distance : (B,) float64
+        Forward travel over the grid, m.
+    Z, X : (B, N+1) float64
+        Trunk balance rotations, rad.
+    cm, target : (B, N+1, 3) float64
+        Current and target CM, x relative to the pelvis, m.
+    """
+
+    genes: np.ndarray
+    character: Character
+    steps: Steps
+    geometry: Geometry
+    feasible: np.ndarray
+    reason: np.ndarray
+    grid_t: np.ndarray
+    grid_h: np.ndarray
+    grid_n: np.ndarray
+    angles: np.ndarray
+    smooth: np.ndarray
+    inertia: np.ndarray
+    switch_rates: dict
+    distance: np.ndarray
+    Z: np.ndarray
+    X: np.ndarray
+    cm: np.ndarray
+    target: np.ndarray
+    balance_residual: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return len(self.genes)
+
+    def reason_names(self) -> list[str]:
+        return [REASONS[r] for r in self.reason]
+
+    def motion(self, i: int = 0, fps: float = 24.0, cycles: int = 1) -> Motion:
+        """One individual's Motion at ``fps`` frames per second.
+
+        Steady runs cover ``cycles`` whole gait cycles; each cycle is retimed to a whole number
+        of frames N = round(period·fps) (a change of duration ≤ 1/(2N); the feet stay pinned)
+        and the last frame is the seam, equal in pose to the first. Free runs are sampled at
+        exactly k/fps over their duration.
+        """
+        if not self.feasible[i]:
+            raise ParameterError("gene", f"individual {i}",
+                                 f"a feasible gene (this one: {REASONS[self.reason[i]]})")
+        if not (np.isfinite(fps) and 1 <= fps <= 1000):
+            raise ParameterError("fps", fps, "[1, 1000]")
+        st = self.steps.take(np.array([i]))
+        geo = _take_geometry(self.geometry, i)
+        P = float(st.duration[0])
+        if st.steady:
+            if int(cycles) < 1:
+                raise ParameterError("cycles", cycles, "an integer ≥ 1")
+            n_per = max(1, int(round(P * fps)))
+            k = np.arange(cycles * n_per + 1)
+            t_sim = k * (P / n_per)
+            times = k / fps
+        else:
+            k = np.arange(int(np.floor(P * fps + 1e-9)) + 1)
+            t_sim = times = k / fps
+        kin = st.kinematics(t_sim[None, :])
+        t_loc = kin["t_local"][0]
+        n = self.grid_n[i] + 1
+        grid = self.grid_t[i, :n]
+        Z = np.interp(t_loc, grid, self.Z[i, :n])
+        X = np.interp(t_loc, grid, self.X[i, :n])
+        return _build_motion(self, i, st, geo, kin, Z, X, times, fps, P,
+                             looped=st.steady, cycles=int(cycles) if st.steady else 1)
+
+
+def _take_geometry(geo: Geometry, idx) -> Geometry:
+    sl = np.atleast_1d(np.asarray(idx))
+    return Geometry(scale=geo.scale[sl], thigh=geo.thigh[sl], shank=geo.shank[sl],
+                    half_width=geo.half_width[sl], ankle_height=geo.ankle_height[sl],
+                    toe=geo.toe[sl], mass=geo.mass[sl],
+                    seg_mass={k: v[sl] for k, v in geo.seg_mass.items()})
+
+
+def _leg_points(kin, geo: Geometry):
+    """World-frame leg joints (hip, knee, ankle, toe) per leg, x relative to the pelvis.
+
+    Returns (B, Q, 2, 4, 3) float64 and the thigh/knee angles (B, Q, 2) each.
+    """
+    phi, d = kin["phi"], kin["d"]
+    thigh_len, shank_len = geo.thigh[:, None, None], geo.shank[:, None, None]
+    thigh_a, shank_a, knee = legs.leg_angles(phi, d, thigh_len, shank_len)
+    hip_y = kin["hip"][..., 1][..., None] + geo.ankle_height[:, None, None]
+    zero = np.zeros_like(phi)
+    z = np.stack([-geo.half_width, geo.half_width], axis=-1)[:, None, :] + zero
+    hip = np.stack([zero, hip_y + zero, z], axis=-1)
+    knee_p = hip + np.stack([thigh_len * np.sin(thigh_a), -thigh_len * np.cos(thigh_a),
+                             zero], axis=-1)
+    foot_rel_x = kin["foot"][..., 0] - kin["hip"][..., 0][..., None]
+    ankle = np.stack([foot_rel_x, kin["foot"][..., 1] + geo.ankle_height[:, None, None], z], -1)
+    toe = ankle + np.concatenate([geo.toe[:, None, None, :] + zero[..., None] * 0,
+                                  zero[..., None]], axis=-1)
+    pts = np.stack([hip, knee_p, ankle, toe], axis=-2)
+    return pts, thigh_a, knee
+
+
+def _lower_moment(pts, geo: Geometry, character: Character):
+    """Σ m·com over thighs, shanks and feet; (B, Q, 3) kg·m, and the legs' mass (B,)."""
+    seg = {s.name: s for s in character.segments}
+    total = 0.0
+    mass = 0.0
+    for side, k in (("l", 0), ("r", 1)):
+        for name, a, b in (("thigh", 0, 1), ("shank", 1, 2), ("foot", 2, 3)):
+            s = seg[f"{side}_{name}"]
+            m = geo.mass * s.mass_fraction
+            com = pts[..., k, a, :] + s.com_fraction * (pts[..., k, b, :] - pts[..., k, a, :])
+            total = total + m[:, None, None] * com
+            mass = mass + m
+    return total, mass
+
+
+def _inertia(character: Character, geo: Geometry) -> np.ndarray:
+    """(B, K) kg·m²: the character's rest inertias scaled by mass and length²."""
+    base = np.array([character.inertia_about(j, ax) for j, ax in _INERTIA_OF])
+    return base[None, :] * (geo.mass / character.mass * geo.scale**2)[:, None]
+
+
+def _switch_rates(steps: Steps, geo: Geometry, h: float):
+    """One-sided joint rates at every phase switch (eq 14's θ̇_s, θ̈_s, θ̇_j), leg angles only."""
+    W = []
+    for j in range(steps.num_steps):
+        t_to = steps.t0[:, j] + steps.ts[:, j]
+        W.append(t_to)  # takeoff: end of stance, start of flight
+        if steps.steady or j < steps.num_steps - 1:
+            W.append(t_to + steps.T[:, j])  # touchdown: end of flight, start of stance
+    t_sw = np.stack(W, axis=1)  # (B, W)
+    eps = 1e-9 * np.maximum(1.0, t_sw)
+    # Before: t − ε, t − h − ε, t − 2h − ε (still in the ending phase); after: t, t + h.
+    offs = [-eps, -h - eps, -2 * h - eps, 0 * eps, h + 0 * eps]
+    t = np.concatenate([t_sw + o for o in offs], axis=1)
+    kin = steps.kinematics(np.maximum(t, 0.0))
+    thigh_a, _, knee = legs.leg_angles(kin["phi"], kin["d"], geo.thigh[:, None, None],
+                                       geo.shank[:, None, None])
+    ang = np.stack([thigh_a[..., 0], knee[..., 0], thigh_a[..., 1], knee[..., 1]], axis=-1)
+    a0, a1, a2, b0, b1 = np.split(ang, 5, axis=1)
+    return {
+        "before": (a0 - a1) / h,
+        "before_acc": (a0 - 2 * a1 + a2) / (h * h),
+        "after": (b1 - b0) / h,
+    }
+
+
+def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
+             steady: bool = True, n_steps: int = 6, initial_velocity: float = 0.0,
+             stiffness_scale=(1.0, 1.0), balance_iterations: int = 6,
+             balance_tol: float = 1e-9) -> Simulation:
+    """Run the model for a population of genes.
+
+    Parameters
+    ----------
+    genes : (B, G) or (G,) array-like, mapping or list of mappings
+        See :func:`runner_usd.genes.as_batch`.
+    character : Character, optional
+        The body (default: :func:`runner_usd.character.default_character`), scaled to each
+        gene's leg length; its segment masses are scaled to the gene's mass.
+    h : float
+        Integration step of eq 2, s (the paper uses 0.005 and 0.01).
+    steady : bool
+        True: the steady gait cycle (the fixed point of the step map, with the periodic
+        balance orbit). False: ``n_steps`` hops from the initial state of eq 1 with touchdown
+        velocity ``initial_velocity`` (m/s) — the paper's Figures 6–9 and 12–13.
+    stiffness_scale : (2,) floats
+        Free runs only: κ multiplier of the left and right leg (a staggering leg).
+
+    Returns
+    -------
+    Simulation
+
+    Raises
+    ------
+    ParameterError
+        Non-finite, out-of-range or inconsistent parameters (never for physically infeasible
+        genes, which are flagged in ``Simulation.feasible`` / ``reason``).
+    """
+    genes = G.as_batch(genes)
+    G.check(genes)
+    if not (np.isfinite(h) and 1e-4 <= h <= 0.02):
+        raise ParameterError("h", h, "[0.0001, 0.02] s")
+    if not steady and not (1 <= int(n_steps) <= 1000):
+        raise ParameterError("n_steps", n_steps, "[1, 1000]")
+    sc = np.asarray(stiffness_scale, dtype=np.float64)
+    if sc.shape != (2,) or not np.all(np.isfinite(sc)) or np.any(sc <= 0):
+        raise ParameterError("stiffness_scale", stiffness_scale, "two positive numbers")
+    if not np.isfinite(initial_velocity) or abs(initial_velocity) > 50:
+        raise ParameterError("initial_velocity", initial_velocity, "[-50, 50] m/s")
+    character = character or default_character()
+    geo = _geometry(character, genes)
+    if steady:
+        steps = steady_steps(genes, geo.as_dict(), h)
+    else:
+        steps = free_steps(genes, geo.as_dict(), h, int(n_steps), initial_velocity, tuple(sc))
+    reason = steps.reason.copy()
+
+    # Only individuals whose hopper runs go further; they move on as one compacted batch.
+    B = len(genes)
+    live = np.flatnonzero(reason == 0)
+    # Each individual's grid has its own N_b = ceil(duration/h) steps (so its result does not
+    # depend on the rest of the batch); arrays are padded to the longest.
+    n_grid = np.where(reason == 0, np.maximum(8, np.ceil(steps.duration / h - 1e-9)), 8)
+    n_grid = n_grid.astype(np.int64)
+    N = int(np.max(n_grid[live])) if len(live) else 8
+    K = len(FIT_ANGLES)
+    W = 2 * steps.num_steps - (0 if steady else 1)
+    out = {
+        "grid_t": np.zeros((B, N + 1)), "grid_h": np.full(B, h), "angles": np.zeros((B, K, N + 1)),
+        "smooth": np.zeros((B, N + 1), dtype=bool), "Z": np.zeros((B, N + 1)),
+        "X": np.zeros((B, N + 1)), "cm": np.zeros((B, N + 1, 3)),
+        "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
+        "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
+    }
+    if len(live):
+        part, part_reason = _run_live(steps.take(live), _take_geometry(geo, live), genes[live],
+                                      character, n_grid[live], N, h, steady,
+                                      balance_iterations, balance_tol)
+        reason[live] = part_reason
+        for k, v in part.items():
+            if k == "rates":
+                for r, x in v.items():
+                    out["rates"][r][live] = x
+            else:
+                out[k][live] = v
+    feasible = reason == 0
+    # Infeasible individuals keep finite placeholder arrays (never NaN).
+    f3 = feasible[:, None, None]
+    angles = np.where(f3, np.nan_to_num(out["angles"]), 0.0)
+    rates = {k: np.where(f3, np.nan_to_num(v), 0.0) for k, v in out["rates"].items()}
+    xdot = genes[:, G.INDEX["speed"]]
+    return Simulation(
+        genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
+        reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
+        angles=angles,
+        smooth=out["smooth"], inertia=_inertia(character, geo), switch_rates=rates,
+        distance=np.where(feasible, xdot * steps.duration, 1.0),
+        Z=np.nan_to_num(out["Z"]), X=np.nan_to_num(out["X"]), cm=np.nan_to_num(out["cm"]),
+        target=out["target"], balance_residual=np.nan_to_num(out["residual"], nan=np.inf))
+
+
+def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, N, h, steady, iterations,
+              tol):
+    """Kinematics, feasibility of the swing, balance and scoring inputs for a live batch."""
+    reason = steps.reason.copy()
+    grid_h = steps.duration / n_grid  # ≤ h
+    n = np.arange(N + 1)[None, :]
+    grid_t = grid_h[:, None] * np.minimum(n, n_grid[:, None])  # padding holds the last time
+    kin = steps.kinematics(grid_t)
+    pts, thigh_a, knee = _leg_points(kin, geo)
+    lower, lower_mass = _lower_moment(pts, geo, character)
+    pelvis = np.zeros(lower.shape)
+    pelvis[..., 1] = kin["hip"][..., 1] + geo.ankle_height[:, None]
+    target = np.stack([kin["target"][..., 0] - kin["hip"][..., 0], kin["target"][..., 1]], -1)
+    eta = genes[:, G.INDEX["eta"]]
+    xdot = genes[:, G.INDEX["speed"]]
+
+    # The lifted foot must stay within reach (eq 5) and above the ground.
+    reach = np.max(kin["swing_reach"], axis=1)
+    low = np.min(kin["swing_low"], axis=1)
+    reason = np.where((reason == 0) & (reach > 1 + _REACH_TOL), R_NO_KNEE, reason)
+    reason = np.where((reason == 0) & (low < -_FOOT_TOL), R_FOOT_GROUND, reason)
+
+    ub = balance.upper_body(character, geo.scale, geo.mass)
+    args = (ub, lower, lower_mass, pelvis, target, thigh_a[..., 0], thigh_a[..., 1], eta, xdot,
+            grid_h, n_grid)
+    if steady:
+        Z, X, cm, _, residual = _periodic_balance(args, len(genes), iterations, tol)
+    else:
+        Z, X, cm, _ = balance.simulate(*args)
+        residual = np.zeros(len(genes))
+    fallen = (np.max(np.abs(Z), axis=1) > balance.MAX_LEAN) | \
+        (np.max(np.abs(X), axis=1) > balance.MAX_LEAN) | ~np.isfinite(residual) | \
+        (residual > 1e-6)
+    reason = np.where((reason == 0) & fallen, R_NO_BALANCE, reason)
+
+    arm_l, arm_r = balance.arm_angles(thigh_a[..., 0], thigh_a[..., 1], Z)
+    angles = np.stack([thigh_a[..., 0], knee[..., 0], thigh_a[..., 1], knee[..., 1],
+                       arm_l, arm_r, Z, X], axis=1)
+    mode = kin["mode"]
+    smooth = np.zeros(mode.shape, dtype=bool)
+    smooth[:, 1:-1] = (mode[:, :-2] == mode[:, 1:-1]) & (mode[:, 2:] == mode[:, 1:-1])
+    smooth &= n < n_grid[:, None]  # no stencil reaches into the padding
+    tgt3 = np.stack([target[..., 0], np.zeros_like(target[..., 0]), target[..., 1]], -1)
+    part = {"grid_t": grid_t, "grid_h": grid_h, "angles": angles, "smooth": smooth, "Z": Z,
+            "X": X, "cm": cm, "target": tgt3, "residual": residual,
+            "rates": _switch_rates(steps, geo, h)}
+    return part, reason
+
+
+def _periodic_balance(args, B, iterations, tol):
+    """The balance state that repeats after one cycle (vector Aitken on the slow mode).
+
+    Within a cycle of N ≥ 8 grid steps the fast mode of eq 12 (|r| = 1/√2 per step) has died
+    out, so the cycle map is a contraction along one slow direction per axis: three iterates
+    give its ratio, and the extrapolated fixed point is checked by one more cycle, whose end
+    state seeds the next round for the individuals not yet converged.
+    """
+    def sub(idx):
+        return _take_args(args, idx)
+
+    s0 = np.zeros((B, 6))
+    s1 = balance.simulate(*args, state0=s0)[3]
+    Z = np.zeros(args[5].shape)
+    X, cm = Z.copy(), np.zeros(args[5].shape + (3,))
+    star_all, residual = np.zeros((B, 6)), np.full(B, np.inf)
+    todo = np.arange(B)
+    for _ in range(iterations):
+        a = sub(todo)
+        s2 = balance.simulate(*a, state0=s1)[3]
+        d1, d2 = s1 - s0, s2 - s1
+        star = s2.copy()
+        for ax in (slice(0, 3), slice(3, 6)):
+            num = np.sum(d1[:, ax] * d2[:, ax], axis=1)
+            den = np.sum(d1[:, ax] * d1[:, ax], axis=1)
+            lam = np.clip(np.where(den > 1e-300, num / np.where(den > 0, den, 1), 0.0),
+                          -0.9, 0.999)
+            star[:, ax] = s2[:, ax] + d2[:, ax] * (lam / (1 - lam))[:, None]
+        Zs, Xs, cms, s_end = balance.simulate(*a, state0=star)
+        res = np.max(np.abs(s_end - star), axis=1)
+        Z[todo], X[todo], cm[todo], star_all[todo], residual[todo] = Zs, Xs, cms, star, res
+        more = (res >= tol) & np.isfinite(res)
+        if not more.any():
+            break
+        todo, s0, s1 = todo[more], star[more], s_end[more]
+    return Z, X, cm, star_all, residual
+
+
+def _take_args(args, idx):
+    ub, *rest = args
+    ub_sub = balance.UpperBody(**{k: getattr(ub, k)[idx] for k in ub.__dataclass_fields__})
+    return (ub_sub, *(a[idx] for a in rest))
+
+
+def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times, fps, P,
+                  looped, cycles) -> Motion:
+    ch = sim.character
+    J = ch.num_joints
+    ix = ch.index
+    F = len(times)
+    phi, d = kin["phi"][0], kin["d"][0]
+    thigh_a, shank_a, knee = legs.leg_angles(phi, d, geo.thigh[0], geo.shank[0])
+    arm_l, arm_r = balance.arm_angles(thigh_a[:, 0], thigh_a[:, 1], Z)
+    q = np.zeros((F, J, 4))
+    q[..., 3] = 1.0
+    # Trunk: lean (world −Z about z) after roll X about x; the neck undoes part of the lean.
+    q[:, ix("spine")] = quat_multiply(axis_angle(2, -Z), axis_angle(0, X))
+    q[:, ix("neck")] = axis_angle(2, balance.NECK_COMPENSATION * Z)
+    q[:, ix("l_shoulder")] = axis_angle(2, arm_l)
+    q[:, ix("r_shoulder")] = axis_angle(2, arm_r)
+    q[:, ix("l_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
+    q[:, ix("r_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
+    for k, side in enumerate(("l", "r")):
+        q[:, ix(f"{side}_hip")] = axis_angle(2, thigh_a[:, k])
+        q[:, ix(f"{side}_knee")] = axis_angle(2, -knee[:, k])
+        q[:, ix(f"{side}_ankle")] = axis_angle(2, -shank_a[:, k])  # the foot stays flat
+    q = hemisphere_align(q, axis=0)
+    ah = geo.ankle_height[0]
+    hip = kin["hip"][0]
+    root = np.stack([hip[:, 0], hip[:, 1] + ah, np.zeros(F)], axis=-1)
+    w = geo.half_width[0]
+    foot = kin["foot"][0]
+    feet = np.stack([foot[..., 0], foot[..., 1] + ah, np.stack([np.full(F, -w),
+                                                                np.full(F, w)], -1)], -1)
+    target = kin["target"][0]
+    cm_target = np.stack([target[:, 0], np.zeros(F), target[:, 1]], axis=-1)
+    motion = Motion(
+        fps=float(fps), times=np.asarray(times, dtype=np.float64),
+        joint_names=tuple(ch.joint_names), parents=tuple(ch.parents),
+        joint_offsets=ch.local_offsets * geo.scale[0], root_translation=root,
+        joint_rotations=q, feet=feet, contact=kin["contact"][0], mode=kin["mode"][0]
+        .astype(np.int8), phase=kin["t_local"][0] / P, cm_target=cm_target,
+        cm_current=np.zeros((F, 3)), gene=sim.genes[i].copy(), period=P,
+        stride_length=float(st.stride[0]), looped=bool(looped), cycles=int(cycles),
+        mass=float(geo.mass[0]))
+    motion.joint_offsets[0] = root[0] * 0 + ch.rest_positions[0] * geo.scale[0]
+    # eq 10 at the frames, from the posed skeleton itself.
+    com = ch.segment_com(motion.joint_positions())
+    masses = np.array([s.mass_fraction for s in ch.segments])
+    motion.cm_current = np.einsum("s,fsk->fk", masses, com)
+    return motion

@@ -1,0 +1,356 @@
+"""A run as a sequence of hopper steps, and the legs' kinematics at any time (eq 6, 7, 9).
+
+Step j starts at touchdown of its supporting leg (left for even j). During its stance the
+supporting FOOT is fixed and the other foot moves by eq 6; during its flight both legs are
+interpolated by eq 7 towards the next touchdown: the lifted leg to the landing configuration
+(straight, at θ₀) and the takeoff leg to the lifted configuration L⃗ = FOOT − HIP. Because every
+touchdown reproduces (θ₀, L⃗), successive steps join up, and a steady run (a fixed point of the
+step map) repeats exactly: its gait cycle is two mirrored steps.
+
+Hopper coordinates are used throughout: x forward, y up from the ankle plane (the FOOT point is
+the ankle), z lateral (left leg at −w, right at +w). Arrays are ``(B, ...)`` over a population.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import hopper, legs
+
+__all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
+
+LEFT, RIGHT = 0, 1
+
+
+@dataclass
+class Steps:
+    """A batched run of S steps; see the module docstring.
+
+    Attributes (shapes: B individuals, S steps, K stance samples)
+    ----------
+    l, xdot, theta0, alpha, Sx, Sy, Lx, Ly, thigh, shank, half_width : (B,) float64
+        Gene values and leg geometry (m, m/s, rad).
+    h : float
+        Integration step of eq 2, s.
+    t0, ts, T : (B, S) float64
+        Touchdown time, stance duration and flight duration of each step, s.
+    y, v : (B, S, K) float64
+        Hip height (m) and vertical velocity (m/s) in stance at t0 + k·h.
+    y_to, v_to, x_to : (B, S) float64
+        Hip height, vertical velocity and x relative to the foot at takeoff.
+    foot_x : (B, S) float64
+        x of the supporting foot, m.
+    v_td : (B, S) float64
+        Touchdown vertical velocity, m/s.
+    duration : (B,) float64
+        Length of the run (free) or of one gait cycle (steady), s.
+    steady : bool
+        True: the S = 2 steps are one cycle that repeats forever.
+    reason : (B,) int
+        Infeasibility code (0: ok).
+    """
+
+    l: np.ndarray
+    xdot: np.ndarray
+    theta0: np.ndarray
+    alpha: np.ndarray
+    Sx: np.ndarray
+    Sy: np.ndarray
+    Lx: np.ndarray
+    Ly: np.ndarray
+    thigh: np.ndarray
+    shank: np.ndarray
+    half_width: np.ndarray
+    h: float
+    t0: np.ndarray
+    ts: np.ndarray
+    T: np.ndarray
+    y: np.ndarray
+    v: np.ndarray
+    y_to: np.ndarray
+    v_to: np.ndarray
+    x_to: np.ndarray
+    foot_x: np.ndarray
+    v_td: np.ndarray
+    duration: np.ndarray
+    steady: bool
+    reason: np.ndarray
+
+    @property
+    def num_steps(self) -> int:
+        return self.t0.shape[1]
+
+    @property
+    def stride(self) -> np.ndarray:
+        """Forward travel per duration (one cycle when steady), (B,) m."""
+        return self.xdot * self.duration
+
+    def take(self, idx) -> Steps:
+        """The individuals ``idx`` (an index array or slice) as a new batch."""
+        kw = {}
+        for name in self.__dataclass_fields__:
+            v = getattr(self, name)
+            kw[name] = v[idx] if isinstance(v, np.ndarray) else v
+        return Steps(**kw)
+
+    # -- kinematics -------------------------------------------------------------------------
+
+    def kinematics(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Hip, feet, leg angles, modes and CM target at times ``t``.
+
+        Parameters
+        ----------
+        t : (B, Q) float64
+            Times from the first touchdown, s. A steady run repeats its cycle for any t ≥ 0.
+
+        Returns
+        -------
+        dict of arrays, each (B, Q) unless noted:
+            ``hip`` (B, Q, 2) x, y; ``hip_vy``; ``phi`` (B, Q, 2) and ``d`` (B, Q, 2) per leg
+            (left, right); ``foot`` (B, Q, 2, 2) per leg x, y; ``contact`` (B, Q, 2) bool;
+            ``mode`` int (see runner_usd.motion.MODE_NAMES); ``step`` int; ``in_stance`` bool;
+            ``target`` (B, Q, 2) CM target x, z (eq 9); ``swing_low`` lowest lifted-foot
+            height before clamping, m; ``swing_reach`` lifted hip-foot distance / (thigh + shank).
+        """
+        t = np.asarray(t, dtype=np.float64)
+        B, _ = t.shape
+        col = (slice(None), None)
+        if self.steady:
+            cycle = np.floor(t / self.duration[col] + 1e-12)
+            t_loc = np.clip(t - cycle * self.duration[col], 0.0, None)
+            shift = cycle * self.stride[col]
+        else:
+            t_loc = np.clip(t, 0.0, self.duration[col])
+            shift = np.zeros_like(t)
+        j = np.clip(np.sum(t_loc[..., None] >= self.t0[:, None, :], axis=-1) - 1,
+                    0, self.num_steps - 1)
+
+        def g(a):  # gather per-step values (B, S) at j (B, Q)
+            return np.take_along_axis(a, j, axis=1)
+
+        tau = t_loc - g(self.t0)
+        ts, T = g(self.ts), g(self.T)
+        in_stance = tau < ts
+        s = np.clip(tau - ts, 0.0, None)
+        p = {k: getattr(self, k)[col] for k in
+             ("l", "xdot", "theta0", "alpha", "Sx", "Sy", "Lx", "Ly", "thigh", "shank")}
+        l = p["l"]
+        y_td = l * np.cos(p["theta0"])
+
+        # Hip: x at constant speed (§3.1.1), y by eq 2 in stance (cubic Hermite between the
+        # integration samples) and eq 3 in flight.
+        x_hip = -l * np.sin(p["theta0"]) + p["xdot"] * t_loc + shift
+        y_st, vy_st = self._stance_height(j, np.minimum(tau, ts))
+        y_to, v_to = g(self.y_to), g(self.v_to)
+        y_fl = y_to + v_to * s + 0.5 * hopper.GRAVITY * s * s  # eq 3
+        vy_fl = v_to + hopper.GRAVITY * s
+        y_hip = np.where(in_stance, y_st, y_fl)
+        vy_hip = np.where(in_stance, vy_st, vy_fl)
+
+        support = (j % 2).astype(np.int64)  # step j is supported by leg j % 2 (left first)
+        foot_sup_x = g(self.foot_x) + shift
+
+        # Stance: supporting leg from the fixed foot; lifted foot by eq 6, integrated exactly:
+        # f_x = f_x0 + ẋ S_x τ, f_y = f_y0 + S_y (y(τ) − y(0)), starting at HIP + L⃗.
+        x_hip_td = foot_sup_x - l * np.sin(p["theta0"])
+        fa_x = x_hip_td + p["Lx"] + p["xdot"] * p["Sx"] * tau
+        fa_y_raw = y_td + p["Ly"] + p["Sy"] * (y_st - y_td)
+        fa_y = np.maximum(fa_y_raw, 0.0)
+        sup_phi_st = np.arctan2(foot_sup_x - x_hip, y_hip)
+        sup_d_st = np.hypot(foot_sup_x - x_hip, y_hip)
+        lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
+        lift_d_st = np.hypot(lift_dx, lift_dy)
+        lift_phi_st = np.arctan2(lift_dx, -lift_dy)
+
+        # Flight (eq 7, 8): θ_l linear, φ by B_c, from the takeoff configuration to the next
+        # touchdown's. Takeoff leg -> L⃗; lifted leg -> length l at θ₀.
+        cfg = self._takeoff_configs()
+        phi_sup0, phi_lift0, thl_lift0 = (g(cfg[k]) for k in ("phi_sup", "phi_lift", "thl_lift"))
+        phi_L = np.arctan2(p["Lx"], -p["Ly"])
+        thl_L = legs.hip_angle(np.hypot(p["Lx"], p["Ly"]), p["thigh"], p["shank"])
+        thl_l = legs.hip_angle(l, p["thigh"], p["shank"])  # the leg at rest length l
+        bl = legs.blend_linear(s, T)
+        bc = legs.blend_swing(s, T, p["alpha"])
+        trail_thl = thl_l + (thl_L - thl_l) * bl
+        trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc
+        land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
+        land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc
+        trail_d = legs.length_from_hip_angle(trail_thl, p["thigh"], p["shank"])
+        land_d = legs.length_from_hip_angle(land_thl, p["thigh"], p["shank"])
+
+        sup_phi = np.where(in_stance, sup_phi_st, trail_phi)
+        sup_d = np.where(in_stance, sup_d_st, trail_d)
+        lift_phi = np.where(in_stance, lift_phi_st, land_phi)
+        reach = p["thigh"] + p["shank"]
+        lift_d = np.where(in_stance, np.minimum(lift_d_st, reach), land_d)
+
+        is_left_sup = support == LEFT
+        phi = np.stack([np.where(is_left_sup, sup_phi, lift_phi),
+                        np.where(is_left_sup, lift_phi, sup_phi)], axis=-1)
+        d = np.stack([np.where(is_left_sup, sup_d, lift_d),
+                      np.where(is_left_sup, lift_d, sup_d)], axis=-1)
+        fx = x_hip[..., None] + d * np.sin(phi)
+        fy = y_hip[..., None] - d * np.cos(phi)
+        # The supporting foot is pinned exactly where it landed (no sliding).
+        sup_mask = np.stack([is_left_sup, ~is_left_sup], axis=-1) & in_stance[..., None]
+        fx = np.where(sup_mask, foot_sup_x[..., None], fx)
+        fy = np.where(sup_mask, 0.0, fy)
+        # Flight feet stay above the ground; how far below they would have gone is reported.
+        fl_low = np.where(in_stance, np.inf, np.min(fy, axis=-1))
+        fy = np.maximum(fy, 0.0)
+
+        # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
+        # read as the lifted foot's landing point (where it supports next). Its current position
+        # would drag the target behind the body for most of the flight (the swinging foot trails
+        # until late) and lean the trunk backwards.
+        w = self.half_width[col]
+        z_sup = np.where(is_left_sup, -w, w)
+        z_lift = -z_sup
+        landing_x = foot_sup_x + p["xdot"] * (ts + T)
+        frac = np.where(in_stance, 0.0, s / T)
+        target_x = foot_sup_x + (landing_x - foot_sup_x) * frac
+        target_z = z_sup + (z_lift - z_sup) * frac
+
+        mode = np.where(in_stance, 2 * support, 2 * support + 1)
+        contact = sup_mask
+        swing_low = np.minimum(np.where(in_stance, fa_y_raw, np.inf), fl_low)
+        swing_reach = np.where(in_stance, lift_d_st / reach, 0.0)
+        return {
+            "hip": np.stack([x_hip, y_hip], axis=-1), "hip_vy": vy_hip,
+            "phi": phi, "d": d, "foot": np.stack([fx, fy], axis=-1), "contact": contact,
+            "mode": mode, "step": j, "in_stance": in_stance,
+            "target": np.stack([target_x, target_z], axis=-1),
+            "swing_low": swing_low, "swing_reach": swing_reach, "t_local": t_loc,
+        }
+
+    def _stance_height(self, j, tau):
+        """Cubic Hermite interpolation of the stance samples of step j at time tau, (B, Q)."""
+        B, S, K = self.y.shape
+        u = tau / self.h
+        k = np.clip(np.floor(u).astype(np.int64), 0, K - 2)
+        f = u - k
+        flat = j * K + k
+        yf, vf = self.y.reshape(B, S * K), self.v.reshape(B, S * K)
+        y0 = np.take_along_axis(yf, flat, 1)
+        y1 = np.take_along_axis(yf, flat + 1, 1)
+        v0 = np.take_along_axis(vf, flat, 1) * self.h
+        v1 = np.take_along_axis(vf, flat + 1, 1) * self.h
+        f2, f3 = f * f, f * f * f
+        y = (2 * f3 - 3 * f2 + 1) * y0 + (f3 - 2 * f2 + f) * v0 + (-2 * f3 + 3 * f2) * y1 \
+            + (f3 - f2) * v1
+        dy = ((6 * f2 - 6 * f) * y0 + (3 * f2 - 4 * f + 1) * v0 + (-6 * f2 + 6 * f) * y1
+              + (3 * f2 - 2 * f) * v1) / self.h
+        return y, dy
+
+    def _takeoff_configs(self) -> dict[str, np.ndarray]:
+        """Leg configurations at each step's takeoff, (B, S) each (the start values of eq 7)."""
+        col = (slice(None), None)
+        l = self.l[col]
+        y_td = l * np.cos(self.theta0[col])
+        # Supporting leg: at rest length (d = l) with the foot behind the hip.
+        phi_sup = np.arctan2(-self.x_to, self.y_to)
+        # Lifted foot at the end of stance (eq 6), relative to the hip.
+        dx = self.Lx[col] + self.xdot[col] * (self.Sx[col] - 1) * self.ts
+        foot_y = np.maximum(y_td + self.Ly[col] + self.Sy[col] * (self.y_to - y_td), 0.0)
+        dy = foot_y - self.y_to
+        d_lift = np.minimum(np.hypot(dx, dy), self.thigh[col] + self.shank[col])
+        return {
+            "phi_sup": phi_sup,
+            "phi_lift": np.arctan2(dx, -dy),
+            "thl_lift": legs.hip_angle(d_lift, self.thigh[col], self.shank[col]),
+        }
+
+
+def _params(genes: np.ndarray, geometry: dict):
+    from .. import genes as G
+
+    c = {n: genes[:, G.INDEX[n]] for n in G.NAMES}
+    base = dict(l=c["leg_length"], xdot=c["speed"], theta0=c["landing_angle"],
+                alpha=c["alpha"], Sx=c["swing_scale_x"], Sy=c["swing_scale_y"],
+                Lx=c["swing_start_x"], Ly=c["swing_start_y"], thigh=geometry["thigh"],
+                shank=geometry["shank"], half_width=geometry["half_width"])
+    return c, base
+
+
+def _assemble(base, h, stances, Ts, v_tds, steady, reason) -> Steps:
+    """Stack per-step results (lists over steps) into a Steps batch."""
+    ok = reason == hopper.REASON_OK
+    K = max(s.y.shape[-1] for s in stances)
+
+    def pad(a):
+        if a.shape[-1] == K:
+            return a
+        extra = np.repeat(a[..., -1:], K - a.shape[-1], axis=-1)
+        return np.concatenate([a, extra], axis=-1)
+
+    ts = np.stack([np.where(ok, s.duration, 0.1) for s in stances], axis=1)
+    T = np.stack([np.where(ok, t, 0.1) for t in Ts], axis=1)
+    step_len = ts + T
+    t0 = np.concatenate([np.zeros((len(ok), 1)), np.cumsum(step_len, axis=1)[:, :-1]], axis=1)
+    xdot = base["xdot"][:, None]
+    foot_x = xdot * t0  # eq 1: the first foot is at x = 0, the hip at −l sin θ₀
+    duration = np.sum(step_len, axis=1)
+    return Steps(**base, h=h, t0=t0, ts=ts, T=T,
+                 y=np.stack([pad(s.y) for s in stances], axis=1),
+                 v=np.stack([pad(s.v) for s in stances], axis=1),
+                 y_to=np.stack([np.where(ok, s.y_takeoff, base["l"]) for s in stances], 1),
+                 v_to=np.stack([np.where(ok, s.v_takeoff, 0.0) for s in stances], 1),
+                 x_to=np.stack([np.where(ok, s.x_takeoff, 0.0) for s in stances], 1),
+                 foot_x=foot_x, v_td=np.stack(v_tds, axis=1), duration=duration,
+                 steady=steady, reason=reason)
+
+
+def steady_steps(genes: np.ndarray, geometry: dict, h: float) -> Steps:
+    """The steady gait cycle of each gene: two mirrored steps at the step map's fixed point.
+
+    Parameters
+    ----------
+    genes : (B, G) float64
+    geometry : dict
+        ``thigh``, ``shank``, ``half_width`` (B,) m.
+    h : float
+        Integration step of eq 2, s.
+    """
+    c, base = _params(genes, geometry)
+    args = (c["leg_length"], c["speed"], c["stiffness"], c["mass"], c["landing_angle"])
+    v, reason = hopper.steady_touchdown_velocity(*args, h)
+    ok = reason == hopper.REASON_OK
+    v_safe = np.where(ok, v, -1.0)
+    st = hopper.stance(*args, v_safe, h)
+    T, flight_ok = hopper.jump_time(st.y_takeoff, st.v_takeoff, c["leg_length"] *
+                                    np.cos(c["landing_angle"]))
+    reason = np.where(ok & (st.reason != 0), st.reason, reason)
+    reason = np.where((reason == 0) & ~flight_ok, hopper.REASON_NO_FLIGHT, reason)
+    return _assemble(base, h, [st, st], [T, T], [v_safe, v_safe], True, reason)
+
+
+def free_steps(genes: np.ndarray, geometry: dict, h: float, n_steps: int, v0=0.0,
+               stiffness_scale=(1.0, 1.0)) -> Steps:
+    """A run of ``n_steps`` hops from the initial state of eq 1, not necessarily steady.
+
+    Each touchdown uses the previous landing velocity; the first uses ``v0`` (m/s; the paper
+    leaves it open). ``stiffness_scale`` multiplies κ per leg (left, right): a stiffer
+    "staggering" leg has a shorter stance (Figures 12–13).
+    """
+    c, base = _params(genes, geometry)
+    B = len(genes)
+    v = np.broadcast_to(np.asarray(v0, dtype=np.float64), (B,)).copy()
+    reason = np.zeros(B, dtype=np.int64)
+    stances, Ts, v_tds = [], [], []
+    for j in range(n_steps):  # steps follow one another; the population moves together
+        kappa = c["stiffness"] * stiffness_scale[j % 2]
+        ok = reason == 0
+        v_safe = np.where(ok, v, -1.0)
+        st = hopper.stance(c["leg_length"], c["speed"], kappa, c["mass"], c["landing_angle"],
+                           v_safe, h)
+        T, fok = hopper.jump_time(st.y_takeoff, st.v_takeoff,
+                                  c["leg_length"] * np.cos(c["landing_angle"]))
+        reason = np.where(ok & (st.reason != 0), st.reason, reason)
+        reason = np.where((reason == 0) & ~fok, hopper.REASON_NO_FLIGHT, reason)
+        stances.append(st)
+        Ts.append(np.where(reason == 0, T, 0.1))
+        v_tds.append(v_safe)
+        v = np.where(reason == 0, st.v_takeoff + hopper.GRAVITY * np.nan_to_num(T), -1.0)
+    return _assemble(base, h, stances, Ts, v_tds, False, reason)
