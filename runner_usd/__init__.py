@@ -9,3 +9,4 @@ See README.md for the commands.
 """
 
 __version__ = "0.1.0"
+from . import usd as _usd  # noqa: E402,F401  registers RunnerGeneAPI before any stage is opened

@@ -220,7 +220,7 @@ class Character:
         return np.asarray(leg_length, dtype=np.float64) / self.spring_length
 
     def segment_arrays(self) -> dict[str, np.ndarray]:
-        """The segment table as arrays, (S,) each: proximal, distal, mass_fraction, com, gyration."""
+        """The segment table as (S,) arrays: proximal, distal, mass_fraction, com, gyration."""
         s = self.segments
         return {
             "proximal": np.array([x.proximal for x in s]),

@@ -14,10 +14,12 @@ Choices the paper leaves open (errata), made here:
 * **E_r, where and how scaled.** θ̈ is taken by second differences on the simulation grid,
   integrated in time (Σ … ·dt, so it does not depend on the step) and only over stencils that
   stay within one phase: at a switch θ̇ jumps and θ̈ is a delta whose square would grow as 1/h;
-  that jump is what γ measures. E_r is made dimensionless by the body's own scale
-  m·√(g³/l) (kg·m/s³, the units of ∫Iθ̈²dt per metre) times :data:`EFFORT_SCALE`, chosen so a
-  human's most economical run has E_r well below 1 and brisk runs a few units, the range that
-  β ∈ [0, 1) addresses (β/(1−β) = 0.25 at β = 0.2, 2.33 at β = 0.7).
+  that jump is what γ measures. E_r is made dimensionless by m·ẋ·g/l (kg·m/s³, the units of
+  ∫Iθ̈²dt per metre) times :data:`EFFORT_SCALE`. The speed is in the scale because this
+  model's least-effort gaits cost about ∝ ẋ per metre (measured at 1–5 m/s), so β means the
+  same at every speed; the constant puts a human's most economical runs near E_r ≈ 0.2 and
+  brisk ones at a few units, the range β ∈ [0, 1) addresses (β/(1−β) = 0.25 at β = 0.2,
+  2.33 at β = 0.7).
 * **β = 0.** Eq 15 (E_r itself); β > 0 uses eq 16 (E = (β/(1−β) − E_r)²).
 """
 
@@ -33,7 +35,7 @@ __all__ = ["Scores", "gamma", "effort", "eval_eq15", "eval_beta", "evaluate", "s
            "check_beta", "GAMMA_EPS", "EFFORT_SCALE"]
 
 GAMMA_EPS = 0.5  # rad/s, floor of the rate magnitudes in γ
-EFFORT_SCALE = 2.0e-3  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m √(g³/l))
+EFFORT_SCALE = 25.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
 _G = 9.81  # m/s²
 
 
@@ -106,7 +108,7 @@ def gamma(switch_rates: dict, h: float) -> np.ndarray:
     return np.sum((ratio - 1.0) ** 2, axis=(1, 2)) / steps
 
 
-def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length) -> np.ndarray:
+def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length, speed) -> np.ndarray:
     """Energy consumption rate E_r of eq 14, dimensionless (see the module docstring).
 
     Parameters
@@ -117,7 +119,7 @@ def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length) -> np.nd
     inertia : (B, K) float64, kg·m²
     grid_h : (B,) float64, s
     distance : (B,) float64, m
-    mass, leg_length : (B,) float64, kg and m
+    mass, leg_length, speed : (B,) float64, kg, m and m/s
 
     Returns
     -------
@@ -128,7 +130,7 @@ def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length) -> np.nd
     w = smooth[:, None, 1:-1]
     work = np.sum(np.where(w, acc * acc, 0.0) * inertia[:, :, None], axis=(1, 2)) * grid_h
     per_metre = work / distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
-    unit = EFFORT_SCALE * mass * np.sqrt(_G**3 / leg_length)
+    unit = EFFORT_SCALE * mass * speed * _G / leg_length
     return per_metre / unit
 
 
@@ -156,7 +158,8 @@ def score(sim, beta: float = 0.0) -> Scores:
     beta = check_beta(beta)
     g = gamma(sim.switch_rates, sim.steps.h)
     e = effort(sim.angles, sim.smooth, sim.inertia, sim.grid_h, sim.distance,
-               sim.genes[:, G.INDEX["mass"]], sim.genes[:, G.INDEX["leg_length"]])
+               sim.genes[:, G.INDEX["mass"]], sim.genes[:, G.INDEX["leg_length"]],
+               sim.genes[:, G.INDEX["speed"]])
     if beta == 0.0:
         ev, E = eval_eq15(g, e), e
     else:

@@ -25,6 +25,14 @@ COMMANDS: dict[str, str] = {
     "demo": "demo",
     "simulate": "simulate",
     "bench": "bench",
+    "evolve": "evolve",
+    "schema-path": "schema_path",
+    "validate": "validate",
+    "inspect": "inspect",
+    "replay": "replay",
+    "blend": "blend",
+    "render": "render",
+    "doctor": "doctor",
 }
 
 _EPILOG = """exit codes: 0 ok, 1 failure, 2 bad input, 130 interrupted"""

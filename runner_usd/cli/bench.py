@@ -1,0 +1,44 @@
+"""runner-usd bench: the benchmarks, each comparing side by side in one run."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+
+HELP = "run a benchmark (model, optimizers, usd-write, render, farm) and print what it measured"
+EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
+  runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
+  runner-usd bench model --json"""
+
+# name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
+BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write",
+           "render": "render", "farm": "farm"}
+
+
+def add_arguments(p):
+    p.add_argument("name", choices=sorted(BENCHES), help="which benchmark")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+
+
+def run(args) -> int:
+    from ..errors import InputError
+
+    try:
+        mod = importlib.import_module(f"runner_usd.bench.{BENCHES[args.name]}")
+    except ModuleNotFoundError as e:
+        raise InputError(f"benchmark {args.name!r} is not available ({e})") from None
+    if args.json:
+        json.dump(mod.run(), sys.stdout, indent=2, default=float)
+        print()
+        return 0
+    if hasattr(mod, "report"):
+        print(mod.report(mod.run()))
+        return 0
+    return int(mod.main([]) or 0)
+
+
+def main(argv=None) -> int:
+    from . import subcommand_main
+
+    return subcommand_main("bench", argv)

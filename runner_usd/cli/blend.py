@@ -1,0 +1,102 @@
+"""``runner-usd blend A.usda B.usda --weight w``: a new gene asset between two genes (§6)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+
+HELP = "blend two gene assets into a new one (paper §6); infeasible blends are reported"
+EXAMPLES = """  runner-usd blend slow.gene.usda fast.gene.usda --weight 0.5 --out mid.gene.usda
+  runner-usd blend a.gene.usda b.gene.usda -w 0.25 --out q.gene.usda --json
+  runner-usd replay mid.gene.usda          # then make its animation
+
+exit 1 (nothing written) when the blend is infeasible for the model"""
+
+# Ratio-scale genes spanning decades blend geometrically: the stance dynamics depend on κ/m,
+# and a geometric blend keeps that ratio's blend geometric too (sqrt(κ/m) is the spring's
+# natural frequency). The others are lengths, angles, speeds and fractions: linear.
+GEOMETRIC = ("stiffness", "mass")
+
+
+def blend_genes(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    """The gene ``w`` of the way from ``a`` to ``b``.
+
+    Parameters
+    ----------
+    a, b : (G,) float64
+    w : float in [0, 1]
+
+    Returns
+    -------
+    (G,) float64
+        Linear blend, geometric for :data:`GEOMETRIC` genes; w = 0 gives ``a``, 1 gives ``b``
+        exactly.
+    """
+    from .. import genes
+
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    out = (1 - w) * a + w * b
+    for n in GEOMETRIC:
+        i = genes.INDEX[n]
+        out[i] = np.exp((1 - w) * np.log(a[i]) + w * np.log(b[i]))
+    return np.where(w == 0, a, np.where(w == 1, b, out))
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("a", metavar="A.usda", help="gene asset at weight 0")
+    parser.add_argument("b", metavar="B.usda", help="gene asset at weight 1")
+    parser.add_argument("-w", "--weight", type=float, required=True, help="0 = A, 1 = B")
+    parser.add_argument("--out", required=True, metavar="FILE.usda", help="the new gene asset")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing file")
+    parser.add_argument("--json", action="store_true", help="print a JSON summary")
+
+
+def run(args) -> int:
+    from .. import genes
+    from ..errors import ParameterError
+    from ..usd import delivery, gene_asset, stage
+
+    w = args.weight
+    if not (np.isfinite(w) and 0.0 <= w <= 1.0):
+        raise ParameterError("--weight", w, "[0, 1]")
+    stage.check_output(args.out, args.force)
+    a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
+    gene = blend_genes(a.gene, b.gene, w)
+    beta = (1 - w) * a.beta + w * b.beta
+    try:
+        genes.check(gene[None, :])
+    except ParameterError as e:
+        print(f"runner-usd blend: the blend at weight {w:g} is invalid ({e}); nothing written",
+              file=sys.stderr)
+        return EXIT_FAILURE
+
+    from ..fitness import evaluate
+
+    sc = evaluate(gene[None, :], beta=beta)
+    if not bool(sc.feasible[0]):
+        from ..model import REASONS
+
+        print(f"runner-usd blend: the blend at weight {w:g} is infeasible "
+              f"({REASONS[int(sc.reason[0])]}); nothing written", file=sys.stderr)
+        return EXIT_FAILURE
+    scores = {"gamma": float(sc.gamma[0]), "effort": float(sc.effort[0]),
+              "eval": float(sc.eval[0]), "feasible": True}
+    dl, _ = delivery.read_delivery_options(args.a)
+    spec = f"blend {a.path} {b.path} weight {w:g}"
+    path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
+                                       provenance={"spec": spec}, force=args.force,
+                                       extra={"delivery": dl.to_dict()})
+    if args.json:
+        print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
+                          "scores": scores}, indent=2))
+    elif not args.quiet:
+        print(path)
+    return EXIT_OK
+
+
+def main(argv=None) -> int:
+    return subcommand_main("blend", argv)

@@ -1,0 +1,138 @@
+"""``runner-usd evolve``: evolve the genes of a run for a speed and β, write the result as JSON."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+
+HELP = "evolve the genes of a run for a speed and beta (genetic algorithm, paper §4)"
+EXAMPLES = """\
+  runner-usd evolve --speed 5 --beta 0 --seed 1 --out run5.json
+  runner-usd evolve --speed 10 --beta 0.7 --population 128 --generations 60 --json
+  runner-usd evolve --speed 5 --seed 1 --out run5.json --resume    # continue after Ctrl-C
+  runner-usd evolve --speed 7 --pareto --out front7.json            # front over (gamma, E_r)
+  runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l"""
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--speed", type=float, required=True, help="horizontal speed, m/s (fixed)")
+    p.add_argument("--beta", type=float, default=0.0,
+                   help="emotion, 0 <= beta < 1: 0 most economical, larger brisker (eq 16)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--population", type=int, default=64, help="individuals per generation")
+    p.add_argument("--generations", type=int, default=40,
+                   help="generations, the first one random (budget = population x generations)")
+    p.add_argument("--eta", type=float, default=None,
+                   help="fix the balance sensitivity eta, rad/s^2 (default 5)")
+    p.add_argument("--set", action="append", default=[], metavar="GENE=VALUE",
+                   help="fix any gene (repeatable), e.g. --set leg_length=0.9")
+    p.add_argument("--free", action="append", default=[], metavar="GENE",
+                   help="evolve a gene that is fixed by default: leg_length, mass, eta")
+    p.add_argument("--pareto", action="store_true",
+                   help="multi-objective: evolve the front over (gamma, E_r); the result holds "
+                        "it, and its best gene is the one eq 16 prefers at --beta")
+    p.add_argument("--out", type=Path, default=None, help="write the result JSON here")
+    p.add_argument("--checkpoint", type=Path, default=None,
+                   help="checkpoint file (default OUT.ckpt.npz with --out); removed on success")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite OUT and start over even if a checkpoint exists")
+    p.add_argument("--chunks", type=int, default=1,
+                   help="split each generation into this many evaluation calls")
+    p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
+                   help="evaluation function (default runner_usd.fitness:evaluate)")
+    p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
+
+
+def _fixed(args) -> dict[str, float]:
+    from ..errors import ParameterError
+
+    fixed: dict[str, float] = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise ParameterError("--set", item, "GENE=VALUE, e.g. leg_length=0.9")
+        try:
+            fixed[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(name.strip(), value, "a number") from None
+    if args.eta is not None:
+        fixed["eta"] = args.eta
+    return fixed
+
+
+def _reason(code: str) -> str:
+    """The model's name for an elimination code, when the model provides names."""
+    try:
+        from ..model import REASONS
+    except ImportError:
+        return f"reason {code}"
+    i = int(code)
+    return REASONS[i] if 0 <= i < len(REASONS) else f"reason {code}"
+
+
+def _summary(result) -> str:
+    from .. import genes as gt
+
+    s, h = result.scores, result.history
+    lines = [f"evolved {result.generations} generations, {result.evaluations} genes "
+             f"(speed {result.spec.speed:g} m/s, beta {result.spec.beta:g}, seed {result.seed})"]
+    if h:
+        last = h[-1]
+        elim = ", ".join(f"{_reason(c)} {n}" for c, n in last["eliminated"].items()) or "none"
+        lines.append(f"last generation: {last['feasible']}/{last['batch']} feasible, "
+                     f"eliminated: {elim}")
+    if not result.feasible:
+        return "\n".join(lines)
+    lines.append(f"best eval {s['eval']:.6f}  gamma {s['gamma']:.6g}  E_r {s['effort']:.6g}")
+    for g, v in zip(gt.GENES, result.gene, strict=True):
+        tag = "" if g.name not in result.fixed else "  (fixed)"
+        lines.append(f"  {g.name:14s} {v:12.6g} {g.unit}{tag}")
+    if result.front is not None:
+        lines.append(f"Pareto front: {len(result.front)} genes, E_r "
+                     f"{result.front.effort.min():.4g} .. {result.front.effort.max():.4g}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from ..errors import OutputExistsError, ParameterError
+    from ..evolve import EvolveSpec, evolve, load_evaluate
+
+    spec = EvolveSpec(speed=args.speed, beta=args.beta, population=args.population,
+                      generations=args.generations, fixed=_fixed(args), free=tuple(args.free),
+                      pareto=args.pareto)
+    if args.chunks < 1:
+        raise ParameterError("--chunks", args.chunks, "an integer >= 1")
+    out = args.out
+    if out is not None:
+        if out.exists() and not (args.force or args.resume):
+            raise OutputExistsError(out)
+        if not out.parent.is_dir():
+            raise ParameterError("--out", str(out), "a file in an existing folder")
+    ckpt = args.checkpoint or (out.with_name(out.name + ".ckpt.npz") if out else None)
+    evaluate = load_evaluate(args.fitness)
+    result = evolve(spec, args.seed, evaluate, chunks=args.chunks, checkpoint=ckpt,
+                    resume=args.resume, force=args.force, progress=not args.quiet)
+    if out is not None:
+        result.save(out, force=True)  # checked above; the run itself may have taken minutes
+        if ckpt is not None:
+            ckpt.unlink(missing_ok=True)
+    if args.json:
+        sys.stdout.write(result.to_json())
+    else:
+        print(_summary(result) + (f"\nwrote {out}" if out is not None else ""))
+    if not result.feasible:
+        print(f"runner-usd evolve: no feasible gene in {result.evaluations} evaluations "
+              f"at {spec.speed:g} m/s", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def main(argv=None) -> int:
+    return subcommand_main("evolve", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""runner-usd simulate: run the model for one gene and report its gait and scores."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from .. import genes as G
+from ..errors import ParameterError
+
+HELP = "simulate one gene (defaults, overrides or a spec file) and report gait metrics"
+EXAMPLES = """  runner-usd simulate                         # the default adult runner at 5 m/s
+  runner-usd simulate --speed 7 --set stiffness=40000 --set landing_angle=0.35
+  runner-usd simulate --spec samples/fig06_one_leg.toml --json"""
+
+
+def add_arguments(p):
+    p.add_argument("--spec", metavar="FILE", help="a run spec (TOML), e.g. samples/*.toml")
+    p.add_argument("--speed", type=float, help="horizontal speed, m/s")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a gene (repeatable): " + ", ".join(G.NAMES))
+    p.add_argument("--beta", type=float, default=0.0, help="emotion dial for eval (eq 16)")
+    p.add_argument("--fps", type=float, default=240.0, help="frame rate for the metrics")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def parse_sets(items) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in G.INDEX:
+            raise ParameterError("--set", item, "NAME=VALUE with NAME one of " + ", ".join(G.NAMES))
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ParameterError(name, value, "a number") from None
+    return out
+
+
+def run(args) -> int:
+    from .. import spec as specmod
+    from ..fitness import score
+    from ..gait import METRIC_UNITS, metrics
+
+    if args.spec:
+        sp = specmod.load(args.spec)
+        gene, model, name = sp.gene, sp.model, sp.name
+    else:
+        gene, model, name = G.default_gene(), {}, "default"
+    over = parse_sets(args.set)
+    if args.speed is not None:
+        over["speed"] = args.speed
+    for k, v in over.items():
+        gene[G.INDEX[k]] = v
+    from ..model import REASONS, simulate
+
+    sim = simulate(gene, **model)
+    sc = score(sim, args.beta)
+    out = {"name": name, "gene": G.to_dict(gene), "feasible": bool(sim.feasible[0]),
+           "reason": REASONS[sim.reason[0]], "steady": sim.steps.steady}
+    if sim.feasible[0]:
+        out["scores"] = {"gamma": float(sc.gamma[0]), "effort": float(sc.effort[0]),
+                         "eval": float(sc.eval[0]), "beta": args.beta}
+        out["metrics"] = metrics(sim.motion(0, fps=args.fps))
+        out["period_s"] = float(sim.steps.duration[0])
+    if args.json:
+        json.dump(out, sys.stdout, indent=2, sort_keys=True)
+        print()
+    else:
+        print(f"{name}: {'feasible' if out['feasible'] else 'infeasible: ' + out['reason']}")
+        for k, v in out["gene"].items():
+            print(f"  {k:<16} {v:>12.6g} {G.GENES[G.INDEX[k]].unit}")
+        if sim.feasible[0]:
+            s = out["scores"]
+            print(f"  gamma {s['gamma']:.4g}   E_r {s['effort']:.4g}   eval {s['eval']:.6f}")
+            for k, v in out["metrics"].items():
+                print(f"  {k:<22} {v:>10.4g} {METRIC_UNITS[k]}")
+    return 0 if out["feasible"] else 1
+
+
+def main(argv=None) -> int:
+    from . import subcommand_main
+
+    return subcommand_main("simulate", argv)

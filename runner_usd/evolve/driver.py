@@ -1,0 +1,104 @@
+"""The evolution loop: ask, evaluate through a map, tell, checkpoint, show progress."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from pathlib import Path
+
+from ..errors import OutputExistsError
+from .algorithm import GeneticAlgorithm
+from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate
+from .result import EvolveResult
+from .spec import EvolveSpec
+
+__all__ = ["evolve", "default_evaluate"]
+
+log = logging.getLogger(__name__)
+
+
+def default_evaluate() -> Callable:
+    """The project's fitness function, :func:`runner_usd.fitness.evaluate`."""
+    return load_evaluate(DEFAULT_EVALUATE)
+
+
+def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
+           map: Callable | None = None, chunks: int = 1, checkpoint=None, resume: bool = False,
+           force: bool = False, progress: bool = True, character=None) -> EvolveResult:
+    """Evolve genes for a spec and return the best (and, in pareto mode, the front).
+
+    Parameters
+    ----------
+    spec : EvolveSpec
+    seed : int
+        The same spec and seed give the same result bit for bit, whatever ``map`` and ``chunks``.
+    evaluate : callable, optional
+        ``evaluate(genes (B, G), beta) -> Scores``; :func:`runner_usd.fitness.evaluate` if None.
+    map : callable, optional
+        DEAP-style ``map(fn, chunks)``, e.g. ``lambda f, xs: client.gather(client.map(f, xs))``
+        for a Dask client; the built-in ``map`` (in-process) if None.
+    chunks : int
+        Chunks per generation handed to ``map`` (1: one batched call).
+    checkpoint : path-like, optional
+        Written atomically after every generation (and before the first), ``.npz``.
+    resume : bool
+        Continue from ``checkpoint`` if it exists (it must be for the same spec and seed; a
+        larger ``spec.generations`` extends a run).
+    force : bool
+        Start over even if ``checkpoint`` exists.
+    progress : bool
+        Show a tqdm bar (generation, best eval, feasible share) on stderr.
+    character : runner_usd.character.Character, optional
+        Gives leg length and mass unless the spec sets or frees them.
+
+    Returns
+    -------
+    EvolveResult
+
+    Raises
+    ------
+    OutputExistsError
+        ``checkpoint`` exists and neither ``resume`` nor ``force`` was given.
+    KeyboardInterrupt
+        Passed on; the checkpoint on disk is then the last finished generation's.
+    """
+    if evaluate is None:
+        evaluate = default_evaluate()
+    path = Path(checkpoint) if checkpoint is not None else None
+    if path is not None and path.exists() and resume:
+        ga = GeneticAlgorithm.load(path, spec, seed, character)
+        log.info("resuming %s at generation %d of %d", path, ga.generation, spec.generations)
+    elif path is not None and path.exists() and not force:
+        err = OutputExistsError(path)
+        err.args = (f"{path}: checkpoint exists; pass --resume to continue it or --force to "
+                    "start over",)
+        raise err
+    else:
+        ga = GeneticAlgorithm(spec, seed, character)
+    if path is not None:
+        ga.save(path)  # resumable from the very start
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=spec.generations, initial=min(ga.generation, spec.generations),
+               desc=f"evolve {spec.speed:g} m/s", unit="gen", disable=not progress,
+               dynamic_ncols=True)
+    try:
+        while not ga.stop():
+            genes = ga.ask()
+            scores = evaluate_population(genes, evaluate, spec.beta, map=map, chunks=chunks)
+            ga.tell(genes, scores)
+            if path is not None:
+                ga.save(path)
+            h = ga.history[-1]
+            best = "-" if h["best_eval"] is None else f"{h['best_eval']:.5f}"
+            bar.set_postfix_str(f"best {best} feasible {h['feasible'] / h['batch']:.0%}",
+                                refresh=False)
+            bar.update(1)
+    except KeyboardInterrupt:
+        if path is not None:
+            log.warning("interrupted at generation %d; resume from %s", ga.generation, path)
+        raise
+    finally:
+        bar.close()
+    return ga.result()

@@ -1,0 +1,192 @@
+"""The outcome of an evolution: best gene, its scores, history and (multi-objective) front.
+
+JSON round-trips exactly (floats are written with ``repr``, which Python reads back bit for bit),
+holds no wall-clock time or host name, and never NaN or Infinity (``allow_nan=False``; missing
+values are ``null``). Later stages add to :attr:`EvolveResult.extra` (the best gene's Motion
+summary and gait metrics) with plain JSON types.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import genes as gt
+from ..errors import InputError, OutputExistsError
+from .checkpoint import atomic_write_bytes
+from .pareto import eval_beta, pick
+from .spec import EvolveSpec
+
+__all__ = ["Front", "EvolveResult", "FORMAT", "VERSION"]
+
+FORMAT = "runner_usd.evolve.result"
+VERSION = 1
+
+
+@dataclass
+class Front:
+    """A Pareto front over (γ, E_r) (see :mod:`runner_usd.evolve.pareto`), sorted by E_r.
+
+    Attributes
+    ----------
+    genes : (K, G) float64
+    gamma, effort : (K,) float64
+        γ and E_r (eq 14) of each gene; all finite.
+    """
+
+    genes: np.ndarray
+    gamma: np.ndarray
+    effort: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.gamma)
+
+    def eval(self, beta: float) -> np.ndarray:
+        """Eq 16 at ``beta`` for every gene of the front, (K,) float64."""
+        return eval_beta(self.gamma, self.effort, beta)
+
+    def pick(self, beta: float) -> int:
+        """Index of the gene eq 16 prefers for ``beta`` (0 <= β < 1)."""
+        from ..errors import ParameterError
+
+        if not 0.0 <= float(beta) < 1.0:
+            raise ParameterError("beta", beta, "0 <= beta < 1 (eq 16)")
+        return pick(self.gamma, self.effort, float(beta))
+
+    def to_dict(self) -> dict:
+        return {"genes": [gt.to_dict(g) for g in self.genes],
+                "gamma": [float(v) for v in self.gamma],
+                "effort": [float(v) for v in self.effort]}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Front:
+        genes = gt.as_batch(list(d["genes"])) if d["genes"] else np.empty((0, gt.G))
+        return cls(genes, np.array(d["gamma"], dtype=np.float64),
+                   np.array(d["effort"], dtype=np.float64))
+
+
+@dataclass
+class EvolveResult:
+    """What :func:`runner_usd.evolve.evolve` returns.
+
+    Attributes
+    ----------
+    spec : EvolveSpec
+    seed : int
+    fixed : dict of str to float
+        The fixed genes and the values they had (speed, leg length and mass from the character,
+        η unless freed, anything the user set).
+    gene : (G,) float64 or None
+        The best gene; None when no feasible gene was found.
+    scores : dict
+        eval, gamma, effort (float or None), feasible (bool), reason (int) of the best gene.
+        In the multi-objective mode eval is eq 16 at ``spec.beta`` over the front.
+    history : list of dict
+        One entry per generation: generation, evaluations (cumulative), batch, feasible,
+        eliminated ({reason code: count}), best_eval, median_eval, best_gamma, best_effort
+        (None where no feasible individual), and front_size in the multi-objective mode.
+    generations, evaluations : int
+        Generations run and genes evaluated.
+    front : Front or None
+        The multi-objective mode's front.
+    extra : dict
+        Room for later stages (Motion summary, gait metrics); plain JSON types.
+    """
+
+    spec: EvolveSpec
+    seed: int
+    fixed: dict[str, float]
+    gene: np.ndarray | None
+    scores: dict
+    history: list[dict]
+    generations: int
+    evaluations: int
+    front: Front | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        return self.gene is not None
+
+    def gene_dict(self) -> dict[str, float] | None:
+        return None if self.gene is None else gt.to_dict(self.gene)
+
+    def pick(self, beta: float) -> tuple[np.ndarray, dict]:
+        """The front's gene for ``beta`` and its scores, without evolving again.
+
+        Returns
+        -------
+        gene : (G,) float64
+        scores : dict with eval (eq 16 at beta), gamma, effort
+        """
+        if self.front is None or len(self.front) == 0:
+            raise InputError("this result has no Pareto front; evolve with pareto=True")
+        i = self.front.pick(beta)
+        return self.front.genes[i].copy(), {
+            "eval": float(self.front.eval(beta)[i]), "gamma": float(self.front.gamma[i]),
+            "effort": float(self.front.effort[i])}
+
+    def to_dict(self) -> dict:
+        return {
+            "format": FORMAT, "version": VERSION,
+            "spec": self.spec.to_dict(), "seed": int(self.seed),
+            "fixed": {k: float(v) for k, v in self.fixed.items()},
+            "gene": self.gene_dict(), "scores": dict(self.scores),
+            "history": [dict(h) for h in self.history],
+            "generations": int(self.generations), "evaluations": int(self.evaluations),
+            "front": None if self.front is None else self.front.to_dict(),
+            "extra": dict(self.extra),
+        }
+
+    def to_json(self) -> str:
+        """The result as a JSON document (sorted keys, no NaN/Infinity)."""
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> EvolveResult:
+        if d.get("format") != FORMAT or d.get("version") != VERSION:
+            raise InputError(f"format {d.get('format')!r} version {d.get('version')!r}; "
+                             f"expected {FORMAT!r} version {VERSION}")
+        return cls(
+            spec=EvolveSpec.from_dict(d["spec"]), seed=int(d["seed"]),
+            fixed={k: float(v) for k, v in d["fixed"].items()},
+            gene=None if d["gene"] is None else gt.as_batch(d["gene"])[0],
+            scores=dict(d["scores"]), history=[dict(h) for h in d["history"]],
+            generations=int(d["generations"]), evaluations=int(d["evaluations"]),
+            front=None if d.get("front") is None else Front.from_dict(d["front"]),
+            extra=dict(d.get("extra") or {}))
+
+    @classmethod
+    def from_json(cls, text: str) -> EvolveResult:
+        try:
+            d = json.loads(text)
+        except ValueError as e:
+            raise InputError(f"not an evolve result: {e}") from None
+        try:
+            return cls.from_dict(d)
+        except (KeyError, TypeError, AttributeError) as e:
+            raise InputError(f"not an evolve result: missing or malformed {e}") from None
+
+    def save(self, path, force: bool = False) -> Path:
+        """Write :meth:`to_json` atomically; an existing file needs ``force=True``."""
+        path = Path(path)
+        if path.exists() and not force:
+            raise OutputExistsError(path)
+        atomic_write_bytes(path, self.to_json().encode())
+        return path
+
+    @classmethod
+    def load(cls, path) -> EvolveResult:
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise InputError(f"{path}: cannot read ({e.strerror})") from None
+        try:
+            return cls.from_json(text)
+        except InputError as e:
+            raise InputError(f"{path}: {e}") from None

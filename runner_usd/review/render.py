@@ -1,0 +1,256 @@
+"""Rendering: the process's one offscreen renderer, and a whole clip to review files.
+
+One pyrender ``OffscreenRenderer`` per process, created on first use in the process that renders
+(a GL context does not survive ``fork``, and creating renderers again and again is known to fail
+in pyrender); a different size only resizes its framebuffer. :func:`render_clip` reads the USD
+file (:func:`~runner_usd.review.clip.read_clip`), builds the scene once, poses and renders each
+frame while a writer thread encodes the previous ones, then makes the contact sheet, strobe and
+plots asked for.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import time
+
+import numpy as np
+
+from ..errors import OutputExistsError, ParameterError
+from . import gl
+
+__all__ = ["renderer", "render_frame", "render_clip", "parse_size", "gl_info", "SHADOW_FLAGS"]
+
+SHADOW_FLAGS = 128  # pyrender.RenderFlags.SHADOWS_SPOT (the constant, so pyrender loads late)
+_STATE: dict = {"pid": None, "renderer": None}
+_MAX_SIDE = 8192  # px
+
+
+def parse_size(text) -> tuple[int, int]:
+    """``"640x360"`` or a (w, h) pair to ints in [16, 8192]."""
+    try:
+        w, h = (text.lower().split("x") if isinstance(text, str) else text)
+        w, h = int(w), int(h)
+    except (ValueError, TypeError):
+        raise ParameterError("--size", text, "WIDTHxHEIGHT in pixels, e.g. 640x360") from None
+    if not (16 <= w <= _MAX_SIDE and 16 <= h <= _MAX_SIDE):
+        raise ParameterError("--size", text, f"WIDTHxHEIGHT, each 16..{_MAX_SIDE} px")
+    return w, h
+
+
+def renderer(width: int, height: int):
+    """The process's offscreen renderer at this size, created on first use.
+
+    Raises
+    ------
+    GLError
+        When the chosen GL platform cannot start a context.
+    """
+    pid = os.getpid()
+    if _STATE["pid"] is not None and _STATE["pid"] != pid:
+        # Mesa's EGL/OSMesa state (and llvmpipe's threads) do not survive fork: even a new
+        # context fails in the child. Say so instead of crashing inside EGL.
+        raise gl.GLError(f"this process was forked from process {_STATE['pid']} after it had "
+                         "started GL; a GL context does not survive fork: render in a spawned "
+                         "process (multiprocessing 'spawn', Dask's default) or start GL only "
+                         "in the worker")
+    if _STATE["pid"] is None:  # first use in this process
+        platform = gl.select()
+        import pyrender
+
+        try:
+            r = pyrender.OffscreenRenderer(width, height)
+        except Exception as e:
+            msg = str(e).strip().splitlines()
+            raise gl.GLError(f"GL platform {platform!r}: cannot start an offscreen renderer "
+                             f"({type(e).__name__}: {msg[-1] if msg else ''}); run "
+                             "`runner-usd doctor`") from None
+        _STATE.update(pid=pid, renderer=r)
+        atexit.register(_close, pid)  # before interpreter teardown, or PyOpenGL prints noise
+    r = _STATE["renderer"]
+    if (r.viewport_width, r.viewport_height) != (width, height):
+        r.viewport_width, r.viewport_height = width, height
+    return r
+
+
+def _close(pid: int) -> None:
+    r = _STATE.get("renderer")
+    if r is not None and _STATE.get("pid") == pid == os.getpid():
+        try:
+            r.delete()
+        except Exception:  # at exit, a failed GL teardown is not worth a traceback
+            pass
+        _STATE["renderer"] = None
+
+
+def gl_info() -> dict:
+    """Platform, GL renderer and version strings of this process's renderer (starts it)."""
+    renderer(16, 16)
+    from OpenGL import GL
+
+    r = _STATE["renderer"]
+    r._platform.make_current()
+    try:
+        return {"platform": gl.selected(),
+                "renderer": GL.glGetString(GL.GL_RENDERER).decode(errors="replace"),
+                "version": GL.glGetString(GL.GL_VERSION).decode(errors="replace")}
+    finally:
+        r._platform.make_uncurrent()
+
+
+def render_frame(scene, i: int, width: int, height: int) -> np.ndarray:
+    """Pose a :class:`~runner_usd.review.scene.ReviewScene` at frame ``i`` and render it.
+
+    Returns
+    -------
+    (height, width, 3) uint8
+        Display-encoded colour (pyrender applies a 1/2.2 power).
+    """
+    scene.pose(i)
+    color, _ = renderer(width, height).render(scene.scene, flags=SHADOW_FLAGS)
+    return color
+
+
+def _frame_numbers(clip, fps) -> np.ndarray:
+    step = clip.fps / fps if fps else 1.0
+    return np.round(clip.times / step).astype(np.int64)
+
+
+def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: float | None = None,
+                camera: str = "side", follow: bool = True, formats=("png",),
+                burn_in: bool = False,
+                sheet: bool = False, strobe: bool = False, plots: bool = False,
+                history: str | None = None, force: bool = False, progress: bool = True,
+                gl_platform: str | None = None) -> dict:
+    """Render a USD clip to review files.
+
+    Parameters
+    ----------
+    source : str or pxr.Usd.Stage
+        A USD file with a UsdSkel Skeleton.
+    out_dir : str
+        Created if missing. Frames go to ``NAME.NNNN.EXT``; sheets and plots to ``NAME.*.png``.
+    frames : str, optional
+        Time-code range ``"A:B"``, inclusive; default the stage's range.
+    size : (int, int) or str
+        Width, height in px.
+    fps : float, optional
+        Output frame rate (default: one frame per time code).
+    camera : {"side", "three-quarter"}
+    follow : bool
+        The camera follows the runner (default); False: a fixed camera at the clip's middle.
+    formats : sequence of {"exr", "png", "jpg"}
+        Frame formats; an empty sequence writes no frames (sheets and plots only).
+    burn_in, sheet, strobe, plots : bool
+        Burn-in text; a contact sheet; a strobe image of one cycle; CM and joint-angle plots.
+    history : str, optional
+        A JSON file with a fitness history, plotted to ``NAME.fitness.png``.
+    force : bool
+        Overwrite existing files.
+    progress : bool
+        A tqdm progress bar on stderr.
+    gl_platform : {"auto", "egl", "osmesa"}, optional
+
+    Returns
+    -------
+    dict
+        A summary (JSON-ready): files written, frame count, timing, GL platform, metadata.
+    """
+    from . import frames as frames_mod
+    from .clip import read_clip
+
+    width, height = parse_size(size)
+    fmts = frames_mod.parse_formats(formats) if formats else ()
+    if fps is not None and not (np.isfinite(fps) and fps > 0):
+        raise ParameterError("--fps", fps, "a number > 0 (frames per second)")
+    needs_gl = bool(fmts or sheet or strobe)
+    if needs_gl:
+        gl.select(gl_platform)  # before anything imports OpenGL
+    clip = read_clip(source, frames, fps)
+    name = clip.name
+    numbers = _frame_numbers(clip, fps)
+    paths = [{f: frames_mod.frame_path(out_dir, name, int(n), f) for f in fmts} for n in numbers]
+    extra = {}
+    if sheet:
+        extra["sheet"] = os.path.join(out_dir, f"{name}.sheet.png")
+    if strobe:
+        extra["strobe"] = os.path.join(out_dir, f"{name}.strobe.png")
+    if plots:
+        extra["cm_plot"] = os.path.join(out_dir, f"{name}.cm.png")
+        extra["angles_plot"] = os.path.join(out_dir, f"{name}.angles.png")
+    if history:
+        extra["fitness_plot"] = os.path.join(out_dir, f"{name}.fitness.png")
+    if not force:
+        for p in [*(q for d in paths for q in d.values()), *extra.values()]:
+            if os.path.exists(p):
+                raise OutputExistsError(p)
+    os.makedirs(out_dir, exist_ok=True)
+
+    t0 = time.perf_counter()
+    summary = {"source": clip.source, "out": os.path.abspath(out_dir), "clip": name,
+               "frames": int(clip.num_frames), "first_frame": int(numbers[0]),
+               "last_frame": int(numbers[-1]), "size": [width, height], "camera": camera,
+               "follow": bool(follow),
+               "fps": float(fps or clip.fps), "formats": list(fmts),
+               "gene_hash": clip.meta.get("gene_hash"), "speed": clip.meta.get("speed"),
+               "beta": clip.meta.get("beta"), "eta": clip.meta.get("eta"),
+               "effort": clip.meta.get("effort"), "cm_source": clip.cm_source, "files": {}}
+    render_s = 0.0
+    if fmts or sheet:
+        from .scene import ReviewScene
+        from .sheet import SHEET_TILE_W
+
+        scene = ReviewScene(clip, camera, width / height, follow=follow)
+        writer = frames_mod.FrameWriter(fmts, burn_in=burn_in,
+                                        thumbnails=SHEET_TILE_W if sheet else 0)
+        bar = _bar(clip.num_frames, progress, name)
+        tr = time.perf_counter()
+        try:
+            for i in range(clip.num_frames):
+                pix = render_frame(scene, i, width, height)
+                meta = frames_mod.header(clip.meta, clip.source, name, int(numbers[i]),
+                                         float(clip.times[i]))
+                writer.put(pix, paths[i], meta, i)
+                bar.update(1)
+        finally:
+            bar.close()
+            writer.close()
+        render_s = time.perf_counter() - tr
+        if fmts:
+            summary["files"]["frames"] = [paths[0][fmts[0]], paths[-1][fmts[0]]]
+            summary["files"]["frame_pattern"] = os.path.join(out_dir, f"{name}.####.EXT")
+        if sheet:
+            from .sheet import contact_sheet
+
+            contact_sheet(clip, writer.thumbs, numbers, extra["sheet"])
+            summary["files"]["sheet"] = extra["sheet"]
+    if strobe:
+        from .sheet import strobe_image
+
+        info = strobe_image(clip, extra["strobe"], height=height)
+        summary["files"]["strobe"] = extra["strobe"]
+        summary["strobe"] = info
+    if plots or history:
+        from . import plots as plots_mod
+
+        if plots:
+            plots_mod.cm_plot(clip, extra["cm_plot"])
+            plots_mod.angle_plot(clip, extra["angles_plot"])
+            summary["files"]["cm_plot"] = extra["cm_plot"]
+            summary["files"]["angles_plot"] = extra["angles_plot"]
+        if history:
+            plots_mod.fitness_plot(history, extra["fitness_plot"])
+            summary["files"]["fitness_plot"] = extra["fitness_plot"]
+    if needs_gl:
+        summary["gl"] = gl_info()
+    summary["seconds"] = round(time.perf_counter() - t0, 3)
+    if render_s > 0:
+        summary["frames_per_second"] = round(clip.num_frames / render_s, 2)
+    return summary
+
+
+def _bar(total, enabled, name):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"render {name}", unit="frame", disable=not enabled,
+                leave=False, dynamic_ncols=True)

@@ -1,0 +1,53 @@
+"""Shared test fixtures (owned by the USD delivery work; others may add fixtures here).
+
+Importing runner_usd first registers the RunnerGeneAPI schema plugin before any stage exists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from pathlib import Path
+
+import pytest
+
+import runner_usd  # noqa: F401  registers the schema plugin before pxr builds its registry
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session")
+def motion():
+    """One looped cycle of the synthetic runner (tests/usd_fixtures.py), 19 frames at 24 fps."""
+    from usd_fixtures import synthetic_motion
+
+    return synthetic_motion(cycles=1)
+
+
+@pytest.fixture(scope="session")
+def motion2():
+    """Two looped cycles of the synthetic runner, 37 frames at 24 fps."""
+    from usd_fixtures import synthetic_motion
+
+    return synthetic_motion(cycles=2)
+
+
+def run_cli(name: str, argv: list[str]) -> int:
+    """Run one ``runner-usd`` subcommand through the real dispatcher (error lines, exit codes).
+
+    Builds the parser of that subcommand only, so a test does not depend on other subcommands.
+    """
+    from runner_usd import cli
+
+    mod = importlib.import_module(f"runner_usd.cli.{cli.COMMANDS[name]}")
+    p = argparse.ArgumentParser(prog=f"runner-usd {name}")
+    cli.add_common(p)
+    mod.add_arguments(p)
+    p.set_defaults(_run=mod.run, command=name)
+    return cli.dispatch(p.parse_args(argv))
+
+
+@pytest.fixture
+def cli_run():
+    """``cli_run(name, argv) -> exit code`` (see :func:`run_cli`)."""
+    return run_cli

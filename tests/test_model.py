@@ -1,0 +1,204 @@
+"""The running model of §3 against the paper's statements and the errata's corrections.
+
+Fixture files: samples/fig06_one_leg.toml, fig07_one_leg.toml, fig09_two_leg.toml,
+fig10_balance_1ms.toml, fig11_balance_5ms.toml, fig12_stagger.toml.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runner_usd import genes as G
+from runner_usd import spec
+from runner_usd.errors import ParameterError
+from runner_usd.gait import metrics
+from runner_usd.model import hopper, legs, simulate
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+
+
+def load(name):
+    return spec.load(SAMPLES / name)
+
+
+def test_jump_time_is_the_positive_root_of_eq3():
+    T, ok = hopper.jump_time(1.0, 2.0, 1.2)
+    assert ok and T > 0
+    assert np.isclose(1.0 + 2.0 * T + 0.5 * hopper.GRAVITY * T**2, 1.2)
+    _, ok = hopper.jump_time(1.0, 0.5, 2.0)  # never reaches y_f: no real root
+    assert not ok
+
+
+def test_corrected_eq8_blend():
+    T = 0.4
+    for alpha in (0.0, 0.3, 0.9, 1.0, 1.4):
+        assert np.isclose(legs.blend_swing(0.0, T, alpha), 0.0)
+        assert np.isclose(legs.blend_swing(T, T, alpha), 1.0)
+    t = np.linspace(0, T, 2001)
+    b = legs.blend_swing(t, T, 0.9)
+    assert np.isclose(t[np.argmax(b)], 0.9 * T, atol=T / 1000)  # extremum at αT (text)
+    assert np.all(np.diff(legs.blend_swing(t, T, 1.0)) >= 0)  # α = 1: monotonic
+
+
+def test_alpha_singularity_is_a_clear_error():
+    with pytest.raises(ParameterError, match="alpha"):
+        simulate(G.default_gene(alpha=0.5))
+
+
+@pytest.mark.parametrize("name,value", [("speed", np.nan), ("stiffness", -1.0),
+                                        ("landing_angle", 3.0)])
+def test_bad_genes_name_parameter_value_and_range(name, value):
+    with pytest.raises(ParameterError) as e:
+        simulate(G.default_gene(**{name: value}))
+    msg = str(e.value)
+    assert name in msg and "allowed" in msg and str(G.GENES[G.INDEX[name]].low).rstrip("0")[:3] \
+        in msg
+
+
+def test_fig6_alternates_stance_and_flight_with_eq4_T_and_has_a_cycle():
+    s = load("fig06_one_leg.toml")
+    sim = s.simulate()
+    st = sim.steps
+    # The hopper repeats: the steady touchdown velocity of this set is a fixed point.
+    g = s.gene
+    v, reason = hopper.steady_touchdown_velocity(*(np.array([g[G.INDEX[k]]]) for k in (
+        "leg_length", "speed", "stiffness", "mass", "landing_angle")), 0.005)
+    assert reason[0] == 0 and np.isclose(v[0], -2.818, atol=1e-3)
+    assert np.allclose(st.v_td[0], v[0], atol=1e-9)
+    # Flight time is eq 4 from the takeoff state, stance ends when d > l.
+    T, ok = hopper.jump_time(st.y_to[0], st.v_to[0], 2.0 * np.cos(np.pi / 4))
+    assert ok.all() and np.allclose(st.T[0], T)
+    t = np.linspace(0, st.duration[0] - 1e-6, 4000)[None]
+    kin = st.kinematics(t)
+    stance = kin["in_stance"][0]
+    switches = np.count_nonzero(np.diff(stance.astype(int)))
+    assert switches == 2 * st.num_steps - 1
+    d = np.hypot(kin["hip"][0, :, 0] - kin["foot"][0, :, 0, 0], kin["hip"][0, :, 1])
+    assert np.all(d[stance] <= 2.0 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["fig07_one_leg.toml", "fig09_two_leg.toml"])
+def test_fig7_and_fig9_have_no_cycle_each_hop_lands_faster(name):
+    s = load(name)
+    g = s.gene
+    args = [np.array([g[G.INDEX[k]]]) for k in ("leg_length", "speed", "stiffness", "mass",
+                                                "landing_angle")]
+    _, reason = hopper.steady_touchdown_velocity(*args, s.model["h"])
+    assert reason[0] == hopper.REASON_NO_CYCLE
+    sim = s.simulate()
+    assert sim.feasible[0]
+    v = sim.steps.v_td[0]
+    assert np.all(np.diff(np.abs(v)) > 0)
+
+
+def test_two_legs_alternate():
+    sim = load("fig09_two_leg.toml").simulate()
+    m = sim.motion(0, fps=200)
+    modes = m.mode[np.r_[True, np.diff(m.mode) != 0]]
+    assert list(modes[:4]) == [0, 1, 2, 3]
+    assert m.contact[:, 0].any() and m.contact[:, 1].any()
+    assert not (m.contact[:, 0] & m.contact[:, 1]).any()  # running: never both feet down
+
+
+@pytest.fixture(scope="module")
+def steady():
+    sim = simulate(G.default_gene())
+    assert sim.feasible[0], sim.reason_names()
+    return sim
+
+
+def test_feet_pinned_in_stance_and_above_ground(steady):
+    m = steady.motion(0, fps=240, cycles=3)
+    ix = steady.character.index
+    pos = m.joint_positions()
+    ankles = pos[:, [ix("l_ankle"), ix("r_ankle")]]
+    assert np.abs(ankles - m.feet).max() < 1e-9  # the skeleton reaches the hopper's FOOT
+    met = metrics(m)
+    assert met["foot_slide"] < 1e-9
+    toes = pos[:, [ix("l_toe"), ix("r_toe")], 1]
+    assert toes.min() > -1e-9
+    assert np.all(m.feet[..., 1] >= steady.geometry.ankle_height[0] - 1e-9)
+
+
+def test_cycle_loops_without_seam_and_without_drift(steady):
+    m = steady.motion(0, fps=24, cycles=4)
+    n = (m.num_frames - 1) // 4
+    assert m.looped
+    for c in range(1, 5):
+        assert np.allclose(m.joint_rotations[c * n], m.joint_rotations[0], atol=1e-12)
+        assert np.isclose(m.root_translation[c * n, 0] - m.root_translation[0, 0],
+                          c * m.stride_length)
+        assert np.allclose(m.root_translation[c * n, 1:], m.root_translation[0, 1:])
+    # Velocity is continuous across the seam: the balance state is periodic.
+    assert steady.balance_residual[0] < 1e-9
+    fine = steady.motion(0, fps=480, cycles=2)
+    k = (fine.num_frames - 1) // 2
+    q = fine.joint_rotations
+    assert np.allclose(q[k + 1] - q[k], q[1] - q[0], atol=1e-9)
+
+
+def test_balance_cm_follows_target_at_1_and_5_ms():
+    for name in ("fig10_balance_1ms.toml", "fig11_balance_5ms.toml"):
+        sim = load(name).simulate()
+        assert sim.feasible[0], (name, sim.reason_names())
+        n = sim.grid_n[0]
+        dx = sim.target[0, :n, 0] - sim.cm[0, :n, 0]
+        # eq 12–13 integrate δx: on the periodic orbit its mean over the cycle vanishes.
+        assert abs(dx.mean()) < 1e-3 * np.abs(dx).mean() + 1e-6
+        dz = sim.target[0, :n, 2] - sim.cm[0, :n, 2]
+        assert abs(dz.mean()) < 1e-6 + 1e-3 * np.abs(dz).mean()
+
+
+def test_larger_eta_shrinks_delta_faster():
+    g = G.default_gene()
+    v = simulate(g).steps.v_td[0, 0]
+    drift = {}
+    for eta in (2.0, 10.0):
+        sim = simulate(G.default_gene(eta=eta), steady=False, n_steps=16, initial_velocity=v)
+        assert sim.feasible[0]
+        n = sim.grid_n[0]
+        dx = sim.target[0, :n, 0] - sim.cm[0, :n, 0]
+        per = n // 8  # one stride is two steps
+        means = np.abs([dx[k * per:(k + 1) * per].mean() for k in range(8)])
+        drift[eta] = means[-1] / means[0]
+    assert drift[10.0] < drift[2.0] < 1.0
+
+
+def test_stagger_biases_cm_to_the_sound_leg():
+    s = load("fig12_stagger.toml")
+    right_staggers = s.simulate()
+    left_staggers = simulate(s.gene, steady=False, n_steps=4, initial_velocity=-0.73,
+                             stiffness_scale=(2.5, 1.0))
+    assert right_staggers.feasible[0] and left_staggers.feasible[0]
+    st = right_staggers.steps
+    assert np.all(st.ts[0, 1::2] < st.ts[0, 0::2])  # the staggering (right) stance is shorter
+    z_r = right_staggers.cm[0, :right_staggers.grid_n[0], 2].mean()
+    z_l = left_staggers.cm[0, :left_staggers.grid_n[0], 2].mean()
+    assert z_r < 0 < z_l  # biased to the left (−z) when the right leg staggers, and vice versa
+    # The current CM follows the target's lateral swing (Fig 13), lagging as an integrator does.
+    n = right_staggers.grid_n[0]
+    cm_z, tgt_z = right_staggers.cm[0, :n, 2], right_staggers.target[0, :n, 2]
+    lags = range(0, n // 4, max(1, n // 64))
+    assert max(np.corrcoef(cm_z[k:], tgt_z[:n - k])[0, 1] for k in lags) > 0.8
+
+
+def test_gait_metrics(steady):
+    met = metrics(steady.motion(0, fps=240))
+    assert 0 < met["duty_factor"] < 0.5  # running: each foot down less than half the stride
+    assert met["flight_time"] > 0 and met["contact_time"] > 0
+    assert np.isclose(met["average_velocity"], G.DEFAULT[G.INDEX["speed"]], rtol=0.02)
+    assert 1.0 < met["peak_vertical_force"] < 10.0
+    assert met["cm_vertical_excursion"] > 0
+
+
+def test_batch_of_one_equals_member_of_batch():
+    rng = np.random.default_rng(3)
+    X = np.repeat(G.default_gene()[None], 9, 0)
+    X[:, G.INDEX["stiffness"]] *= 1 + 0.03 * rng.standard_normal(9)
+    X[3] = G.default_gene(landing_angle=0.9)  # a very different member
+    whole = simulate(X)
+    for i in (0, 5):
+        one = simulate(X[i])
+        assert one.feasible[0] == whole.feasible[i]
+        assert np.array_equal(one.Z[0, :one.grid_n[0] + 1], whole.Z[i, :whole.grid_n[i] + 1])
