@@ -53,7 +53,8 @@ class Motion:
     gene : (G,) float64
         The gene that made this motion.
     period : float
-        Duration of one gait cycle (two steps), s.
+        Duration of one gait cycle (two steps) in the clip, s (a looped cycle is retimed to a
+        whole number of frames, so this can differ slightly from the simulated cycle).
     stride_length : float
         Forward travel per cycle, m.
     looped : bool

@@ -1,1 +1,4 @@
-"""The codeless RunnerGeneAPI USD schema (a data package: schema.usda, generatedSchema.usda, plugInfo.json)."""
+"""The codeless RunnerGeneAPI USD schema, as package data.
+
+schema.usda (source), generatedSchema.usda and plugInfo.json.
+"""

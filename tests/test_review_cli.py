@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import json
 import os
 import subprocess
@@ -43,7 +44,7 @@ def one(module: str, *argv, env=None):
                           text=True, env=e, timeout=300)
 
 
-def in_process(module: str, *argv, capsys=None) -> int:
+def in_process(module: str, *argv) -> int:
     mod = importlib.import_module(f"runner_usd.cli.{module}")
     p = argparse.ArgumentParser(prog=f"runner-usd {module}")
     cli.add_common(p)
@@ -164,11 +165,12 @@ def _registry_complete() -> bool:
 
 @pytest.mark.skipif(not _registry_complete(), reason="a subcommand module of COMMANDS is missing")
 def test_console_command(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "runner_usd.cli", "render", RUN, "--out",
+    main = ["-c", "import sys; from runner_usd.cli import main; sys.exit(main())"]
+    p = subprocess.run([sys.executable, *main, "render", RUN, "--out",
                         str(tmp_path), "--frames", "0:1", "--size", "160x90", "--json"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["frames"] == 2
-    p = subprocess.run([sys.executable, "-m", "runner_usd.cli", "render", NOSKEL, "--out",
+    p = subprocess.run([sys.executable, *main, "render", NOSKEL, "--out",
                         str(tmp_path / "x")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1

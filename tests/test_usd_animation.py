@@ -243,6 +243,6 @@ def test_vectorised_hemisphere_alignment_equals_the_loop():
 def test_benchmark_runs_and_reports(tmp_path):
     from runner_usd.bench import usd_write
 
-    r = usd_write.run(frames=50)
+    r = usd_write.run(frames=50, repeat=1)
     assert r["frames"] == 50 and r["usdc_bytes"] > 0 and r["usda_bytes"] > r["usdc_bytes"]
     assert r["ratio"] > 0 and "naive/ours" in usd_write.report(r)

@@ -27,6 +27,7 @@ def population(n: int, seed: int = 0) -> np.ndarray:
 def run(sizes=(1, 256, 4096), single_reps: int = 32, h: float = 1 / 240) -> dict:
     X = population(max(sizes))
     out = {"h": h, "rows": []}
+    simulate(X[:2], h=h)  # warm-up: first-call costs are not the model's
     t = time.perf_counter()
     for i in range(single_reps):
         simulate(X[i], h=h)

@@ -51,14 +51,22 @@ def sample_motion(frames: int, fps: float = 24.0):
         cycles=max(1, int(frames / 18)), mass=ch.mass)
 
 
+_REPEAT = [3]  # best of N runs of each measurement (a loaded machine only adds time)
+
+
 def _timed(fn):
-    t0 = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - t0
+    best, out = float("inf"), None
+    for _ in range(_REPEAT[0]):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
 
 
-def run(frames: int = 10000, progress: bool = False) -> dict:
+def run(frames: int = 10000, repeat: int = 3) -> dict:
     """Measure, side by side in one process: build+write time of both paths, file sizes.
+
+    Each time is the best of ``repeat`` runs.
 
     Returns
     -------
@@ -71,13 +79,14 @@ def run(frames: int = 10000, progress: bool = False) -> dict:
 
     from ..usd import animation
 
+    _REPEAT[0] = max(1, int(repeat))
     m = sample_motion(frames)
     F, J = m.num_frames, m.num_joints
     arrays = animation._arrays(m, "travel", "Y", 1.0)
     ones = np.ones((F, J, 3))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        _, ours = _timed(lambda: animation.write_animation(m, out / "ours.usdc"))
+        _, ours = _timed(lambda: animation.write_animation(m, out / "ours.usdc", force=True))
         layer, naive_build = _timed(lambda: animation.build_layer(m, _naive=True))
         _, naive_export = _timed(lambda: layer.Export(str(out / "naive.usdc")))
         ours_layer, ours_build = _timed(lambda: animation.build_layer(m))
@@ -128,9 +137,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m runner_usd.bench.usd_write",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=10000, help="animation length (default 10000)")
+    p.add_argument("--repeat", type=int, default=3, help="best of N runs (default 3)")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
-    r = run(args.frames)
+    r = run(args.frames, args.repeat)
     print(json.dumps(r, indent=2) if args.json else report(r))
     return 0
 

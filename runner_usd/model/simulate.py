@@ -49,6 +49,7 @@ _LEG_ANGLES = 4
 _INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
                ("l_shoulder", 2), ("r_shoulder", 2), ("spine", 2), ("spine", 0))
 
+CHUNK = 512  # individuals per pass through kinematics and balance
 _FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
 _REACH_TOL = 1e-6  # relative, lifted-foot distance beyond l
 
@@ -179,8 +180,11 @@ class Simulation:
         grid = self.grid_t[i, :n]
         Z = np.interp(t_loc, grid, self.Z[i, :n])
         X = np.interp(t_loc, grid, self.X[i, :n])
+        # A looped clip's period is its retimed length; a free run's is its duration.
+        clip_period = n_per / fps if st.steady else P
         return _build_motion(self, i, st, geo, kin, Z, X, times, fps, P,
-                             looped=st.steady, cycles=int(cycles) if st.steady else 1)
+                             looped=st.steady, cycles=int(cycles) if st.steady else 1,
+                             clip_period=clip_period)
 
 
 def _take_geometry(geo: Geometry, idx) -> Geometry:
@@ -327,17 +331,19 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
     }
-    if len(live):
-        part, part_reason = _run_live(steps.take(live), _take_geometry(geo, live), genes[live],
-                                      character, n_grid[live], N, h, steady,
+    # Chunks keep the working set in cache and bound memory; results do not depend on them.
+    for c in range(0, len(live), CHUNK):
+        idx = live[c:c + CHUNK]
+        part, part_reason = _run_live(steps.take(idx), _take_geometry(geo, idx), genes[idx],
+                                      character, n_grid[idx], N, h, steady,
                                       balance_iterations, balance_tol)
-        reason[live] = part_reason
+        reason[idx] = part_reason
         for k, v in part.items():
             if k == "rates":
                 for r, x in v.items():
-                    out["rates"][r][live] = x
+                    out["rates"][r][idx] = x
             else:
-                out[k][live] = v
+                out[k][idx] = v
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN).
     f3 = feasible[:, None, None]
@@ -448,7 +454,7 @@ def _take_args(args, idx):
 
 
 def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times, fps, P,
-                  looped, cycles) -> Motion:
+                  looped, cycles, clip_period) -> Motion:
     ch = sim.character
     J = ch.num_joints
     ix = ch.index
@@ -485,7 +491,7 @@ def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times
         joint_offsets=ch.local_offsets * geo.scale[0], root_translation=root,
         joint_rotations=q, feet=feet, contact=kin["contact"][0], mode=kin["mode"][0]
         .astype(np.int8), phase=kin["t_local"][0] / P, cm_target=cm_target,
-        cm_current=np.zeros((F, 3)), gene=sim.genes[i].copy(), period=P,
+        cm_current=np.zeros((F, 3)), gene=sim.genes[i].copy(), period=clip_period,
         stride_length=float(st.stride[0]), looped=bool(looped), cycles=int(cycles),
         mass=float(geo.mass[0]))
     motion.joint_offsets[0] = root[0] * 0 + ch.rest_positions[0] * geo.scale[0]

@@ -88,7 +88,7 @@ def _check_motion(m: Motion) -> None:
     if np.abs(m.times - np.arange(F) / m.fps).max() > 1e-6:
         raise ParameterError("motion.times", "irregular sample times",
                              f"times = frame / fps (fps = {m.fps:g})")
-    n = np.linalg.norm(m.joint_rotations, axis=-1)
+    n = np.sqrt(np.einsum("...i,...i->...", m.joint_rotations, m.joint_rotations))
     if np.abs(n - 1).max() > 1e-6:
         raise ParameterError("motion.joint_rotations", f"|q| up to {n.max():.6g}",
                              "unit quaternions (|q| = 1 within 1e-6)")
@@ -117,7 +117,7 @@ def hemisphere_align_time(q: np.ndarray) -> np.ndarray:
     q = np.array(q, dtype=np.float64)
     if len(q) < 2:
         return q
-    step = np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0)  # (F-1, ...)
+    step = np.where(np.einsum("...i,...i->...", q[1:], q[:-1]) < 0, -1.0, 1.0)  # (F-1, ...)
     sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)])
     return q * sign[..., None]
 
@@ -156,7 +156,7 @@ def _arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: float) -
     q = np.array(base.joint_rotations, dtype=np.float64)
     if up_axis != "Y":
         q = _conjugate(q, r)
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    q /= np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     q[0][q[0, :, 3] < 0] *= -1  # canonical first frame (w >= 0), then continuity in time
     q = hemisphere_align_time(q)
     rest_world = np.zeros((J, 3))
@@ -262,11 +262,13 @@ def _author_samples(layer, path, F: int, translations, rotations, scales, naive:
                                   for x in q32[f]]), f)
             sa.Set(Vt.Vec3hArray([Gf.Vec3h(*map(float, x)) for x in s16[f]]), f)
         return
+    const = Vt.Vec3hArray.FromNumpy(s16[0]) if (s16 == s16[0]).all() else None  # unit scales
     with Sdf.ChangeBlock():
         for f in range(F):
             layer.SetTimeSample(tp, float(f), Vt.Vec3fArray.FromNumpy(t32[f]))
             layer.SetTimeSample(rp, float(f), Vt.QuatfArray.FromNumpy(q32[f]))
-            layer.SetTimeSample(sp, float(f), Vt.Vec3hArray.FromNumpy(s16[f]))
+            layer.SetTimeSample(sp, float(f), const if const is not None
+                                else Vt.Vec3hArray.FromNumpy(s16[f]))
 
 
 def _plain(v):

@@ -1,0 +1,162 @@
+"""Benchmark: review rendering, the animated pipeline against re-rendering a static scene.
+
+Side by side in one process, on the same scene (one clip, the same renderer) at each size:
+
+- *static*: the scene posed once and rendered again and again (no pose change, nothing written):
+  the cost of the GL work alone;
+- *animated, render only*: a new pose every frame (figure, camera, shadow light, ground);
+- *animated pipeline*: a new pose every frame and each frame written as PNG by the writer thread
+  (what ``runner-usd render`` does), timed until the last file is on disk.
+
+The issue's goal: pipeline / static ≤ 1.5 (pose updates and frame writing must not dominate).
+Rounds alternate the modes and the median is reported, so a busy machine hurts all alike.
+
+Run: ``python -m runner_usd.bench.render [--sizes 640x360,1920x1080] [--frames 24] [--json]``
+(or ``runner-usd bench render`` once the bench command lists it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+
+import numpy as np
+
+__all__ = ["run", "main", "report"]
+
+SIZES = ((640, 360), (1920, 1080))
+
+
+def _clip_file(tmp: str, frames: int) -> str:
+    """A UsdSkel clip written by the project's writer from a synthetic Motion."""
+    from ..usd.animation import write_animation
+    from .usd_write import sample_motion
+
+    return str(write_animation(sample_motion(frames), os.path.join(tmp, "bench_run.usdc")))
+
+
+def _time_static(scene, size, n):
+    from ..review.render import renderer
+
+    w, h = size
+    scene.pose(0)
+    r = renderer(w, h)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        r.render(scene.scene, flags=128)
+    return (time.perf_counter() - t0) / n
+
+
+def _time_animated(scene, size, n, writer_dir=None, fmt="png"):
+    from ..review import frames as fr
+    from ..review.render import render_frame
+
+    w, h = size
+    F = scene.num_frames
+    writer = fr.FrameWriter((fmt,)) if writer_dir else None
+    meta = fr.header(scene.clip.meta, scene.clip.source, "bench", 0, 0.0)
+    t0 = time.perf_counter()
+    for k in range(n):
+        i = (k + 1) % F  # never the static pose
+        pix = render_frame(scene, i, w, h)
+        if writer is not None:
+            m = {**meta, "runner:frame": k}
+            writer.put(pix, {fmt: fr.frame_path(writer_dir, "bench", k, fmt)}, m, k)
+    if writer is not None:
+        writer.close()
+    return (time.perf_counter() - t0) / n
+
+
+def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
+        source: str | None = None) -> dict:
+    """Measure frames per second and the animated / static cost ratio at each size.
+
+    Parameters
+    ----------
+    sizes : sequence of (int, int)
+    frames : int
+        Frames per mode and round (fewer at sizes over 1 Mpx: a third, at least 4).
+    rounds : int
+        Alternating rounds; medians are reported.
+    fmt : str
+        Frame format the pipeline writes.
+    source : str, optional
+        A USD clip; default: a 48-frame synthetic run written by runner_usd.usd.
+
+    Returns
+    -------
+    dict
+        ``gl`` (platform, renderer), ``cpus``, ``format`` and per size ``"WxH"``: ``static_s``,
+        ``render_s``, ``pipeline_s`` (seconds per frame), ``fps`` (pipeline frames per second),
+        ``render_ratio`` (render / static) and ``ratio`` (pipeline / static).
+    """
+    from ..review.clip import read_clip
+    from ..review.render import gl_info, renderer
+    from ..review.scene import ReviewScene
+
+    out = {"format": fmt, "cpus": os.cpu_count(), "rounds": rounds, "sizes": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        clip = read_clip(source or _clip_file(tmp, 48))
+        out["source"] = "synthetic 48-frame run" if source is None else source
+        for w, h in sizes:
+            n = frames if w * h <= 1_000_000 else max(4, frames // 3)
+            scene = ReviewScene(clip, "side", w / h)
+            renderer(w, h)
+            _time_static(scene, (w, h), 2)  # warm-up: shaders, shadow map, framebuffers
+            res = {"static": [], "render": [], "pipeline": []}
+            for r in range(rounds):
+                d = os.path.join(tmp, f"{w}x{h}_{r}")
+                os.makedirs(d)
+                res["static"].append(_time_static(scene, (w, h), n))
+                res["render"].append(_time_animated(scene, (w, h), n))
+                res["pipeline"].append(_time_animated(scene, (w, h), n, d, fmt))
+            med = {k: float(np.median(v)) for k, v in res.items()}
+            out["sizes"][f"{w}x{h}"] = {
+                "frames": n, "static_s": med["static"], "render_s": med["render"],
+                "pipeline_s": med["pipeline"], "fps": 1.0 / med["pipeline"],
+                "static_fps": 1.0 / med["static"],
+                "render_ratio": med["render"] / med["static"],
+                "ratio": med["pipeline"] / med["static"],
+            }
+        out["gl"] = gl_info()
+    return out
+
+
+def report(r: dict) -> str:
+    lines = [f"render: {r['source']}, side camera, shadows; pipeline writes {r['format']} on a "
+             f"writer thread; {r['gl']['platform']} {r['gl']['renderer']}, {r['cpus']} CPUs, "
+             f"median of {r['rounds']} rounds",
+             f"  {'size':>10s}{'static':>12s}{'animated':>12s}{'pipeline':>12s}{'fps':>8s}"
+             f"{'anim/static':>13s}{'pipe/static':>13s}"]
+    for k, v in r["sizes"].items():
+        lines.append(f"  {k:>10s}{v['static_s'] * 1e3:10.1f}ms{v['render_s'] * 1e3:10.1f}ms"
+                     f"{v['pipeline_s'] * 1e3:10.1f}ms{v['fps']:8.1f}{v['render_ratio']:12.2f}x"
+                     f"{v['ratio']:12.2f}x")
+    lines.append("  goal: pipeline / static <= 1.5x")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from ..review.render import parse_size
+
+    p = argparse.ArgumentParser(prog="python -m runner_usd.bench.render",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="640x360,1920x1080", help="comma-separated WxH list")
+    p.add_argument("--frames", type=int, default=24, help="frames per mode and round")
+    p.add_argument("--rounds", type=int, default=3, help="alternating rounds (median)")
+    p.add_argument("--format", default="png", choices=("png", "exr", "jpg"))
+    p.add_argument("--file", help="a USD clip to render (default: a synthetic run)")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    args = p.parse_args(argv)
+    sizes = [parse_size(s) for s in args.sizes.split(",")]
+    r = run(sizes, args.frames, args.rounds, args.format, args.file)
+    print(json.dumps(r, indent=2) if args.json else report(r))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
