@@ -131,6 +131,8 @@ def test_frame_range_and_fps():
     for bad in ("5:2", "a:b", "nan:3"):
         with pytest.raises(ParameterError, match="--frames"):
             parse_frames(bad)
+    with pytest.raises(ParameterError, match="within the file's time codes 0:32"):
+        read_clip(RUN, frames="20:40")
     with pytest.raises(ParameterError, match="--fps"):
         read_clip(RUN, fps=-1)
 

@@ -188,7 +188,8 @@ def test_sheet_and_strobe(out):
     d, s = out
     sheet = _png(s["files"]["sheet"])
     assert sheet.shape[1] > 4 * W and sheet.shape[0] > 2 * H // 2  # 33 tiles, 8 a row
-    st = s["strobe"]
+    assert s["sheet"] == s["files"]["sheet"] and s["strobe"] == s["files"]["strobe"]
+    st = s["strobe_info"]
     assert st["cycle_frames"] == 16 and len(st["frames"]) == 8
     assert st["frames"] == sorted(st["frames"]) and st["frames"][-1] < 16  # one cycle
     img = _png(s["files"]["strobe"])

@@ -191,8 +191,12 @@ def _sample_times(stage, skel_query, start, end, fps, where) -> np.ndarray:
         anim = skel_query.GetAnimQuery()
         samples = list(anim.GetJointTransformTimeSamples()) if anim else []
         a, b = (float(samples[0]), float(samples[-1])) if samples else (0.0, 0.0)
+    lo, hi = a, b
     a = a if start is None else start
     b = b if end is None else end
+    if a < lo - 1e-9 or b > hi + 1e-9:
+        raise ParameterError("--frames", f"{a:g}:{b:g}",
+                             f"a range within the file's time codes {lo:g}:{hi:g}", where)
     if b < a:
         raise ParameterError("--frames", f"{a:g}:{b:g}", "a range with start <= end", where)
     if fps is not None and (not math.isfinite(fps) or fps <= 0):

@@ -33,6 +33,7 @@ PLATFORMS: tuple[str, ...] = ("egl", "osmesa")  # automatic order: EGL first
 ENV = "RUNNER_USD_GL"
 
 _EGL_DEFAULT_DISPLAY = 0
+_EGL_PLATFORM_DEVICE = 0x313F  # EGL_PLATFORM_DEVICE_EXT
 _OSMESA_RGBA = 0x1908  # GL_RGBA
 
 
@@ -135,6 +136,32 @@ def _load(names) -> ctypes.CDLL | None:
     return None
 
 
+def _egl_display(lib):
+    """The display pyrender will use: EGL device ``$EGL_DEVICE_ID`` (default 0) through
+    ``eglGetPlatformDisplayEXT`` when the device extension exists (NVIDIA, recent Mesa),
+    else the default display. Returns (display or None, description)."""
+    lib.eglGetProcAddress.restype = ctypes.c_void_p
+    lib.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+    qd = lib.eglGetProcAddress(b"eglQueryDevicesEXT")
+    gpd = lib.eglGetProcAddress(b"eglGetPlatformDisplayEXT")
+    if qd and gpd:
+        query = ctypes.CFUNCTYPE(ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p),
+                                 ctypes.POINTER(ctypes.c_int))(qd)
+        n = ctypes.c_int()
+        if query(0, None, ctypes.byref(n)) and n.value > 0:
+            devs = (ctypes.c_void_p * n.value)()
+            query(n.value, devs, ctypes.byref(n))
+            dev = int(os.environ.get("EGL_DEVICE_ID", "0") or 0)
+            if not 0 <= dev < n.value:
+                return None, f"EGL_DEVICE_ID={dev} but {n.value} EGL device(s)"
+            get = ctypes.CFUNCTYPE(ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p,
+                                   ctypes.c_void_p)(gpd)
+            return get(_EGL_PLATFORM_DEVICE, devs[dev], None), f"device {dev} of {n.value}"
+    lib.eglGetDisplay.restype = ctypes.c_void_p
+    lib.eglGetDisplay.argtypes = [ctypes.c_void_p]
+    return lib.eglGetDisplay(ctypes.c_void_p(_EGL_DEFAULT_DISPLAY)), "default display"
+
+
 def _check_egl() -> tuple[bool, str]:
     lib = _load(["libEGL.so.1", ctypes.util.find_library("EGL")])
     if lib is None:
@@ -142,23 +169,21 @@ def _check_egl() -> tuple[bool, str]:
     env = os.environ.get("EGL_PLATFORM")
     os.environ.setdefault("EGL_PLATFORM", "surfaceless")  # as _set will, so the check is true
     try:
-        lib.eglGetDisplay.restype = ctypes.c_void_p
-        lib.eglGetDisplay.argtypes = [ctypes.c_void_p]
         lib.eglInitialize.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int),
                                       ctypes.POINTER(ctypes.c_int)]
         lib.eglTerminate.argtypes = [ctypes.c_void_p]
         lib.eglGetError.restype = ctypes.c_int
-        dpy = lib.eglGetDisplay(ctypes.c_void_p(_EGL_DEFAULT_DISPLAY))
+        dpy, which = _egl_display(lib)
         if not dpy:
-            return False, f"eglGetDisplay gave no display (EGL error 0x{lib.eglGetError():x})"
+            return False, f"no EGL display ({which}; EGL error 0x{lib.eglGetError():x})"
         major, minor = ctypes.c_int(), ctypes.c_int()
         if not lib.eglInitialize(dpy, ctypes.byref(major), ctypes.byref(minor)):
-            return False, f"eglInitialize failed (EGL error 0x{lib.eglGetError():x})"
+            return False, f"eglInitialize failed ({which}; EGL error 0x{lib.eglGetError():x})"
         lib.eglQueryString.restype = ctypes.c_char_p
         lib.eglQueryString.argtypes = [ctypes.c_void_p, ctypes.c_int]
         vendor = (lib.eglQueryString(dpy, 0x3053) or b"?").decode(errors="replace")  # VENDOR
         lib.eglTerminate(dpy)
-        return True, f"EGL {major.value}.{minor.value} ({vendor})"
+        return True, f"EGL {major.value}.{minor.value} ({vendor}, {which})"
     finally:
         if env is None and selected() != "egl":
             os.environ.pop("EGL_PLATFORM", None)

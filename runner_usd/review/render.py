@@ -154,7 +154,9 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     Returns
     -------
     dict
-        A summary (JSON-ready): files written, frame count, timing, GL platform, metadata.
+        A summary (JSON-ready): ``out_dir``; ``files`` (first and last frame, the frame
+        pattern, and each sheet or plot made); ``sheet`` and ``strobe`` paths when made,
+        ``strobe_info`` (frames shown); frame count, size, timing, GL platform, metadata.
     """
     from . import frames as frames_mod
     from .clip import read_clip
@@ -187,7 +189,7 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     os.makedirs(out_dir, exist_ok=True)
 
     t0 = time.perf_counter()
-    summary = {"source": clip.source, "out": os.path.abspath(out_dir), "clip": name,
+    summary = {"source": clip.source, "out_dir": os.path.abspath(out_dir), "clip": name,
                "frames": int(clip.num_frames), "first_frame": int(numbers[0]),
                "last_frame": int(numbers[-1]), "size": [width, height], "camera": camera,
                "follow": bool(follow),
@@ -223,13 +225,14 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
             from .sheet import contact_sheet
 
             contact_sheet(clip, writer.thumbs, numbers, extra["sheet"])
-            summary["files"]["sheet"] = extra["sheet"]
+            summary["files"]["sheet"] = summary["sheet"] = extra["sheet"]
     if strobe:
         from .sheet import strobe_image
 
         info = strobe_image(clip, extra["strobe"], height=height)
         summary["files"]["strobe"] = extra["strobe"]
-        summary["strobe"] = info
+        summary["strobe"] = extra["strobe"]
+        summary["strobe_info"] = info
     if plots or history:
         from . import plots as plots_mod
 
