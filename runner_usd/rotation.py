@@ -71,12 +71,14 @@ def hemisphere_align(q: np.ndarray, axis: int = 0) -> np.ndarray:
     """Flip signs so that successive quaternions along ``axis`` lie in the same hemisphere.
 
     q and −q are the same rotation; interpolators (and importers) take the short way only when
-    neighbours have a non-negative dot product.
+    neighbours have a non-negative dot product. Element i's sign is the running product of the
+    signs of dot(q[k], q[k−1]) for k ≤ i (no loop over frames).
     """
     q = np.moveaxis(np.array(q, dtype=np.float64), axis, 0)
-    for i in range(1, len(q)):  # along time, not over individuals
-        flip = np.sum(q[i] * q[i - 1], axis=-1) < 0
-        q[i][flip] *= -1
+    if len(q) >= 2:
+        step = np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0)
+        sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)])
+        q = q * sign[..., None]
     return np.moveaxis(q, 0, axis)
 
 

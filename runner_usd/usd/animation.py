@@ -105,21 +105,13 @@ def _conjugate(q: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def hemisphere_align_time(q: np.ndarray) -> np.ndarray:
-    """:func:`runner_usd.rotation.hemisphere_align` along axis 0, without a loop over frames.
-
-    Frame i's sign is the running product of the signs of dot(q[k], q[k−1]) for k ≤ i, which is
-    what the frame-by-frame loop computes (same results; 10,000 frames in ~1 ms, not ~80 ms).
+    """:func:`runner_usd.rotation.hemisphere_align` along axis 0 (frames).
 
     Parameters
     ----------
     q : (F, ..., 4) float64, x y z w
     """
-    q = np.array(q, dtype=np.float64)
-    if len(q) < 2:
-        return q
-    step = np.where(np.einsum("...i,...i->...", q[1:], q[:-1]) < 0, -1.0, 1.0)  # (F-1, ...)
-    sign = np.concatenate([np.ones((1,) + step.shape[1:]), np.cumprod(step, axis=0)])
-    return q * sign[..., None]
+    return hemisphere_align(q, axis=0)
 
 
 def in_place(m: Motion) -> Motion:
