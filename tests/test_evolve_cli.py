@@ -107,3 +107,25 @@ def _installed(name: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec(name) is not None
+
+
+def test_evolve_delivers_usd_and_describes_the_motion(tmp_path, cli_run, capsys):
+    """--usd writes gene asset, animation and loop side by side; the JSON carries the Motion."""
+    from runner_usd.usd import gene_asset
+
+    out, usd = tmp_path / "r.json", tmp_path / "shot"
+    argv = ["--speed", "5", "--seed", "1", "--population", "48", "--generations", "6", "-q",
+            "--out", str(out), "--usd", str(usd), "--name", "r5", "--loop-cycles", "3"]
+    assert cli_run("evolve", argv) == 0
+    names = sorted(p.name for p in usd.iterdir())
+    assert {"r5.gene.usda", "r5.usda", "r5.loop.usda"} <= set(names)
+    r = EvolveResult.load(out)
+    m, g = r.extra["motion"], r.extra["metrics"]
+    assert m["frames"] >= 2 and m["fps"] == 24.0 and m["period_s"] > 0
+    assert abs(g["average_velocity"] - 5.0) < 0.25 and g["foot_slide"] < 1e-6
+    assert set(r.extra["files"]) >= {"gene", "animation", "loop"}
+    gene = gene_asset.read_gene_asset(usd / "r5.gene.usda")
+    assert list(gene.gene) == list(r.gene)
+    capsys.readouterr()
+    assert cli_run("evolve", argv) == 2  # the outputs exist: refused before evolving
+    assert "exists" in capsys.readouterr().err

@@ -1,4 +1,8 @@
-"""``runner-usd evolve``: evolve the genes of a run for a speed and β, write the result as JSON."""
+"""``runner-usd evolve``: evolve the genes of a run for a speed and β.
+
+The result (best gene, scores, history, the best gene's Motion summary and gait metrics) is JSON;
+``--usd DIR`` also delivers the run as USD: gene asset, animation and looping run side by side.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +17,8 @@ EXAMPLES = """\
   runner-usd evolve --speed 10 --beta 0.7 --population 128 --generations 60 --json
   runner-usd evolve --speed 5 --seed 1 --out run5.json --resume    # continue after Ctrl-C
   runner-usd evolve --speed 7 --pareto --out front7.json            # front over (gamma, E_r)
-  runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l"""
+  runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l
+  runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop"""
 
 
 def add_arguments(p) -> None:
@@ -43,6 +48,13 @@ def add_arguments(p) -> None:
                    help="split each generation into this many evaluation calls")
     p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
                    help="evaluation function (default runner_usd.fitness:evaluate)")
+    p.add_argument("--usd", type=Path, default=None, metavar="DIR",
+                   help="also write NAME.gene.usda, NAME.usda and NAME.loop.usda into DIR")
+    p.add_argument("--name", default=None,
+                   help="file-name stem for --usd (default run_<speed>ms_beta<beta>)")
+    p.add_argument("--fps", type=float, default=24.0, help="frames per second of the clip")
+    p.add_argument("--loop-cycles", type=int, default=8,
+                   help="cycles of the looping run written with --usd (0: none)")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
 
 
@@ -96,6 +108,40 @@ def _summary(result) -> str:
     return "\n".join(lines)
 
 
+def _delivery_plan(args, spec):
+    """Check the --usd outputs before evolving (minutes of work must not end in 'file exists')."""
+    from ..errors import OutputExistsError, ParameterError
+    from ..usd import delivery as dl
+
+    if args.usd is None:
+        return None, {}
+    if args.usd.exists() and not args.usd.is_dir():
+        raise ParameterError("--usd", str(args.usd), "a folder")
+    name = args.name or f"run_{spec.speed:g}ms_beta{spec.beta:g}".replace(".", "p")
+    d = dl.Delivery(fps=args.fps, loop_cycles=args.loop_cycles).check()
+    paths = dl.paths(args.usd, name, d)
+    if not args.force:
+        for p in paths.values():
+            if p.exists():
+                raise OutputExistsError(p)
+    args.name = name
+    return d, paths
+
+
+def _deliver(args, result, delivery):
+    from ..model import simulate
+    from ..usd import delivery as dl
+    from ..usd import schema
+
+    args.usd.mkdir(parents=True, exist_ok=True)
+    motion = simulate(result.gene).motion(0, fps=delivery.fps, cycles=delivery.cycles)
+    prov = schema.provenance(seed=result.seed, generation=result.generations, spec="evolve")
+    scores = {k: result.scores[k] for k in ("gamma", "effort", "eval", "feasible")}
+    return dl.write_delivery(args.usd, args.name, motion, beta=result.spec.beta, scores=scores,
+                             provenance=prov, metrics=result.extra.get("metrics"),
+                             delivery=delivery, force=args.force)
+
+
 def run(args) -> int:
     from ..errors import OutputExistsError, ParameterError
     from ..evolve import EvolveSpec, evolve, load_evaluate
@@ -111,10 +157,19 @@ def run(args) -> int:
             raise OutputExistsError(out)
         if not out.parent.is_dir():
             raise ParameterError("--out", str(out), "a file in an existing folder")
+    delivery, usd_paths = _delivery_plan(args, spec)
     ckpt = args.checkpoint or (out.with_name(out.name + ".ckpt.npz") if out else None)
     evaluate = load_evaluate(args.fitness)
     result = evolve(spec, args.seed, evaluate, chunks=args.chunks, checkpoint=ckpt,
                     resume=args.resume, force=args.force, progress=not args.quiet)
+    result.describe(fps=args.fps)
+    if delivery and result.feasible and result.extra.get("motion") is None:
+        print(f"runner-usd evolve: the model cannot run the best gene "
+              f"({result.extra.get('model_reason')}); no USD written", file=sys.stderr)
+        delivery = None
+    written = _deliver(args, result, delivery) if result.feasible and delivery else {}
+    if written:
+        result.extra["files"] = {k: str(v) for k, v in sorted(written.items())}
     if out is not None:
         result.save(out, force=True)  # checked above; the run itself may have taken minutes
         if ckpt is not None:
@@ -123,6 +178,8 @@ def run(args) -> int:
         sys.stdout.write(result.to_json())
     else:
         print(_summary(result) + (f"\nwrote {out}" if out is not None else ""))
+        for k, v in sorted(written.items()):
+            print(f"wrote {k:<9} {v}")
     if not result.feasible:
         print(f"runner-usd evolve: no feasible gene in {result.evaluations} evaluations "
               f"at {spec.speed:g} m/s", file=sys.stderr)

@@ -130,6 +130,49 @@ class EvolveResult:
             "eval": float(self.front.eval(beta)[i]), "gamma": float(self.front.gamma[i]),
             "effort": float(self.front.effort[i])}
 
+    def motion(self, fps: float = 24.0, cycles: int = 1):
+        """The best gene's steady Motion (see :meth:`runner_usd.model.Simulation.motion`).
+
+        Raises
+        ------
+        InputError
+            No feasible gene was found.
+        """
+        if self.gene is None:
+            raise InputError("this result has no feasible gene")
+        from ..model import simulate
+
+        return simulate(self.gene).motion(0, fps=fps, cycles=cycles)
+
+    def describe(self, fps: float = 24.0) -> dict:
+        """Fill :attr:`extra` with the best gene's Motion summary and gait metrics.
+
+        The metrics are measured at 240 fps (finer than any delivery rate, so contact times are
+        not quantised to the clip's frames); the summary describes the clip at ``fps``.
+        Returns :attr:`extra`. A result without a feasible gene is left as it is.
+        """
+        if self.gene is None:
+            return self.extra
+        from ..gait import METRIC_UNITS, metrics
+        from ..model import simulate
+
+        sim = simulate(self.gene)
+        if not sim.feasible[0]:
+            # only with a custom evaluation: the built-in one never picks a gene the model rejects
+            from ..model import REASONS
+
+            self.extra.update(motion=None, metrics=None, model_reason=REASONS[sim.reason[0]])
+            return self.extra
+        clip = sim.motion(0, fps=fps, cycles=1)
+        self.extra["motion"] = {
+            "fps": float(clip.fps), "frames": int(clip.num_frames), "joints": int(clip.num_joints),
+            "period_s": float(clip.period), "stride_length_m": float(clip.stride_length),
+            "speed_m_s": float(clip.stride_length / clip.period), "cycles": int(clip.cycles),
+            "looped": bool(clip.looped)}
+        self.extra["metrics"] = {k: float(v) for k, v in metrics(sim.motion(0, fps=240)).items()}
+        self.extra["metric_units"] = dict(METRIC_UNITS)
+        return self.extra
+
     def to_dict(self) -> dict:
         return {
             "format": FORMAT, "version": VERSION,
