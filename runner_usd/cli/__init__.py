@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "blend": "blend",
     "render": "render",
     "doctor": "doctor",
+    "batch": "batch",
 }
 
 _EPILOG = """exit codes: 0 ok, 1 failure, 2 bad input, 130 interrupted"""

@@ -1,7 +1,9 @@
 """runner-usd demo: the whole pipeline on built-in defaults.
 
 Evolves a 5 m/s run (β = 0), writes its gene asset, animation and looped run as USD, renders
-review frames and a contact sheet from the USD file, and prints where everything is.
+review frames, a contact sheet and a strobe image from the USD file, and prints where
+everything is. It is a batch of one run through the batch stages
+(:mod:`runner_usd.batch.stages`), written flat into ``--out``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ HELP = "evolve a 5 m/s run, write its gene asset, animation and loop, render rev
 EXAMPLES = """  runner-usd demo                      # writes ./runner-usd-demo/
   runner-usd demo --out /tmp/demo --force --json
   runner-usd demo --speed 7 --beta 0.45"""
+
+LOOP_CYCLES = 4  # cycles of the looped run
 
 
 def add_arguments(p):
@@ -29,58 +33,75 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
-def run(args) -> int:
-    from .. import genes as G
-    from ..errors import OutputExistsError
-    from ..evolve import EvolveSpec, evolve
+def demo_run(args) -> dict:
+    """The demo's options as a resolved batch run (checked like a batch spec)."""
+    from .. import genes as gt
+    from ..batch.spec import resolve
+    from ..errors import ParameterError
     from ..fitness import check_beta
-    from ..gait import metrics
-    from ..model import simulate
-    from ..usd import delivery, schema
+    from ..review.render import parse_size
 
     check_beta(args.beta)
-    out = Path(args.out)
+    lo, hi = gt.LOW[gt.INDEX["speed"]], gt.HIGH[gt.INDEX["speed"]]
+    if not lo <= args.speed <= hi:
+        raise ParameterError("--speed", args.speed, f"[{lo:g}, {hi:g}] m/s")
+    w, h = parse_size(args.size)
+    for name in ("population", "generations"):
+        if getattr(args, name) < (4 if name == "population" else 1):
+            raise ParameterError("--" + name, getattr(args, name),
+                                 "an integer >= " + ("4" if name == "population" else "1"))
     name = f"run_{args.speed:g}ms_beta{args.beta:g}".replace(".", "p")
+    render = not args.no_render
+    run = {"name": name, "speed": args.speed, "beta": args.beta, "seed": args.seed,
+           "population": args.population, "generations": args.generations,
+           "loop_cycles": LOOP_CYCLES, "size": [w, h], "formats": "png" if render else "none",
+           "sheet": render, "strobe": render}
+    return resolve({"batch": {}, "run": [run]}, "runner-usd demo options").runs[0]
+
+
+def run(args) -> int:
+    from ..batch.stages import evolve_into, finish_stage, render_stage
+    from ..errors import OutputExistsError
+
+    run_ = demo_run(args)
+    name = run_["name"]
+    out = Path(args.out)
     gene_path = out / f"{name}.gene.usda"
     if gene_path.exists() and not args.force:
         raise OutputExistsError(gene_path)
-    out.mkdir(parents=True, exist_ok=True)
-    spec = EvolveSpec(speed=args.speed, beta=args.beta, population=args.population,
-                      generations=args.generations)
-    result = evolve(spec, seed=args.seed, progress=not args.quiet,
-                    checkpoint=out / f"{name}.checkpoint.json", force=args.force)
-    if result.gene is None:
-        print(f"runner-usd demo: no feasible gene found for {args.speed} m/s", file=sys.stderr)
+    progress = not args.quiet
+    evolved = evolve_into(run_, out, force=args.force, progress=progress)
+    if evolved["status"] != "ok":
+        print(f"runner-usd demo: {evolved.get('reason')}", file=sys.stderr)
         return 1
-    sim = simulate(result.gene)
-    motion = sim.motion(0, fps=24, cycles=1)
-    met = metrics(sim.motion(0, fps=240))
-    prov = schema.provenance(seed=args.seed, generation=result.generations, spec="demo")
-    scores = {k: result.scores[k] for k in ("gamma", "effort", "eval", "feasible")}
-    files = delivery.write_delivery(out, name, motion, beta=args.beta, scores=scores,
-                                    provenance=prov, metrics=met, force=args.force)
-    summary = {"gene": G.to_dict(result.gene), "scores": result.scores, "metrics": met,
-               "files": {k: str(v) for k, v in files.items()}}
+    renders = [] if args.no_render else [render_stage(evolved, 0, 1, progress=progress)]
+    res = finish_stage(evolved, renders, progress=progress)
+    if res["status"] != "ok":
+        print(f"runner-usd demo: {res.get('reason')}", file=sys.stderr)
+        return 1
+    d = Path(res["dir"])
+    files = {k: str(d / v) for k, v in res["files"].items()}
+    files["summary"] = str(d / "run.json")
+    summary = {"gene": res["gene"], "scores": res["scores"], "metrics": res["metrics"],
+               "files": files}
     if not args.no_render:
-        from ..review.render import parse_size, render_clip
-
-        rendered = render_clip(str(files["animation"]), str(out / f"{name}.frames"),
-                               size=parse_size(args.size), sheet=True, strobe=True,
-                               force=args.force, progress=not args.quiet)
-        summary["render"] = rendered
+        summary["render"] = {"out_dir": str(d / "frames"), "frames": res.get("rendered"),
+                             "sheet": files.get("sheet"), "strobe": files.get("strobe")}
+    s = res["scores"]
     if args.json:
         json.dump(summary, sys.stdout, indent=2, default=str)
         print()
     else:
-        print(f"evolved {args.speed:g} m/s, beta {args.beta:g}: eval {result.scores['eval']:.6f}"
-              f"  gamma {result.scores['gamma']:.4g}  E_r {result.scores['effort']:.4g}")
-        for k, v in summary["files"].items():
-            print(f"  {k:<10} {v}")
+        print(f"evolved {args.speed:g} m/s, beta {args.beta:g}: eval {s['eval']:.6f}"
+              f"  gamma {s['gamma']:.4g}  E_r {s['effort']:.4g}")
+        for k, v in files.items():
+            if k not in ("sheet", "strobe"):
+                print(f"  {k:<12} {v}")
         if "render" in summary:
             r = summary["render"]
             for k in ("out_dir", "sheet", "strobe"):
                 if r.get(k):
-                    print(f"  {k:<10} {r[k]}")
+                    print(f"  {k:<12} {r[k]}")
     return 0
 
 

@@ -202,14 +202,15 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         from .scene import ReviewScene
         from .sheet import SHEET_TILE_W
 
-        scene = ReviewScene(clip, camera, width / height, follow=follow)
+        view, first = _whole_view(source, clip, frames, fps)
+        scene = ReviewScene(view, camera, width / height, follow=follow)
         writer = frames_mod.FrameWriter(fmts, burn_in=burn_in,
                                         thumbnails=SHEET_TILE_W if sheet else 0)
         bar = _bar(clip.num_frames, progress, name)
         tr = time.perf_counter()
         try:
             for i in range(clip.num_frames):
-                pix = render_frame(scene, i, width, height)
+                pix = render_frame(scene, first + i, width, height)
                 meta = frames_mod.header(clip.meta, clip.source, name, int(numbers[i]),
                                          float(clip.times[i]))
                 writer.put(pix, paths[i], meta, i)
@@ -250,6 +251,24 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     if render_s > 0:
         summary["frames_per_second"] = round(clip.num_frames / render_s, 2)
     return summary
+
+
+def _whole_view(source, clip, frames, fps):
+    """The clip the camera is framed on, and the index of ``clip``'s first frame in it.
+
+    The follow camera is fitted over the whole clip, so a frame's pixels depend on its frame
+    number only: a range rendered in chunks (on a farm) equals the same range rendered at once.
+    """
+    if frames is None:
+        return clip, 0
+    from .clip import read_clip
+
+    whole = read_clip(source, None, fps)
+    first = int(np.searchsorted(whole.times, clip.times[0] - 1e-9))
+    last = first + clip.num_frames
+    if last <= whole.num_frames and np.allclose(whole.times[first:last], clip.times, atol=1e-9):
+        return whole, first
+    return clip, 0  # a range off the whole clip's sample grid: frame it on its own
 
 
 def _bar(total, enabled, name):
