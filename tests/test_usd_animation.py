@@ -246,3 +246,81 @@ def test_benchmark_runs_and_reports(tmp_path):
     r = usd_write.run(frames=50, repeat=1)
     assert r["frames"] == 50 and r["usdc_bytes"] > 0 and r["usda_bytes"] > r["usdc_bytes"]
     assert r["ratio"] > 0 and "naive/ours" in usd_write.report(r)
+
+
+def _cm_motion(cycles=2):
+    """The synthetic runner with a target CM that differs from the current one (on the ground,
+    lagging) so that a swap or a dropped series shows."""
+    m = synthetic_motion(cycles)
+    m.cm_target = m.cm_current.copy()
+    m.cm_target[:, 1] = 0.0
+    m.cm_target[:, 0] -= 0.1 * np.sin(2 * np.pi * m.phase)
+    return m
+
+
+@pytest.mark.parametrize("up,mpu,root_motion", [("Y", 1.0, "travel"), ("Z", 0.01, "travel"),
+                                                ("Z", 1.0, "in_place"), ("Y", 0.01, "in_place")])
+def test_cm_attributes_in_skeleton_space_and_read_back(tmp_path, up, mpu, root_motion):
+    from pxr import Sdf, Usd, UsdGeom
+
+    m = _cm_motion()
+    path = animation.write_animation(m, tmp_path / "cm.usda", up_axis=up, meters_per_unit=mpu,
+                                     root_motion=root_motion)
+    st = Usd.Stage.Open(str(path))
+    assert usd_validators(st) == [] and validate(path) == []
+    prim = st.GetPrimAtPath("/Runner/Skel")
+    r, s = stage.basis(up, mpu)
+    base = animation.in_place(m)  # Skeleton space: the travel is on the SkelRoot
+    root = UsdGeom.Xformable(st.GetPrimAtPath("/Runner"))
+    for name, want, world in ((animation.CM_CURRENT, base.cm_current, m.cm_current),
+                              (animation.CM_TARGET, base.cm_target, m.cm_target)):
+        attr = prim.GetAttribute(name)
+        assert attr.IsCustom() and attr.GetTypeName() == Sdf.ValueTypeNames.Double3
+        assert attr.GetTimeSamples() == list(range(m.num_frames))
+        assert "Skeleton" in attr.GetDocumentation()
+        got = np.array([attr.Get(f) for f in range(m.num_frames)])
+        np.testing.assert_allclose(got, s * want @ r.T, atol=1e-9 * s)
+        # world = SkelRoot transform · value, back in y up metres = the Motion's CM
+        w = np.array([np.array(root.ComputeLocalToWorldTransform(f)).T @ np.r_[got[f], 1]
+                      for f in range(m.num_frames)])[:, :3]
+        expect = world if root_motion == "travel" else want
+        np.testing.assert_allclose(w @ r / s, expect, atol=1e-9)
+    back = animation.read_animation(path)
+    ref = m if root_motion == "travel" else base
+    assert bool(back.extra["cm_in_file"])
+    np.testing.assert_allclose(back.cm_current, ref.cm_current, atol=1e-9)
+    np.testing.assert_allclose(back.cm_target, ref.cm_target, atol=1e-9)
+
+
+def test_cm_attributes_are_plain_values_without_the_plugin(tmp_path):
+    """Read with Sdf alone (no schema, no composition): custom double3 specs with samples."""
+    from pxr import Sdf
+
+    m = _cm_motion(1)
+    path = animation.write_animation(m, tmp_path / "cm.usdc")
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    for name in (animation.CM_CURRENT, animation.CM_TARGET):
+        spec = layer.GetAttributeAtPath(f"/Runner/Skel.{name}")
+        assert spec and spec.custom and spec.typeName == Sdf.ValueTypeNames.Double3
+        assert layer.GetNumTimeSamplesForPath(spec.path) == m.num_frames
+
+
+def test_file_without_cm_reads_zeros_and_says_so(tmp_path):
+    from pxr import Sdf
+
+    path = animation.write_animation(_cm_motion(1), tmp_path / "cm.usda")
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    skel = layer.GetPrimAtPath("/Runner/Skel")
+    for name in (animation.CM_CURRENT, animation.CM_TARGET):
+        skel.RemoveProperty(skel.properties[name])
+    layer.Save()
+    back = animation.read_animation(path)
+    assert not bool(back.extra["cm_in_file"]) and not back.cm_current.any()
+
+
+def test_non_finite_cm_is_one_error_and_nothing_written(tmp_path):
+    m = _cm_motion(1)
+    m.cm_target[2, 0] = np.inf
+    with pytest.raises(ParameterError, match="cm_target"):
+        animation.write_animation(m, tmp_path / "bad.usda")
+    assert list(tmp_path.iterdir()) == []

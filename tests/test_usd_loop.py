@@ -76,7 +76,8 @@ def test_clip_is_in_place_and_run_carries_travel_and_genes(tmp_path, motion):
     anim = run.GetPrimAtPath("/Runner/Skel/Anim")
     assert anim.HasAPI("RunnerGeneAPI") and anim.GetAttribute("runner:beta").Get() == 0.3
     assert anim.GetCustomDataByKey("runner")["cycles"] == 2
-    assert [str(p.path) for p in Usd.ClipsAPI(anim).GetClipAssetPaths()] == ["./run.clip.usdc"]
+    skel = run.GetPrimAtPath("/Runner/Skel")  # one clip set for the skeleton's subtree
+    assert [str(p.path) for p in Usd.ClipsAPI(skel).GetClipAssetPaths()] == ["./run.clip.usdc"]
     assert usd_validators(run) == []
 
 
@@ -98,3 +99,35 @@ def test_rejects_non_loop_and_existing_outputs(tmp_path, motion):
     before = {k: p.read_bytes() for k, p in out.items()}
     again = loop.write_loop(motion, tmp_path / "a.usda", cycles=2, force=True)
     assert {k: p.read_bytes() for k, p in again.items()} == before  # deterministic
+
+
+def test_looped_run_carries_the_centre_of_mass(tmp_path, motion):
+    """The clip layer has runner:cm:* on its Skeleton (in place); the composed run adds the
+    travel above it and gives the directly written run's CM at every frame and between frames
+    across seams."""
+    from pxr import Usd
+
+    m = dataclasses.replace(motion, cm_target=motion.cm_current.copy())
+    m.cm_target[:, 1] = 0.0  # distinct from the current CM
+    out = loop.write_loop(m, tmp_path / "run.usda", cycles=3)
+    clip_stage = Usd.Stage.Open(str(out["clip"]))
+    clip = clip_stage.GetPrimAtPath("/Runner/Skel")
+    n = motion.num_frames - 1
+    for name in (animation.CM_CURRENT, animation.CM_TARGET):
+        assert len(clip.GetAttribute(name).GetTimeSamples()) == n + 1
+        assert name in out["manifest"].read_text()
+    direct = synthetic_motion(cycles=3)
+    direct.cm_target = direct.cm_current.copy()
+    direct.cm_target[:, 1] = 0.0
+    run = animation.read_animation(out["run"])
+    assert bool(run.extra["cm_in_file"])
+    np.testing.assert_allclose(run.cm_current, direct.cm_current, atol=1e-4)
+    np.testing.assert_allclose(run.cm_target, direct.cm_target, atol=1e-4)
+    ref = animation.write_animation(direct, tmp_path / "direct.usdc")
+    sts = [Usd.Stage.Open(str(p)) for p in (out["run"], ref)]
+    attrs = [st.GetPrimAtPath("/Runner/Skel").GetAttribute(animation.CM_CURRENT)
+             for st in sts]
+    for k in (1, 2):  # Skeleton-space (in place) values are continuous across the seams
+        for t in (k * n - 0.5, k * n - 1e-3, k * n + 0.5):
+            np.testing.assert_allclose(attrs[0].Get(t), attrs[1].Get(t), atol=1e-4)
+    assert usd_validators(sts[0]) == []

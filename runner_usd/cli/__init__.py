@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "inspect": "inspect",
     "replay": "replay",
     "blend": "blend",
+    "ramp": "ramp",
     "render": "render",
     "doctor": "doctor",
     "batch": "batch",

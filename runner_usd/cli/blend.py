@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from ..ramp import GEOMETRIC  # noqa: F401  (re-exported: the blend space)
 from . import EXIT_FAILURE, EXIT_OK, subcommand_main
 
 HELP = "blend two gene assets into a new one (paper §6); infeasible blends are reported"
@@ -16,34 +17,15 @@ EXAMPLES = """  runner-usd blend slow.gene.usda fast.gene.usda --weight 0.5 --ou
 
 exit 1 (nothing written) when the blend is infeasible for the model"""
 
-# Ratio-scale genes spanning decades blend geometrically: the stance dynamics depend on κ/m,
-# and a geometric blend keeps that ratio's blend geometric too (sqrt(κ/m) is the spring's
-# natural frequency). The others are lengths, angles, speeds and fractions: linear.
-GEOMETRIC = ("stiffness", "mass")
-
-
 def blend_genes(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
-    """The gene ``w`` of the way from ``a`` to ``b``.
+    """The gene ``w`` of the way from ``a`` to ``b``, (G,) float64.
 
-    Parameters
-    ----------
-    a, b : (G,) float64
-    w : float in [0, 1]
-
-    Returns
-    -------
-    (G,) float64
-        Linear blend, geometric for :data:`GEOMETRIC` genes; w = 0 gives ``a``, 1 gives ``b``
-        exactly.
+    One blend space for the whole toolkit: :func:`runner_usd.ramp.blend_genes` (linear, and
+    geometric for the ratio-scale genes :data:`runner_usd.ramp.GEOMETRIC`).
     """
-    from .. import genes
+    from ..ramp import blend_genes as blend
 
-    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    out = (1 - w) * a + w * b
-    for n in GEOMETRIC:
-        i = genes.INDEX[n]
-        out[i] = np.exp((1 - w) * np.log(a[i]) + w * np.log(b[i]))
-    return np.where(w == 0, a, np.where(w == 1, b, out))
+    return blend(a, b, [float(w)])[0]
 
 
 def add_arguments(parser) -> None:

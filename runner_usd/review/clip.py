@@ -419,8 +419,10 @@ def read_clip(source, frames: str | tuple | None = None, fps: float | None = Non
         meta=meta)
     cur = _read_cm(prims, CM_CURRENT, times, skel.GetPrim(), conv, UsdGeom.XformCache)
     tar = _read_cm(prims, CM_TARGET, times, skel.GetPrim(), conv, UsdGeom.XformCache)
-    if cur is not None:
+    if cur is not None and tar is not None:
         clip.cm_source = "file"
+    elif cur is not None:
+        clip.cm_source = "file current, target approximated"
     dcur, dtar = (None, None) if (cur is not None and tar is not None) else derive_cm(clip)
     clip.cm_current = cur if cur is not None else dcur
     clip.cm_target = tar if tar is not None else dtar

@@ -1,7 +1,9 @@
 """Plots a reviewer looks at instead of reading numbers, drawn with numpy and OpenImageIO.
 
 - :func:`cm_plot`: current vs target centre of mass, the paper's Figure 13 (target dashed,
-  current solid), seen from above (forward vs lateral) and from the side (forward vs height).
+  current solid), seen from above (forward vs lateral) and from the side (forward vs height),
+  from the file's ``runner:cm:current`` / ``runner:cm:target`` (:func:`cm_series`); only a
+  clip without them falls back to an approximation, and its title says so.
 - :func:`angle_plot`: sagittal joint angles over one gait cycle (hips, knees, shoulders,
   elbows; left blue, right orange) from the joint positions the file evaluates to.
 - :func:`fitness_plot`: a fitness history over generations from a JSON file.
@@ -21,7 +23,7 @@ import numpy as np
 from ..errors import InputError
 from .clip import Clip
 
-__all__ = ["Canvas", "cm_plot", "angle_plot", "fitness_plot", "joint_angles"]
+__all__ = ["Canvas", "cm_series", "cm_plot", "angle_plot", "fitness_plot", "joint_angles"]
 
 _LEFT = (0.15, 0.35, 0.85)
 _RIGHT = (0.90, 0.40, 0.10)
@@ -170,27 +172,64 @@ def _frame_axes(clip: Clip):
     return f, up, np.cross(f, up)
 
 
-def cm_plot(clip: Clip, path: str, width: int = 1000, height: int = 640) -> dict:
-    """The paper's Figure 13 for this clip: target (dashed) and current (solid) CM paths.
+def cm_series(clip: Clip) -> dict:
+    """The centre-of-mass series that :func:`cm_plot` draws.
+
+    From the file's ``runner:cm:current`` / ``runner:cm:target`` (the Motion's eq 10 and eq 9
+    CM, written by :mod:`runner_usd.usd.animation`) when it has them; otherwise from
+    :func:`~runner_usd.review.clip.derive_cm`: the current CM from the joints (eq 10 over the
+    segments) and the target *approximated* by the supporting ankle on the ground.
 
     Returns
     -------
     dict
-        ``cm_source`` ("file" or "joints") and the mean lateral and forward CM error, m.
+        ``source`` ("file" or "joints"), ``current`` and ``target`` (F, 3) float64 (world,
+        metres, Y up), the plot axes ``forward``, ``up``, ``lateral`` (3,) and, for both
+        series, their ``*_forward``, ``*_lateral``, ``*_height`` components (F,) m.
     """
     f, up, r = _frame_axes(clip)
-    cur, tar = clip.cm_current, clip.cm_target
+    cur, tar = np.asarray(clip.cm_current, float), np.asarray(clip.cm_target, float)
+    out = {"source": clip.cm_source, "current": cur, "target": tar, "forward": f, "up": up,
+           "lateral": r}
+    for k, v in (("current", cur), ("target", tar)):
+        out[f"{k}_forward"], out[f"{k}_lateral"], out[f"{k}_height"] = v @ f, v @ r, v @ up
+    return out
+
+
+def _cm_title(clip: Clip) -> str:
+    if clip.cm_source == "file":
+        return (f"{clip.name}: centre of mass from the file (runner:cm:*), target (dashed) and "
+                "current (solid)")
+    if clip.cm_source.startswith("file"):
+        return (f"{clip.name}: current CM from the file (runner:cm:current), target "
+                "APPROXIMATED (supporting ankle)")
+    return (f"{clip.name}: no CM in the file: current from the joints, target APPROXIMATED "
+            "(supporting ankle)")
+
+
+def cm_plot(clip: Clip, path: str, width: int = 1000, height: int = 640) -> dict:
+    """The paper's Figure 13 for this clip: target (dashed) and current (solid) CM paths.
+
+    The series are :func:`cm_series`: the file's own CM when it stores it; the title says when
+    they are derived instead.
+
+    Returns
+    -------
+    dict
+        ``cm_source`` ("file" or "joints"), ``title``, and the mean absolute lateral and
+        forward CM error (target − current), m.
+    """
+    cs = cm_series(clip)
+    a_c, a_t = cs["current_forward"], cs["target_forward"]
+    z_c, z_t = cs["current_lateral"], cs["target_lateral"]
+    y_c, y_t = cs["current_height"], cs["target_height"]
     c = Canvas(width, height)
     fs = c.font
-    a_c, a_t = cur @ f, tar @ f
-    z_c, z_t = cur @ r, tar @ r
-    y_c, y_t = cur @ up, tar @ up
     xlim = np.r_[a_c, a_t]
     left, pw = int(fs * 5), width - int(fs * 7)
     ph = (height - int(fs * 12)) // 2
-    src = "from the file" if clip.cm_source == "file" else "derived from the joints"
-    c.text(left, fs * 1.4, f"{clip.name}: centre of mass, target (dashed) and current (solid), "
-                           f"{src}", size=fs * 1.15)
+    title = _cm_title(clip)
+    c.text(left, fs * 1.4, title, size=fs * 1.1)
     top = int(fs * 4)
     to = c.panel(left, top, pw, ph, xlim, np.r_[z_c, z_t], "top view",
                  "", "lateral (m, + right)")
@@ -200,12 +239,15 @@ def cm_plot(clip: Clip, path: str, width: int = 1000, height: int = 640) -> dict
                   "forward (m)", "height (m)")
     c.polyline(*to2(a_t, y_t), _RIGHT, dash=fs * 0.8)
     c.polyline(*to2(a_c, y_c), _LEFT)
-    c.legend(left + pw - fs * 12, top + fs * 1.5, [("target CM (eq 9)", _RIGHT, True),
+    approx = "" if cs["source"] == "file" else ", approx."
+    c.legend(left + pw - fs * 12, top + fs * 1.5, [(f"target CM (eq 9{approx})", _RIGHT, True),
                                                    ("current CM (eq 10)", _LEFT, False)])
-    c.save(path, _meta(clip, "cm"))
-    d = tar - cur
-    return {"cm_source": clip.cm_source, "mean_abs_lateral_error": float(np.mean(np.abs(d @ r))),
-            "mean_abs_forward_error": float(np.mean(np.abs(d @ f)))}
+    meta = _meta(clip, "cm")
+    meta["runner:cmSource"] = cs["source"]
+    c.save(path, meta)
+    return {"cm_source": cs["source"], "title": title,
+            "mean_abs_lateral_error": float(np.mean(np.abs(z_t - z_c))),
+            "mean_abs_forward_error": float(np.mean(np.abs(a_t - a_c)))}
 
 
 def _theta(v, f, up):

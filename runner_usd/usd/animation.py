@@ -4,6 +4,7 @@ Layout of a written file (``/Runner`` is the defaultPrim)::
 
     def SkelRoot "Runner" (kind = "component")    xformOp:translate: forward travel (root motion)
         def Skeleton "Skel" (SkelBindingAPI)       joints, bindTransforms, restTransforms,
+                                                   runner:cm:current/target at every frame,
             def SkelAnimation "Anim"               skel:animationSource -> Anim
                 (RunnerGeneAPI)                    translations, rotations, scales at every frame,
                                                    the gene, beta, scores; gait metrics in
@@ -12,6 +13,21 @@ Layout of a written file (``/Runner`` is the defaultPrim)::
 
 Time codes are frame numbers 0 … F−1; timeCodesPerSecond = framesPerSecond = the Motion's fps.
 Provenance goes in the layer's customLayerData["runner"].
+
+Centre of mass: the Skeleton also carries two plain *custom* attributes (not part of
+RunnerGeneAPI, so any tool reads them without the schema plugin), time-sampled at every frame:
+
+    custom double3 runner:cm:current    the current CM of eq 10 (the posed segments' masses)
+    custom double3 runner:cm:target     the target CM of eq 9 (on the ground)
+
+Both are in the Skeleton's space, in the file's units and up axis, like the joint translations:
+with travelling root motion they exclude the SkelRoot's travel (world CM = Skeleton's world
+transform · value), and in place they are the in-place CM. Double precision, because the CM
+error of a balanced runner is millimetres. The review's Figure 13 plot reads them. They sit on
+the Skeleton rather than on the SkelAnimation because the prim with RunnerGeneAPI is read
+strictly (:func:`runner_usd.usd.gene_asset.read_gene_asset` rejects unknown ``runner:``
+attributes there, and replay and inspect read animation files that way); :data:`CM_PRIM`
+names the prim. The looping run clips the Skeleton's subtree, so it carries them too.
 
 Root motion: *travel* (default) puts the cycle's average forward velocity on the SkelRoot's
 ``xformOp:translate`` (double precision, so long runs keep their accuracy) and leaves the pelvis
@@ -38,12 +54,21 @@ from ..rotation import hemisphere_align, matrix_to_quat, quat_multiply
 from . import schema
 from . import stage as _stage
 
-__all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "joint_paths", "build_layer",
-           "write_animation", "read_animation",
+__all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
+           "joint_paths", "build_layer", "write_animation", "read_animation",
            "hemisphere_align_time", "in_place"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
+# Per-frame centre of mass: custom double3 on the Skeleton (CM_PRIM), Skeleton space, file units.
+CM_CURRENT, CM_TARGET = "runner:cm:current", "runner:cm:target"
+CM_PRIM = SKEL
+_CM_DOC = {
+    CM_CURRENT: "Current centre of mass (eq 10) per frame, in the Skeleton's space and the "
+                "stage's units and up axis (world = SkelRoot transform x value).",
+    CM_TARGET: "Target centre of mass (eq 9, on the ground) per frame, in the Skeleton's space "
+               "and the stage's units and up axis (world = SkelRoot transform x value).",
+}
 
 # Capsule radius per bone, named by its distal joint, m for a 1.75 m body (scaled with the body).
 _RADIUS = {
@@ -73,7 +98,7 @@ def joint_paths(names, parents) -> list[str]:
 def _check_motion(m: Motion) -> None:
     F, J = m.num_frames, m.num_joints
     shapes = {"times": (F,), "root_translation": (F, 3), "joint_rotations": (F, J, 4),
-              "joint_offsets": (J, 3)}
+              "joint_offsets": (J, 3), "cm_current": (F, 3), "cm_target": (F, 3)}
     for k, shape in shapes.items():
         a = np.asarray(getattr(m, k))
         if a.shape != shape:
@@ -162,6 +187,9 @@ def _arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: float) -
         "rest_world": s * rest_world @ r.T,  # (J, 3)
         "travel": None if travel is None else s * travel @ r.T,  # (F, 3) or None
         "velocity": s * vel @ r.T,  # (3,) file units per second
+        # Skeleton space = the SkelRoot's space: the in-place CM (the travel is on the SkelRoot)
+        "cm_current": s * np.asarray(base.cm_current, np.float64) @ r.T,  # (F, 3)
+        "cm_target": s * np.asarray(base.cm_target, np.float64) @ r.T,  # (F, 3)
         "scale": s, "basis": r,
         # the body's size from its rest pose (not a gene): capsules scale with the skeleton
         "radius_scale": s * max(float(np.ptp(rest_world[:, 1])), 1e-6) / _REF_HEIGHT,
@@ -263,6 +291,29 @@ def _author_samples(layer, path, F: int, translations, rotations, scales, naive:
                                 else Vt.Vec3hArray.FromNumpy(s16[f]))
 
 
+def _author_cm(layer, prim, F: int, series: dict, naive: bool) -> None:
+    """Author the per-frame CM attributes (:data:`CM_CURRENT`, :data:`CM_TARGET`) on ``prim``.
+
+    Plain custom ``double3`` attributes (documented in the file), one sample per frame;
+    ``naive`` sets them through ``attr.Set`` like the benchmark's reference path.
+    """
+    from pxr import Gf, Sdf, Vt
+
+    for name, values in series.items():
+        attr = prim.CreateAttribute(name, Sdf.ValueTypeNames.Double3, custom=True)
+        attr.SetDocumentation(_CM_DOC[name])
+        v = np.ascontiguousarray(values, dtype=np.float64)
+        if naive:
+            for f in range(F):
+                attr.Set(Gf.Vec3d(*map(float, v[f])), float(f))
+            continue
+        arr = Vt.Vec3dArray.FromNumpy(v)
+        path = attr.GetPath()
+        with Sdf.ChangeBlock():
+            for f in range(F):
+                layer.SetTimeSample(path, float(f), arr[f])
+
+
 def _plain(v):
     """customData wants Python scalars, strings and (nested) dicts."""
     if isinstance(v, dict):
@@ -283,7 +334,7 @@ def _plain(v):
 
 def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 1.0,
                 root_motion: str = "travel", beta: float | None = None, scores=None,
-                provenance=None, metrics=None, _naive: bool = False):
+                provenance=None, metrics=None, custom=None, _naive: bool = False):
     """Build the animation of ``motion`` in an anonymous (in-memory) layer.
 
     Parameters
@@ -302,6 +353,10 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
         ``seed``, ``generation``, ``spec`` (library versions are added).
     metrics : mapping of str to float, optional
         Gait metrics, kept in the SkelAnimation's ``customData["runner"]["metrics"]``.
+    custom : mapping, optional
+        More entries of the SkelAnimation's ``customData["runner"]`` (numbers, strings, 1-D
+        arrays, nested mappings), e.g. a speed ramp's cycles; they may not replace the
+        writer's own keys.
 
     Returns
     -------
@@ -351,6 +406,9 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     _author_samples(layer, anim_path, F, arr["translations"], arr["rotations"],
                     np.ones((F, J, 3)), naive=_naive)
     schema.apply(anim.GetPrim(), vals)
+    cm_prim = {SKEL: skel, ANIM: anim}[CM_PRIM].GetPrim()
+    _author_cm(layer, cm_prim, F, {CM_CURRENT: arr["cm_current"], CM_TARGET: arr["cm_target"]},
+               naive=_naive)
     info = {
         "rootMotion": root_motion, "cycles": int(motion.cycles), "looped": bool(motion.looped),
         "period": float(motion.period), "strideLength": float(motion.stride_length * arr["scale"]),
@@ -361,6 +419,11 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
         info["framesPerCycle"] = (F - 1) // motion.cycles
     if metrics:
         info["metrics"] = _plain(dict(metrics))
+    for k, v in sorted(dict(custom or {}).items()):
+        if k in info:
+            raise ParameterError(f"custom[{k!r}]", "a key the writer sets",
+                                 "a new key (not " + ", ".join(sorted(info)) + ")")
+        info[str(k)] = _plain(v)
     anim.GetPrim().SetCustomDataByKey("runner", info)
 
     pts, counts, idx, jidx = _capsules(arr["rest_world"], motion.joint_names, motion.parents,
@@ -407,10 +470,12 @@ def write_animation(motion: Motion, path, *, force: bool = False, **options) -> 
 def read_animation(path) -> Motion:
     """Read a runner_usd (or any single-skeleton UsdSkel) animation back into a Motion.
 
-    Only the skeletal animation is read: joint transforms (converted back to y up, metres, the
-    SkelRoot's travel folded into the root), the gene and the period. Feet are the ankle joints'
-    world positions; contact, mode and CM arrays are not stored in the file and come back as
-    zeros.
+    Read back: joint transforms (converted back to y up, metres, the SkelRoot's travel folded
+    into the root), the gene, the period and the per-frame centre of mass
+    (:data:`CM_CURRENT`, :data:`CM_TARGET`, from Skeleton space to world, so that they match
+    the root; on composed looping runs too). Feet are the ankle joints' world positions; contact
+    and mode are not stored and come back as zeros, and so do the CM arrays of a file without
+    the CM attributes (``extra["cm_in_file"]``: True when both were read).
 
     Returns
     -------
@@ -440,14 +505,34 @@ def read_animation(path) -> Motion:
     up = UsdGeom.GetStageUpAxis(st)
     r, s = _stage.basis("Z" if up == UsdGeom.Tokens.z else "Y", UsdGeom.GetStageMetersPerUnit(st))
     root_x = UsdGeom.Xformable(roots[0])
+    skel_x = UsdGeom.Xformable(skels[0])
+    cm_attrs = {}
+    for n in (CM_CURRENT, CM_TARGET):  # on the Skeleton (this writer) or the SkelAnimation
+        found = [a for a in (skels[0].GetAttribute(n), aq.GetPrim().GetAttribute(n))
+                 if a and a.HasValue()]
+        if found:
+            cm_attrs[n] = found[0]
+    cm_file = {n: np.zeros((F, 3)) for n in cm_attrs}
     local = np.empty((F, len(names), 4, 4))
     root_world = np.empty((F, 4, 4))
+    skel_world = np.empty((F, 4, 4))
     for f in range(F):  # over frames: reading, not a hot path
         t = start + f
         local[f] = np.array(sq.ComputeJointLocalTransforms(t)).reshape(-1, 4, 4)
         root_world[f] = np.array(root_x.ComputeLocalToWorldTransform(t))
+        skel_world[f] = np.array(skel_x.ComputeLocalToWorldTransform(t))
+        for n, a in cm_attrs.items():
+            cm_file[n][f] = a.Get(t)
     local = np.swapaxes(local, -1, -2)  # Gf row vectors -> column vectors
     root_world = np.swapaxes(root_world, -1, -2)
+    skel_world = np.swapaxes(skel_world, -1, -2)
+    cm = {}
+    for n, v in cm_file.items():  # Skeleton space -> world, then y up and metres
+        w = np.einsum("fij,fj->fi", skel_world[:, :3, :3], v) + skel_world[:, :3, 3]
+        cm[n] = (w @ r) / s
+        if not np.isfinite(cm[n]).all():
+            raise InputError(f"{path}: {cm_attrs[n].GetPath()}: NaN or infinite values; "
+                             "allowed: finite numbers")
     local[:, 0] = root_world @ local[:, 0]  # the SkelRoot's travel into the root joint
     rot3 = r.T @ local[..., :3, :3] @ r
     trans = (local[..., :3, 3] @ r) / s
@@ -471,10 +556,11 @@ def read_animation(path) -> Motion:
         root_translation=trans[:, 0].copy(), joint_rotations=q, feet=np.zeros((F, 2, 3)),
         contact=np.zeros((F, 2), bool), mode=np.zeros(F, np.int8),
         phase=(times / period) % 1.0 if period > 0 else np.zeros(F),
-        cm_target=np.zeros((F, 3)), cm_current=np.zeros((F, 3)), gene=gene, period=period,
+        cm_target=cm.get(CM_TARGET, np.zeros((F, 3))),
+        cm_current=cm.get(CM_CURRENT, np.zeros((F, 3))), gene=gene, period=period,
         stride_length=float(info.get("strideLength", 0.0)) / s, looped=bool(info.get("looped", 0)),
         cycles=int(info.get("cycles", 1)), mass=float(info.get("mass", gene[_genes.INDEX["mass"]])),
-        extra={"source": str(path)})
+        extra={"source": str(path), "cm_in_file": np.array(len(cm) == 2)})
     if "l_ankle" in names and "r_ankle" in names:
         pos = m.joint_positions()
         m.feet = pos[:, [names.index("l_ankle"), names.index("r_ankle")]]

@@ -4,8 +4,9 @@ Files written by :func:`write_loop`::
 
     run.usda            the run stage: /Runner references the clip file (skeleton, body, gene
                         values) and adds the forward travel (SkelRoot xformOp:translate, never
-                        clipped: clips cannot add offsets); /Runner/Skel/Anim plays the clip
-                        N times through value-clip metadata
+                        clipped: clips cannot add offsets); /Runner/Skel plays the clip N times
+                        through value-clip metadata, for itself (the per-frame centre of mass,
+                        runner:cm:current / runner:cm:target) and its SkelAnimation (joints)
     run.clip.usdc       one cycle, in place, frames 0 … n (frame n is the seam, equal to frame
                         0), itself a valid animation file
     run.manifest.usda   the clip manifest (which attributes the clip animates)
@@ -57,8 +58,8 @@ def one_cycle(motion: Motion) -> Motion:
     cyc = dataclasses.replace(
         ip, times=ip.times[sl].copy(), root_translation=ip.root_translation[sl].copy(),
         joint_rotations=ip.joint_rotations[sl].copy(), feet=ip.feet[sl], contact=ip.contact[sl],
-        mode=ip.mode[sl], phase=ip.phase[sl], cm_target=ip.cm_target[sl],
-        cm_current=ip.cm_current[sl], cycles=1, looped=True, extra=dict(ip.extra))
+        mode=ip.mode[sl], phase=ip.phase[sl], cm_target=ip.cm_target[sl].copy(),
+        cm_current=ip.cm_current[sl].copy(), cycles=1, looped=True, extra=dict(ip.extra))
     q0, qn = cyc.joint_rotations[0], cyc.joint_rotations[n]
     dq = np.minimum(np.abs(qn - q0), np.abs(qn + q0)).max()
     dt = np.abs(cyc.root_translation[n] - cyc.root_translation[0]).max()
@@ -67,6 +68,10 @@ def one_cycle(motion: Motion) -> Motion:
                              f"a seamless cycle (within {SEAM_TOLERANCE:g})")
     cyc.joint_rotations[n] = q0  # exactly: the clip jumps from frame n to frame 0
     cyc.root_translation[n] = cyc.root_translation[0]
+    # The in-place CM is periodic too; frame n is never shown at a seam (the clip jumps to 0),
+    # but the half frame before it interpolates towards it, so it must equal frame 0.
+    cyc.cm_current[n] = cyc.cm_current[0]
+    cyc.cm_target[n] = cyc.cm_target[0]
     return cyc
 
 
@@ -130,8 +135,10 @@ def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: 
     options.pop("root_motion", None)
     clip_layer = animation.build_layer(cyc, root_motion="in_place", up_axis=up_axis,
                                        meters_per_unit=meters_per_unit, **options)
-    anim_path = Sdf.Path(f"/{animation.ROOT}/{animation.SKEL}/{animation.ANIM}")
-    man_layer = Usd.ClipsAPI.GenerateClipManifestFromLayers([clip_layer], anim_path)
+    skel_path = Sdf.Path(f"/{animation.ROOT}/{animation.SKEL}")
+    anim_path = skel_path.AppendChild(animation.ANIM)
+    # One clip set on the Skeleton covers its subtree: the CM on the Skeleton, the joints on Anim.
+    man_layer = Usd.ClipsAPI.GenerateClipManifestFromLayers([clip_layer], skel_path)
     _sdf_metadata(man_layer, fps=float(cyc.fps), up_axis=up_axis,
                   meters_per_unit=meters_per_unit, end=0.0)
 
@@ -152,9 +159,9 @@ def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: 
             layer.SetTimeSample(op.path, float(f), Gf.Vec3d(*travel[f]))
     skel = Sdf.PrimSpec(root, animation.SKEL, Sdf.SpecifierOver)
     anim = Sdf.PrimSpec(skel, animation.ANIM, Sdf.SpecifierOver)
-    anim.SetInfo("clips", {"default": {
+    skel.SetInfo("clips", {"default": {
         "assetPaths": Sdf.AssetPathArray([clip_rel]),
-        "primPath": anim_path.pathString,
+        "primPath": skel_path.pathString,
         "active": Vt.Vec2dArray([Gf.Vec2d(0, 0)]),
         "times": Vt.Vec2dArray([Gf.Vec2d(*t) for t in clip_times(n, cycles)]),
         "manifestAssetPath": Sdf.AssetPath(man_rel),
