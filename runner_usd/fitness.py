@@ -128,7 +128,11 @@ def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length, speed) -
     h = grid_h[:, None]
     acc = (angles[:, :, 2:] - 2 * angles[:, :, 1:-1] + angles[:, :, :-2]) / (h[..., None] ** 2)
     w = smooth[:, None, 1:-1]
-    work = np.sum(np.where(w, acc * acc, 0.0) * inertia[:, :, None], axis=(1, 2)) * grid_h
+    per_step = np.sum(np.where(w, acc * acc, 0.0) * inertia[:, :, None], axis=1)  # (B, N-1)
+    # A running sum, read at the end: the padding past a short individual's grid adds exact
+    # zeros, so E_r does not depend on which individuals share its batch (np.sum's pairwise
+    # order would, in the last bit — and the GA compares evals).
+    work = np.cumsum(per_step, axis=1)[:, -1] * grid_h
     per_metre = work / distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
     unit = EFFORT_SCALE * mass * speed * _G / leg_length
     return per_metre / unit

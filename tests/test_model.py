@@ -11,9 +11,10 @@ import pytest
 
 from runner_usd import genes as G
 from runner_usd import spec
+from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
 from runner_usd.gait import metrics
-from runner_usd.model import hopper, legs, simulate
+from runner_usd.model import balance, hopper, legs, simulate
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
@@ -202,3 +203,68 @@ def test_batch_of_one_equals_member_of_batch():
         one = simulate(X[i])
         assert one.feasible[0] == whole.feasible[i]
         assert np.array_equal(one.Z[0, :one.grid_n[0] + 1], whole.Z[i, :whole.grid_n[i] + 1])
+
+
+def test_batch_composition_across_slices_is_bit_identical():
+    # Large enough to span several kinematics slices and to reorder by grid length.
+    rng = np.random.default_rng(5)
+    X = np.repeat(G.default_gene()[None], 300, 0)
+    X[:, G.INDEX["stiffness"]] *= 1 + 0.08 * rng.standard_normal(300)
+    X[:, G.INDEX["landing_angle"]] *= 1 + 0.04 * rng.standard_normal(300)
+    whole = simulate(X)
+    sub = np.arange(299, 0, -7)  # another batch: reversed, a third of the size
+    part = simulate(X[sub])
+    assert whole.feasible.sum() > 250
+    for i in (sub[0], sub[20], sub[-1], int(np.argmax(whole.grid_n)), int(np.argmin(whole.grid_n))):
+        one = simulate(X[i])
+        m = one.grid_n[0] + 1
+        pairs = [(whole, i)] + [(part, int(k)) for k in np.flatnonzero(sub == i)]
+        for other, k in pairs:
+            assert one.reason[0] == other.reason[k]
+            for name in ("Z", "X", "cm", "target", "grid_t"):
+                assert np.array_equal(getattr(one, name)[0, :m], getattr(other, name)[k, :m]), name
+            assert np.array_equal(one.angles[0, :, :m], other.angles[k, :, :m])
+
+
+def _balance_as_printed(ub, lower, lower_mass, pelvis_y, target, thigh_l, thigh_r, eta, xdot, h,
+                        n_end):
+    """Eq 10–13 step by step with the general upper_moment: the reference for balance.Rule."""
+    B, N1 = thigh_l.shape
+    Z, X, cm = np.zeros((B, N1)), np.zeros((B, N1)), np.zeros((B, N1, 3))
+    z, x = np.zeros((B, 3)), np.zeros((B, 3))  # (now, −h, −2h)
+    M = ub.mass + lower_mass
+    for n in range(N1):
+        Z[:, n], X[:, n] = z[:, 0], x[:, 0]
+        arm_l, arm_r = balance.arm_angles(thigh_l[:, n], thigh_r[:, n], z[:, 0])
+        u = balance.upper_moment(ub, z[:, 0], x[:, 0], arm_l, arm_r)
+        base = np.stack([lower[0][:, n], lower[1][:, n], lower[2]], -1) + ub.mass[:, None] * (
+            np.stack([0 * pelvis_y[:, n], pelvis_y[:, n], 0 * pelvis_y[:, n]], -1)
+            + ub.spine_offset)
+        cm[:, n] = (base + u) / M[:, None]  # eq 10
+        zd = eta * h / xdot * (target[0][:, n] - cm[:, n, 0])  # eq 11, 13
+        xd = eta * h / xdot * (target[1][:, n] - cm[:, n, 2])
+        go = n < n_end
+        for s, d in ((z, zd), (x, xd)):
+            new = s[:, 0] + ((s[:, 0] - s[:, 1]) + (s[:, 0] - 2 * s[:, 1] + s[:, 2]) + d) / 2
+            s[go] = np.stack([new, s[:, 0], s[:, 1]], -1)[go]  # eq 12 as printed
+    return Z, X, cm, np.concatenate([z, x], axis=1)
+
+
+def test_balance_rule_matches_eq10_to_13_as_printed_in_any_order():
+    B, N1 = 5, 60
+    t = np.linspace(0, 1, N1)[None, :] * np.array([1.0, 0.9, 1.1, 0.8, 1.0])[:, None]
+    mass = np.array([70.0, 60.0, 80.0, 65.0, 75.0])
+    ub = balance.upper_body(default_character(), np.array([1.0, 0.95, 1.05, 0.9, 1.0]), mass)
+    thigh_l, thigh_r = 0.5 * np.sin(2 * np.pi * t), -0.5 * np.sin(2 * np.pi * t)
+    lower = (2.0 * np.sin(2 * np.pi * t + 0.3), 20.0 + np.cos(4 * np.pi * t),
+             np.array([0.0, 0.01, -0.02, 0.0, 0.03]))
+    pelvis_y = 0.95 + 0.03 * np.cos(4 * np.pi * t)
+    target = (0.05 * np.sin(2 * np.pi * t), 0.08 * np.sign(np.sin(2 * np.pi * t)))
+    args = (ub, lower, 0.3 * mass, pelvis_y, target, thigh_l, thigh_r,
+            np.array([5.0, 2.0, 8.0, 5.0, 3.0]), np.array([3.0, 1.0, 5.0, 4.0, 2.0]),
+            np.full(B, 1 / 240), np.array([40, 59, 20, 59, 33]))  # unsorted grid lengths
+    Z, X, cm, state = balance.simulate(*args)
+    Zr, Xr, cmr, stater = _balance_as_printed(*args)
+    assert np.abs(Z).max() > 1e-3 and np.abs(X).max() > 1e-3  # the trunk does move
+    for a, r in ((Z, Zr), (X, Xr), (cm, cmr), (state, stater)):
+        assert np.allclose(a, r, rtol=0, atol=1e-12)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["UpperBody", "upper_body", "arm_angles", "upper_moment", "simulate",
+__all__ = ["UpperBody", "upper_body", "arm_angles", "upper_moment", "simulate", "Rule",
            "ARM_SWING", "ARM_BALANCE", "ELBOW_FLEXION", "NECK_COMPENSATION", "MAX_LEAN"]
 
 ARM_SWING = 0.7  # shoulder swing / same-side thigh swing (counter-phase), 1
@@ -184,29 +184,220 @@ class _Reduced:
         return x * cz + y * sz, -x * sz + y * cz, z
 
 
-def simulate(geo: UpperBody, lower_moment, lower_mass, pelvis, target, thigh_l, thigh_r,
-             eta, xdot, h, n_end, state0=None):
-    """Run the balance rule over a time grid.
+class Rule:
+    """The balance rule (eq 10–13) set up for a batch on its grid, to be run from any state.
+
+    The periodic-orbit search runs the same grid from several states, so everything that does
+    not depend on the trunk is computed once, when the grid is filled in (:meth:`fill`, in
+    slices of individuals): the legs' and pelvis' part of eq 10, the arms' counter-swing (each
+    arm's moment is one vector rotated by the shoulder angle, and the angle-addition formula
+    splits off the part due to the thighs) and the target's part of δ (eq 11). These are
+    stored time-major so that each step of the loop reads contiguous rows. Individuals come
+    ordered by grid length, longest first: at step n the ones still running are a prefix, so
+    the loop works on views instead of masks and the padding of shorter grids costs nothing.
+    Every individual's numbers depend on its own inputs only.
 
     Parameters
     ----------
     geo : UpperBody
-    lower_moment : (B, N+1, 3) float64
-        Σ mᵢ·pᵢ of the legs' mass points (world, x relative to the pelvis), kg·m.
     lower_mass : (B,) float64
         Mass of the legs, kg.
-    pelvis : (B, N+1, 3) float64
-        Pelvis position (x relative to itself, i.e. 0), m.
-    target : (B, N+1, 2) float64
-        Target CM x (relative to the pelvis) and z (eq 9), m.
-    thigh_l, thigh_r : (B, N+1) float64
-        Thigh angles (rad), which drive the arms' counter-swing.
+    lower_z : (B,) float64
+        The legs' lateral mass moment Σ mᵢ·zᵢ (constant: the legs swing in their planes), kg·m.
     eta, xdot : (B,) float64
-        Sensitivity η (eq 13) and speed ẋ.
+        Sensitivity η (eq 13) and speed ẋ (m/s).
     h : (B,) float64
         Time step of the grid for each individual, s.
     n_end : (B,) int
-        Each individual's last grid point; past it the state is held (padding).
+        Each individual's last grid point, non-increasing; past it the state is held.
+
+    Attributes
+    ----------
+    Z, X : (N+1, B) float64
+        Trunk rotations (rad) along the last run made with ``keep=True``, time-major.
+    """
+
+    def __init__(self, geo: UpperBody, lower_mass, lower_z, eta, xdot, h, n_end):
+        n_end = np.asarray(n_end, dtype=np.int64)
+        if np.any(np.diff(n_end) > 0):
+            raise ValueError("balance.Rule needs the individuals ordered by n_end, longest first")
+        B = len(n_end)
+        N1 = int(n_end[0]) + 1 if B else 1
+        self.size, self.n1, self.n_end, self.geo = B, N1, n_end, geo
+        self.red = red = _Reduced.of(geo)
+        self.total_mass = geo.mass + lower_mass
+        self.inv_m = 1.0 / self.total_mass
+        self.half_gain = 0.5 * eta * h / xdot  # eq 13: zd = η·δx·h/ẋ, halved by eq 12
+        self.Q = self.half_gain * self.inv_m
+        self.base_z = lower_z + geo.mass * geo.spine_offset[:, 2]
+        self.cx, self.cy = red.c[0], red.c[1]
+        # The trunk-frame z of the upper body's moment: rotations about z leave it alone.
+        self.cz = red.c[2] + red.wl[2] + red.wr[2] + red.wh[2]
+        self.whx, self.why = red.wh[0], red.wh[1]
+        self.A1, self.A2, self.Px, self.Pz = (np.empty((N1, B)) for _ in range(4))
+        self.base_x, self.base_y = np.empty((B, N1)), np.empty((B, N1))
+        self.Z, self.X = np.zeros((N1, B)), np.zeros((N1, B))
+
+    def fill(self, sl: slice, lower, pelvis_y, target, thigh_l, thigh_r):
+        """Set the grid of individuals ``sl``; arrays (b, w), w ≤ N+1, held to N+1.
+
+        Parameters
+        ----------
+        lower : tuple of two (b, w) float64
+            Σ mᵢ·pᵢ of the legs' mass points, x and y (world axes, x relative to the pelvis),
+            kg·m.
+        pelvis_y : (b, w) float64
+            Pelvis height, m (the pelvis is the origin of x and z).
+        target : tuple of two (b, w) float64
+            Target CM x (relative to the pelvis) and z (eq 9), m.
+        thigh_l, thigh_r : (b, w) float64
+            Thigh angles (rad), which drive the arms' counter-swing.
+        """
+        col = (slice(None), None)
+        m_u, so = self.geo.mass[sl][col], self.geo.spine_offset[sl]
+        # The trunk-free part of Σ m·p (eq 10): legs, plus the upper body's mass at the spine.
+        bx = lower[0] + m_u * so[:, 0:1]
+        by = lower[1] + m_u * (pelvis_y + so[:, 1:2])
+        w = bx.shape[1]
+        for dst, v in ((self.base_x, bx), (self.base_y, by)):
+            dst[sl, :w] = v
+            dst[sl, w:] = v[:, -1:]
+        # Arms: Σ over both of R_z(s + b·Z)·w = cos(bZ)·(A1, A2) + sin(bZ)·(−A2, A1) with the
+        # counter-swing s = −ARM_SWING·θ_thigh (trunk frame, x and y).
+        s_l, s_r = -ARM_SWING * thigh_l, -ARM_SWING * thigh_r
+        cl, sn_l, cr, sn_r = np.cos(s_l), np.sin(s_l), np.cos(s_r), np.sin(s_r)
+        (wlx, wly), (wrx, wry) = ((a[sl][col] for a in v[:2]) for v in (self.red.wl, self.red.wr))
+        hg, inv_m = self.half_gain[sl][col], self.inv_m[sl][col]
+        # eq 11–13: zd/2 = (η h/ẋ)/2 · (target − (base + upper)/M) = P − Q·upper.
+        rows = (wlx * cl - wly * sn_l + wrx * cr - wry * sn_r,
+                wlx * sn_l + wly * cl + wrx * sn_r + wry * cr,
+                hg * (target[0] - bx * inv_m),
+                hg * (target[1] - self.base_z[sl][col] * inv_m))
+        for dst, v in zip((self.A1, self.A2, self.Px, self.Pz), rows, strict=True):
+            dst[:w, sl] = v.T
+            dst[w:, sl] = v[:, -1]
+
+    def run(self, state0, idx=None, keep=False):
+        """Run eq 10–13 over the grid from ``state0``.
+
+        Parameters
+        ----------
+        state0 : (B', 6) float64
+            (Z_0, Z_-1, Z_-2, X_0, X_-1, X_-2) of the individuals ``idx``, rad.
+        idx : (B',) int, optional
+            Individuals of the batch to run, ascending (all when None).
+        keep : bool
+            Keep the trunk angles at every grid point in :attr:`Z`, :attr:`X`.
+
+        Returns
+        -------
+        state : (B', 6) float64
+            The state at grid point ``n_end``, in the layout of ``state0``.
+        """
+        sel = None if idx is None else np.asarray(idx, dtype=np.int64)
+
+        def cols(a):
+            return a if sel is None else a[..., sel]
+
+        A1, A2, Px, Pz = (cols(a) for a in (self.A1, self.A2, self.Px, self.Pz))
+        consts = [cols(a) for a in (self.cx, self.cy, self.cz, self.whx, self.why, self.Q)]
+        n_end = cols(self.n_end)
+        s0 = np.asarray(state0, dtype=np.float64)
+        N1, Bs = self.n1, len(n_end)
+        # The state as Z_0 and its last two backward differences (h cancels in eq 12).
+        z, x = s0[:, 0].copy(), s0[:, 3].copy()
+        dz1, dz2 = s0[:, 0] - s0[:, 1], s0[:, 1] - s0[:, 2]
+        dx1, dx2 = s0[:, 3] - s0[:, 4], s0[:, 4] - s0[:, 5]
+        # Individuals still running at step n (n < n_end): a prefix of the batch.
+        running = np.searchsorted(-n_end, -np.arange(N1), side="left")
+        n_run = int(n_end[0]) if Bs else 0
+        if keep:
+            Zt, Xt = (self.Z, self.X) if sel is None else (np.empty((N1, Bs)), np.empty((N1, Bs)))
+        k_views = -1
+        for n in range(n_run):  # over time; the population moves together
+            if keep:
+                Zt[n], Xt[n] = z, x
+            k = running[n]
+            if k != k_views:  # views of the running prefix, renewed when it shrinks
+                zk, xk, d1, d2, e1, e2 = (a[:k] for a in (z, x, dz1, dz2, dx1, dx2))
+                cxk, cyk, czk, whx, why, q = (a[:k] for a in consts)
+                k_views = k
+            # Upper body's Σ m·p (eq 10) in the trunk frame: arms and head turn with Z.
+            bz = ARM_BALANCE * zk
+            cb, sb = np.cos(bz), np.sin(bz)
+            hz = NECK_COMPENSATION * zk
+            ch, sh = np.cos(hz), np.sin(hz)
+            a1, a2 = A1[n, :k], A2[n, :k]
+            ux = cxk + cb * a1 - sb * a2 + whx * ch - why * sh
+            uy = cyk + cb * a2 + sb * a1 + whx * sh + why * ch
+            # Trunk frame -> world: roll X about x, then lean: a world rotation of −Z about z.
+            cr, sr = np.cos(xk), np.sin(xk)
+            y_r = uy * cr - czk * sr
+            z_r = uy * sr + czk * cr
+            u_x = ux * np.cos(zk) + y_r * np.sin(zk)
+            # eq 11, 13: zd = η·δx·h/ẋ with δ = target − CM (eq 10); xd from δz (module doc).
+            # eq 12 as printed: Z_t = Z_{t−h} + (Ż_{t−h}·h + Z̈_{t−h}·h² + zd_{t−h}) / 2 with Ż,
+            # Z̈ the backward differences of Z (so h cancels); in the differences kept here,
+            # d1 = Z_{t−h} − Z_{t−2h} and d2 = Z_{t−2h} − Z_{t−3h}, that is
+            # Z_t − Z_{t−h} = d1 + (zd − d2)/2. It settles to a change of zd per step.
+            step_z = d1 - 0.5 * d2 + (Px[n, :k] - q * u_x)
+            step_x = e1 - 0.5 * e2 + (Pz[n, :k] - q * z_r)
+            d2[...] = d1
+            d1[...] = step_z
+            zk += step_z
+            e2[...] = e1
+            e1[...] = step_x
+            xk += step_x
+        if keep:
+            Zt[n_run:], Xt[n_run:] = z, x  # held past each individual's end
+            if sel is not None:
+                self.Z[:, sel], self.X[:, sel] = Zt, Xt
+        z1 = z - dz1
+        return np.stack([z, z1, z1 - dz2, x, x - dx1, x - dx1 - dx2], axis=1)
+
+    def trajectory(self, sl: slice = slice(None)):
+        """Z, X of individuals ``sl`` along the last kept run, (b, N+1) float64 each, rad."""
+        return np.ascontiguousarray(self.Z[:, sl].T), np.ascontiguousarray(self.X[:, sl].T)
+
+    def cm(self, sl, Z, X, thigh_l, thigh_r):
+        """The current CM (eq 10) of individuals ``sl`` along trunk angles ``Z``, ``X``.
+
+        Parameters
+        ----------
+        Z, X, thigh_l, thigh_r : (b, N+1) float64, rad
+
+        Returns
+        -------
+        x, y, z : three (b, N+1) float64
+            The CM, x and z relative to the pelvis, m.
+        """
+        col = (slice(None), None)
+        r = self.red
+        red = _Reduced(*(tuple(a[sl][col] for a in v) for v in (r.c, r.wl, r.wr, r.wh)))
+        a_l, a_r = arm_angles(thigh_l, thigh_r, Z)
+        ux, uy, uz = red.moment(Z, X, a_l, a_r)
+        m = self.total_mass[sl][col]
+        return ((self.base_x[sl] + ux) / m, (self.base_y[sl] + uy) / m,
+                (self.base_z[sl][col] + uz) / m)
+
+
+def simulate(geo: UpperBody, lower, lower_mass, pelvis_y, target, thigh_l, thigh_r, eta, xdot,
+             h, n_end, state0=None):
+    """Run the balance rule over a time grid, individuals in any order.
+
+    Parameters
+    ----------
+    geo : UpperBody
+    lower : tuple of two (B, N+1) float64 and one (B,) float64
+        Σ mᵢ·pᵢ of the legs' mass points, x, y (world axes, x relative to the pelvis) and the
+        constant z, kg·m.
+    lower_mass : (B,) float64
+    pelvis_y : (B, N+1) float64
+    target : tuple of two (B, N+1) float64
+    thigh_l, thigh_r : (B, N+1) float64
+    eta, xdot, h : (B,) float64
+    n_end : (B,) int
+        See :class:`Rule` and :meth:`Rule.fill`.
     state0 : (B, 6) float64, optional
         (Z_0, Z_-1, Z_-2, X_0, X_-1, X_-2); zeros by default (trunk upright, at rest).
 
@@ -219,41 +410,15 @@ def simulate(geo: UpperBody, lower_moment, lower_mass, pelvis, target, thigh_l, 
     state : (B, 6) float64
         The state at grid point ``n_end``, in the layout of ``state0``.
     """
-    B, N1 = thigh_l.shape
-    if state0 is None:
-        state0 = np.zeros((B, 6))
-    z0, z1, z2, x0, x1, x2 = (state0[:, i].copy() for i in range(6))
-    red = _Reduced.of(geo)
-    total_mass = geo.mass + lower_mass
-    gain = eta * h / xdot  # eq 13: zd = η·δx·h/ẋ
-    # Everything that does not depend on the trunk, precomputed for the whole grid, time-major
-    # so that each step reads contiguous rows.
-    base = lower_moment + geo.mass[:, None, None] * (pelvis + geo.spine_offset[:, None, :])
-    bx, by, bz = (np.ascontiguousarray(base[..., k].T) for k in range(3))
-    swing_l = np.ascontiguousarray((-ARM_SWING * thigh_l).T)
-    swing_r = np.ascontiguousarray((-ARM_SWING * thigh_r).T)
-    tx, tz = np.ascontiguousarray(target[..., 0].T), np.ascontiguousarray(target[..., 1].T)
-    Zt, Xt = np.empty((N1, B)), np.empty((N1, B))
-    cx_t, cy_t, cz_t = np.empty((N1, B)), np.empty((N1, B)), np.empty((N1, B))
-    for n in range(N1):  # over time; the population moves together
-        Zt[n], Xt[n] = z0, x0
-        ux, uy, uz = red.moment(z0, x0, swing_l[n] + ARM_BALANCE * z0,
-                                swing_r[n] + ARM_BALANCE * z0)
-        cx = (bx[n] + ux) / total_mass  # eq 10
-        cz = (bz[n] + uz) / total_mass
-        cx_t[n], cy_t[n], cz_t[n] = cx, (by[n] + uy) / total_mass, cz
-        if n == N1 - 1:
-            break
-        zd = gain * (tx[n] - cx)  # eq 11, eq 13
-        xd = gain * (tz[n] - cz)  # roll towards the target (sign: see the module docstring)
-        # eq 12 as printed: Z_t = Z_{t−h} + (Ż_{t−h}·h + Z̈_{t−h}·h² + zd_{t−h}) / 2, with Ż and Z̈
-        # the backward differences of Z (so h cancels). It settles to ΔZ = zd per step.
-        zn = z0 + ((z0 - z1) + (z0 - 2 * z1 + z2) + zd) / 2
-        xn = x0 + ((x0 - x1) + (x0 - 2 * x1 + x2) + xd) / 2
-        go = n < n_end
-        z0, z1, z2 = np.where(go, zn, z0), np.where(go, z0, z1), np.where(go, z1, z2)
-        x0, x1, x2 = np.where(go, xn, x0), np.where(go, x0, x1), np.where(go, x1, x2)
-    Z, X = Zt.T, Xt.T
-    cm = np.stack([cx_t.T, cy_t.T, cz_t.T], axis=-1)
-    state = np.stack([z0, z1, z2, x0, x1, x2], axis=1)
-    return Z, X, cm, state
+    o = np.argsort(-np.asarray(n_end), kind="stable")  # longest first, undone below
+    back = np.empty_like(o)
+    back[o] = np.arange(len(o))
+    ub = UpperBody(**{k: getattr(geo, k)[o] for k in geo.__dataclass_fields__})
+    rule = Rule(ub, lower_mass[o], lower[2][o], eta[o], xdot[o], h[o], np.asarray(n_end)[o])
+    rule.fill(slice(None), (lower[0][o], lower[1][o]), pelvis_y[o], (target[0][o], target[1][o]),
+              thigh_l[o], thigh_r[o])
+    state = rule.run(np.zeros((len(o), 6)) if state0 is None else np.asarray(state0)[o],
+                     keep=True)
+    Z, X = rule.trajectory()
+    cm = np.stack(rule.cm(slice(None), Z, X, thigh_l[o], thigh_r[o]), axis=-1)
+    return Z[back], X[back], cm[back], state[back]

@@ -10,8 +10,22 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hip_angle", "shank_angle", "length_from_hip_angle", "blend_linear", "blend_swing",
-           "leg_angles", "direction"]
+__all__ = ["hip_angle", "shank_angle", "hip_cosine", "shank_cosine", "length_from_hip_angle",
+           "blend_linear", "blend_swing", "leg_angles", "direction"]
+
+
+def hip_cosine(d, thigh, shank):
+    """cos θ_l of :func:`hip_angle` (clipped into [−1, 1]); the thigh's direction needs no trig."""
+    d = np.clip(d, 1e-9, thigh + shank)
+    c = (d * d + thigh * thigh - shank * shank) / (2 * d * thigh)
+    return np.clip(c, -1.0, 1.0)
+
+
+def shank_cosine(d, thigh, shank):
+    """Cosine of :func:`shank_angle` (clipped into [−1, 1])."""
+    d = np.clip(d, 1e-9, thigh + shank)
+    c = (d * d + shank * shank - thigh * thigh) / (2 * d * shank)
+    return np.clip(c, -1.0, 1.0)
 
 
 def hip_angle(d, thigh, shank):
@@ -20,16 +34,12 @@ def hip_angle(d, thigh, shank):
     Eq 5 prints θ = acos(d/l) for equal segments; for unequal ones the law of cosines gives
     acos((d² + t² − s²) / (2 d t)). d is clipped into the reachable range; callers flag d > l.
     """
-    d = np.clip(d, 1e-9, thigh + shank)
-    c = (d * d + thigh * thigh - shank * shank) / (2 * d * thigh)
-    return np.arccos(np.clip(c, -1.0, 1.0))
+    return np.arccos(hip_cosine(d, thigh, shank))
 
 
 def shank_angle(d, thigh, shank):
     """Angle at the foot between shank and the foot–hip line, rad (law of cosines)."""
-    d = np.clip(d, 1e-9, thigh + shank)
-    c = (d * d + shank * shank - thigh * thigh) / (2 * d * shank)
-    return np.arccos(np.clip(c, -1.0, 1.0))
+    return np.arccos(shank_cosine(d, thigh, shank))
 
 
 def length_from_hip_angle(theta_l, thigh, shank):

@@ -49,7 +49,8 @@ _LEG_ANGLES = 4
 _INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
                ("l_shoulder", 2), ("r_shoulder", 2), ("spine", 2), ("spine", 0))
 
-CHUNK = 512  # individuals per pass through kinematics and balance
+CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
+KIN_CHUNK = 128  # individuals per slice of the grid kinematics (temporaries stay in cache)
 _FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
 _REACH_TOL = 1e-6  # relative, lifted-foot distance beyond l
 
@@ -188,48 +189,82 @@ class Simulation:
 
 
 def _take_geometry(geo: Geometry, idx) -> Geometry:
-    sl = np.atleast_1d(np.asarray(idx))
+    sl = idx if isinstance(idx, slice) else np.atleast_1d(np.asarray(idx))
     return Geometry(scale=geo.scale[sl], thigh=geo.thigh[sl], shank=geo.shank[sl],
                     half_width=geo.half_width[sl], ankle_height=geo.ankle_height[sl],
                     toe=geo.toe[sl], mass=geo.mass[sl],
                     seg_mass={k: v[sl] for k, v in geo.seg_mass.items()})
 
 
-def _leg_points(kin, geo: Geometry):
-    """World-frame leg joints (hip, knee, ankle, toe) per leg, x relative to the pelvis.
+def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
+    """Leg angles, the legs' mass moment (eq 10) and the CM target (eq 9) on a time grid.
 
-    Returns (B, Q, 2, 4, 3) float64 and the thigh/knee angles (B, Q, 2) each.
+    The legs' part of eq 10 is Σ m·com over thighs, shanks and feet (Winter's segment masses
+    and centres of mass). Each segment's centre lies on the line of its joints (hip, knee =
+    hip + thigh·(sin θ, −cos θ), ankle = FOOT, toe = ankle + toe offset), so per leg the sum is
+    linear in sin θ, cos θ, the ankle and the hip height, with per-individual coefficients; the
+    thigh's direction θ = φ + θ_l comes from eq 5's cosine, without more trigonometry.
+
+    Parameters
+    ----------
+    t : (b, Q) float64
+        Grid times, s.
+
+    Returns
+    -------
+    dict of (b, Q) float64 arrays
+        ``thigh_l``, ``knee_l``, ``thigh_r``, ``knee_r`` (rad), ``lower_x``, ``lower_y``
+        (kg·m, x relative to the pelvis), ``pelvis_y`` (m), ``target_x`` (relative to the
+        pelvis), ``target_z`` (m), ``mode`` (int8); and (b,) ``reach``, ``low`` (the worst
+        lifted-foot reach, 1, and height, m, over the grid).
     """
-    phi, d = kin["phi"], kin["d"]
-    thigh_len, shank_len = geo.thigh[:, None, None], geo.shank[:, None, None]
-    thigh_a, shank_a, knee = legs.leg_angles(phi, d, thigh_len, shank_len)
-    hip_y = kin["hip"][..., 1][..., None] + geo.ankle_height[:, None, None]
-    zero = np.zeros_like(phi)
-    z = np.stack([-geo.half_width, geo.half_width], axis=-1)[:, None, :] + zero
-    hip = np.stack([zero, hip_y + zero, z], axis=-1)
-    knee_p = hip + np.stack([thigh_len * np.sin(thigh_a), -thigh_len * np.cos(thigh_a),
-                             zero], axis=-1)
-    foot_rel_x = kin["foot"][..., 0] - kin["hip"][..., 0][..., None]
-    ankle = np.stack([foot_rel_x, kin["foot"][..., 1] + geo.ankle_height[:, None, None], z], -1)
-    toe = ankle + np.concatenate([geo.toe[:, None, None, :] + zero[..., None] * 0,
-                                  zero[..., None]], axis=-1)
-    pts = np.stack([hip, knee_p, ankle, toe], axis=-2)
-    return pts, thigh_a, knee
-
-
-def _lower_moment(pts, geo: Geometry, character: Character):
-    """Σ m·com over thighs, shanks and feet; (B, Q, 3) kg·m, and the legs' mass (B,)."""
+    k = steps.legs_at(t)
+    col = (slice(None), None)
+    thigh, shank = geo.thigh[col], geo.shank[col]
+    ah = geo.ankle_height[col]
+    hip_y = k["y_hip"] + ah  # the pelvis over the ground, m
     seg = {s.name: s for s in character.segments}
-    total = 0.0
-    mass = 0.0
-    for side, k in (("l", 0), ("r", 1)):
-        for name, a, b in (("thigh", 0, 1), ("shank", 1, 2), ("foot", 2, 3)):
-            s = seg[f"{side}_{name}"]
-            m = geo.mass * s.mass_fraction
-            com = pts[..., k, a, :] + s.com_fraction * (pts[..., k, b, :] - pts[..., k, a, :])
-            total = total + m[:, None, None] * com
+    out = {"pelvis_y": hip_y}
+    lower_x = lower_y = 0.0
+    for side, name in (("l", "left"), ("r", "right")):
+        lg = k[name]
+        cos_a = legs.hip_cosine(lg["d"], thigh, shank)  # eq 5 (law of cosines)
+        a = np.arccos(cos_a)
+        out[f"thigh_{side}"] = lg["phi"] + a
+        out[f"knee_{side}"] = a + np.arccos(legs.shank_cosine(lg["d"], thigh, shank))
+        sin_a = np.sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
+        sin_th = lg["sin_phi"] * cos_a + lg["cos_phi"] * sin_a  # sin(φ + θ_l)
+        cos_th = lg["cos_phi"] * cos_a - lg["sin_phi"] * sin_a
+        ankle_x, ankle_y = lg["fx"] - k["x_hip"], lg["fy"] + ah
+        (m_t, f_t), (m_s, f_s), (m_f, f_f) = (
+            (geo.mass * seg[f"{side}_{n}"].mass_fraction, seg[f"{side}_{n}"].com_fraction)
+            for n in ("thigh", "shank", "foot"))
+        # thigh: m_t (hip + f_t·knee_rel); shank: m_s (knee + f_s (ankle − knee)); foot:
+        # m_f (ankle + f_f·toe); collected by sin θ, cos θ, ankle and hip height.
+        arm = (geo.thigh * (m_t * f_t + m_s * (1 - f_s)))[col]
+        at_ankle = (m_s * f_s + m_f)[col]
+        at_hip = (m_t + m_s * (1 - f_s))[col]
+        lower_x = lower_x + arm * sin_th + at_ankle * ankle_x + (m_f * f_f * geo.toe[:, 0])[col]
+        lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * ankle_y
+                   + (m_f * f_f * geo.toe[:, 1])[col])
+    out["lower_x"], out["lower_y"] = lower_x, lower_y
+    out["target_x"] = k["target_x"] - k["x_hip"]
+    out["target_z"] = k["target_z"]
+    out["mode"] = k["mode"].astype(np.int8)
+    out["reach"] = np.max(k["swing_reach"], axis=1)
+    out["low"] = np.min(k["swing_low"], axis=1)
+    return out
+
+
+def _leg_mass(geo: Geometry, character: Character):
+    """The legs' mass (B,) kg and their lateral mass moment Σ m·z (B,) kg·m (constant)."""
+    mass = moment = 0.0
+    for side, z in (("l", -geo.half_width), ("r", geo.half_width)):
+        for name in ("thigh", "shank", "foot"):
+            m = geo.seg_mass[f"{side}_{name}"]
             mass = mass + m
-    return total, mass
+            moment = moment + m * z
+    return mass, moment
 
 
 def _inertia(character: Character, geo: Geometry) -> np.ndarray:
@@ -322,6 +357,9 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     n_grid = np.where(reason == 0, np.maximum(8, np.ceil(steps.duration / h - 1e-9)), 8)
     n_grid = n_grid.astype(np.int64)
     N = int(np.max(n_grid[live])) if len(live) else 8
+    # Longest grids first: a chunk then spans similar lengths (little padding to compute) and
+    # the balance rule's running set is a prefix. The order is undone on output.
+    live = live[np.argsort(-n_grid[live], kind="stable")]
     K = len(FIT_ANGLES)
     W = 2 * steps.num_steps - (0 if steady else 1)
     out = {
@@ -331,104 +369,142 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
     }
-    # Chunks keep the working set in cache and bound memory; results do not depend on them.
+    # Chunks bound memory; results do not depend on them.
     for c in range(0, len(live), CHUNK):
         idx = live[c:c + CHUNK]
-        part, part_reason = _run_live(steps.take(idx), _take_geometry(geo, idx), genes[idx],
-                                      character, n_grid[idx], N, h, steady,
-                                      balance_iterations, balance_tol)
-        reason[idx] = part_reason
-        for k, v in part.items():
-            if k == "rates":
-                for r, x in v.items():
-                    out["rates"][r][idx] = x
-            else:
-                out[k][idx] = v
+        reason[idx] = _run_live(steps.take(idx), _take_geometry(geo, idx), genes[idx], character,
+                                n_grid[idx], h, steady, balance_iterations, balance_tol,
+                                out, idx)
     feasible = reason == 0
-    # Infeasible individuals keep finite placeholder arrays (never NaN).
-    f3 = feasible[:, None, None]
-    angles = np.where(f3, np.nan_to_num(out["angles"]), 0.0)
-    rates = {k: np.where(f3, np.nan_to_num(v), 0.0) for k, v in out["rates"].items()}
+    # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
+    for arr in (out["angles"], *out["rates"].values()):
+        _finite(arr)
+        arr[~feasible] = 0.0
+    for k in ("Z", "X", "cm"):
+        _finite(out[k])
     xdot = genes[:, G.INDEX["speed"]]
     return Simulation(
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
-        angles=angles,
-        smooth=out["smooth"], inertia=_inertia(character, geo), switch_rates=rates,
-        distance=np.where(feasible, xdot * steps.duration, 1.0),
-        Z=np.nan_to_num(out["Z"]), X=np.nan_to_num(out["X"]), cm=np.nan_to_num(out["cm"]),
-        target=out["target"], balance_residual=np.nan_to_num(out["residual"], nan=np.inf))
+        angles=out["angles"], smooth=out["smooth"], inertia=_inertia(character, geo),
+        switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
+        Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
+        balance_residual=np.nan_to_num(out["residual"], nan=np.inf))
 
 
-def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, N, h, steady, iterations,
-              tol):
-    """Kinematics, feasibility of the swing, balance and scoring inputs for a live batch."""
+def _finite(a):
+    """np.nan_to_num in place, without a pass over the array when it is all finite."""
+    if not np.isfinite(a).all():
+        np.nan_to_num(a, copy=False)
+
+
+def _put(dst, rows, src):
+    """dst[rows, :w] = src (b, w), holding its last column over the padding dst[rows, w:]."""
+    w = src.shape[1]
+    dst[rows, :w] = src
+    if dst.shape[1] > w:
+        dst[rows, w:] = src[:, -1:]
+
+
+def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, iterations,
+              tol, out, idx):
+    """Kinematics, feasibility of the swing, balance and scoring inputs for a live batch.
+
+    The batch comes ordered longest grid first; its results go to the rows ``idx`` of the
+    arrays in ``out`` (padded to the longest grid of the whole population, shorter grids
+    holding their last value). The grid is worked through in slices of :data:`KIN_CHUNK`
+    individuals, so that the temporaries stay in cache; only the balance rule runs the batch
+    at once.
+
+    Returns
+    -------
+    reason : (b,) int
+    """
     reason = steps.reason.copy()
+    B = len(genes)
     grid_h = steps.duration / n_grid  # ≤ h
-    n = np.arange(N + 1)[None, :]
-    grid_t = grid_h[:, None] * np.minimum(n, n_grid[:, None])  # padding holds the last time
-    kin = steps.kinematics(grid_t)
-    pts, thigh_a, knee = _leg_points(kin, geo)
-    lower, lower_mass = _lower_moment(pts, geo, character)
-    pelvis = np.zeros(lower.shape)
-    pelvis[..., 1] = kin["hip"][..., 1] + geo.ankle_height[:, None]
-    target = np.stack([kin["target"][..., 0] - kin["hip"][..., 0], kin["target"][..., 1]], -1)
+    out["grid_h"][idx] = grid_h
+    cols = np.arange(out["Z"].shape[1])
     eta = genes[:, G.INDEX["eta"]]
     xdot = genes[:, G.INDEX["speed"]]
+    lower_mass, lower_z = _leg_mass(geo, character)
+    ub = balance.upper_body(character, geo.scale, geo.mass)
+    rule = balance.Rule(ub, lower_mass, lower_z, eta, xdot, grid_h, n_grid)
+    blocks = [slice(a, min(a + KIN_CHUNK, B)) for a in range(0, B, KIN_CHUNK)]
+    reach, low = np.empty(B), np.empty(B)
+    for sl in blocks:
+        rows = idx[sl]
+        w = int(n_grid[sl.start]) + 1  # the longest grid of the slice
+        n_b = n_grid[sl, None]
+        t = grid_h[sl, None] * np.minimum(cols[:w], n_b)  # padding holds the last time
+        _put(out["grid_t"], rows, t)
+        g = _leg_grid(steps.take(sl), _take_geometry(geo, sl), character, t)
+        for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
+            _put(out["angles"][:, j], rows, g[k])
+        _put(out["target"][..., 0], rows, g["target_x"])
+        _put(out["target"][..., 2], rows, g["target_z"])
+        mode = g["mode"]
+        smooth = np.zeros(mode.shape, dtype=bool)
+        smooth[:, 1:-1] = (mode[:, :-2] == mode[:, 1:-1]) & (mode[:, 2:] == mode[:, 1:-1])
+        smooth &= cols[:w] < n_b  # no stencil reaches into the padding
+        out["smooth"][rows, :w] = smooth  # False over the rest of the padding
+        rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
+                  g["thigh_l"], g["thigh_r"])
+        reach[sl], low[sl] = g["reach"], g["low"]
 
     # The lifted foot must stay within reach (eq 5) and above the ground.
-    reach = np.max(kin["swing_reach"], axis=1)
-    low = np.min(kin["swing_low"], axis=1)
     reason = np.where((reason == 0) & (reach > 1 + _REACH_TOL), R_NO_KNEE, reason)
     reason = np.where((reason == 0) & (low < -_FOOT_TOL), R_FOOT_GROUND, reason)
 
-    ub = balance.upper_body(character, geo.scale, geo.mass)
-    args = (ub, lower, lower_mass, pelvis, target, thigh_a[..., 0], thigh_a[..., 1], eta, xdot,
-            grid_h, n_grid)
     if steady:
-        Z, X, cm, _, residual = _periodic_balance(args, len(genes), iterations, tol)
+        residual = _periodic_balance(rule, iterations, tol)
     else:
-        Z, X, cm, _ = balance.simulate(*args)
-        residual = np.zeros(len(genes))
-    fallen = (np.max(np.abs(Z), axis=1) > balance.MAX_LEAN) | \
-        (np.max(np.abs(X), axis=1) > balance.MAX_LEAN) | ~np.isfinite(residual) | \
-        (residual > 1e-6)
+        rule.run(np.zeros((B, 6)), keep=True)
+        residual = np.zeros(B)
+    lean = np.empty(B)
+    for sl in blocks:
+        rows = idx[sl]
+        Z, X = rule.trajectory(sl)
+        w = Z.shape[1]
+        thigh_l, thigh_r = out["angles"][rows, 0, :w], out["angles"][rows, 2, :w]
+        arm_l, arm_r = balance.arm_angles(thigh_l, thigh_r, Z)
+        for j, v in ((4, arm_l), (5, arm_r), (6, Z), (7, X)):
+            _put(out["angles"][:, j], rows, v)
+        _put(out["Z"], rows, Z)
+        _put(out["X"], rows, X)
+        for j, v in enumerate(rule.cm(sl, Z, X, thigh_l, thigh_r)):
+            _put(out["cm"][..., j], rows, v)
+        lean[sl] = np.maximum(np.max(np.abs(Z), axis=1), np.max(np.abs(X), axis=1))
+    fallen = (lean > balance.MAX_LEAN) | ~np.isfinite(residual) | (residual > 1e-6)
     reason = np.where((reason == 0) & fallen, R_NO_BALANCE, reason)
-
-    arm_l, arm_r = balance.arm_angles(thigh_a[..., 0], thigh_a[..., 1], Z)
-    angles = np.stack([thigh_a[..., 0], knee[..., 0], thigh_a[..., 1], knee[..., 1],
-                       arm_l, arm_r, Z, X], axis=1)
-    mode = kin["mode"]
-    smooth = np.zeros(mode.shape, dtype=bool)
-    smooth[:, 1:-1] = (mode[:, :-2] == mode[:, 1:-1]) & (mode[:, 2:] == mode[:, 1:-1])
-    smooth &= n < n_grid[:, None]  # no stencil reaches into the padding
-    tgt3 = np.stack([target[..., 0], np.zeros_like(target[..., 0]), target[..., 1]], -1)
-    part = {"grid_t": grid_t, "grid_h": grid_h, "angles": angles, "smooth": smooth, "Z": Z,
-            "X": X, "cm": cm, "target": tgt3, "residual": residual,
-            "rates": _switch_rates(steps, geo, h)}
-    return part, reason
+    out["residual"][idx] = residual
+    for k, v in _switch_rates(steps, geo, h).items():
+        out["rates"][k][idx] = v
+    return reason
 
 
-def _periodic_balance(args, B, iterations, tol):
+def _periodic_balance(rule: balance.Rule, iterations, tol):
     """The balance state that repeats after one cycle (vector Aitken on the slow mode).
 
     Within a cycle of N ≥ 8 grid steps the fast mode of eq 12 (|r| = 1/√2 per step) has died
     out, so the cycle map is a contraction along one slow direction per axis: three iterates
     give its ratio, and the extrapolated fixed point is checked by one more cycle, whose end
-    state seeds the next round for the individuals not yet converged.
-    """
-    def sub(idx):
-        return _take_args(args, idx)
+    state seeds the next round for the individuals not yet converged. Only the checking cycle
+    keeps its trajectory (in ``rule.Z``, ``rule.X``).
 
+    Returns
+    -------
+    residual : (B,) float64
+        max |state after the cycle − state before|, rad.
+    """
+    B = rule.size
     s0 = np.zeros((B, 6))
-    s1 = balance.simulate(*args, state0=s0)[3]
-    Z = np.zeros(args[5].shape)
-    X, cm = Z.copy(), np.zeros(args[5].shape + (3,))
-    star_all, residual = np.zeros((B, 6)), np.full(B, np.inf)
+    s1 = rule.run(s0)
+    residual = np.full(B, np.inf)
     todo = np.arange(B)
     for _ in range(iterations):
-        a = sub(todo)
-        s2 = balance.simulate(*a, state0=s1)[3]
+        sub = None if len(todo) == B else todo
+        s2 = rule.run(s1, sub)
         d1, d2 = s1 - s0, s2 - s1
         star = s2.copy()
         for ax in (slice(0, 3), slice(3, 6)):
@@ -437,20 +513,14 @@ def _periodic_balance(args, B, iterations, tol):
             lam = np.clip(np.where(den > 1e-300, num / np.where(den > 0, den, 1), 0.0),
                           -0.9, 0.999)
             star[:, ax] = s2[:, ax] + d2[:, ax] * (lam / (1 - lam))[:, None]
-        Zs, Xs, cms, s_end = balance.simulate(*a, state0=star)
+        s_end = rule.run(star, sub, keep=True)
         res = np.max(np.abs(s_end - star), axis=1)
-        Z[todo], X[todo], cm[todo], star_all[todo], residual[todo] = Zs, Xs, cms, star, res
+        residual[todo] = res
         more = (res >= tol) & np.isfinite(res)
         if not more.any():
             break
         todo, s0, s1 = todo[more], star[more], s_end[more]
-    return Z, X, cm, star_all, residual
-
-
-def _take_args(args, idx):
-    ub, *rest = args
-    ub_sub = balance.UpperBody(**{k: getattr(ub, k)[idx] for k in ub.__dataclass_fields__})
-    return (ub_sub, *(a[idx] for a in rest))
+    return residual
 
 
 def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times, fps, P,

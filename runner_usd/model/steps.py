@@ -114,8 +114,46 @@ class Steps:
             ``target`` (B, Q, 2) CM target x, z (eq 9); ``swing_low`` lowest lifted-foot
             height before clamping, m; ``swing_reach`` lifted hip-foot distance / (thigh + shank).
         """
+        k = self.legs_at(t)
+        legs2 = [k["left"], k["right"]]
+
+        def both(name):
+            return np.stack([lg[name] for lg in legs2], axis=-1)
+
+        return {
+            "hip": np.stack([k["x_hip"], k["y_hip"]], axis=-1), "hip_vy": k["vy_hip"],
+            "phi": both("phi"), "d": both("d"),
+            "foot": np.stack([np.stack([lg["fx"], lg["fy"]], axis=-1) for lg in legs2], axis=-2),
+            "contact": both("contact"), "mode": k["mode"], "step": k["step"],
+            "in_stance": k["in_stance"],
+            "target": np.stack([k["target_x"], k["target_z"]], axis=-1),
+            "swing_low": k["swing_low"], "swing_reach": k["swing_reach"], "t_local": k["t_local"],
+        }
+
+    def legs_at(self, t: np.ndarray) -> dict:
+        """The work behind :meth:`kinematics`, with each leg's arrays kept apart.
+
+        The population's hot path (the balance grid) reads these directly and so skips the
+        stacking of :meth:`kinematics`, which would copy every (B, Q) array once more.
+
+        Parameters
+        ----------
+        t : (B, Q) float64
+            Times from the first touchdown, s.
+
+        Returns
+        -------
+        dict
+            ``x_hip``, ``y_hip``, ``vy_hip``, ``target_x``, ``target_z``, ``swing_low``,
+            ``swing_reach``, ``t_local`` (B, Q) float64; ``mode``, ``step`` (B, Q) int;
+            ``in_stance`` (B, Q) bool; ``left`` and ``right``: dicts of (B, Q) arrays ``phi``,
+            ``d`` (hip–foot angle from the downward vertical, rad, and distance, m), ``sin_phi``,
+            ``cos_phi``, ``fx``, ``fy`` (the foot, pinned in stance and clamped above the
+            ground, m) and ``contact`` (bool).
+        """
         t = np.asarray(t, dtype=np.float64)
         B, _ = t.shape
+        S = self.num_steps
         col = (slice(None), None)
         if self.steady:
             cycle = np.floor(t / self.duration[col] + 1e-12)
@@ -124,11 +162,19 @@ class Steps:
         else:
             t_loc = np.clip(t, 0.0, self.duration[col])
             shift = np.zeros_like(t)
-        j = np.clip(np.sum(t_loc[..., None] >= self.t0[:, None, :], axis=-1) - 1,
-                    0, self.num_steps - 1)
+        # The step in progress: the last one whose touchdown is not after t (a count of the
+        # touchdowns passed; one comparison per step keeps the temporaries (B, Q)).
+        if S <= 16:
+            j = np.full(t.shape, -1, dtype=np.int64)
+            for k in range(S):
+                j += t_loc >= self.t0[:, k:k + 1]
+            np.clip(j, 0, S - 1, out=j)
+        else:
+            j = np.clip(np.sum(t_loc[..., None] >= self.t0[:, None, :], axis=-1) - 1, 0, S - 1)
+        flat = j + S * np.arange(B)[:, None]  # index of (individual, step j) in a (B, S) array
 
         def g(a):  # gather per-step values (B, S) at j (B, Q)
-            return np.take_along_axis(a, j, axis=1)
+            return np.take(a, flat)
 
         tau = t_loc - g(self.t0)
         ts, T = g(self.ts), g(self.T)
@@ -142,14 +188,14 @@ class Steps:
         # Hip: x at constant speed (§3.1.1), y by eq 2 in stance (cubic Hermite between the
         # integration samples) and eq 3 in flight.
         x_hip = -l * np.sin(p["theta0"]) + p["xdot"] * t_loc + shift
-        y_st, vy_st = self._stance_height(j, np.minimum(tau, ts))
+        y_st, vy_st = self._stance_height(flat, np.minimum(tau, ts))
         y_to, v_to = g(self.y_to), g(self.v_to)
         y_fl = y_to + v_to * s + 0.5 * hopper.GRAVITY * s * s  # eq 3
         vy_fl = v_to + hopper.GRAVITY * s
         y_hip = np.where(in_stance, y_st, y_fl)
         vy_hip = np.where(in_stance, vy_st, vy_fl)
 
-        support = (j % 2).astype(np.int64)  # step j is supported by leg j % 2 (left first)
+        support = j % 2  # step j is supported by leg j % 2 (left first)
         foot_sup_x = g(self.foot_x) + shift
 
         # Stance: supporting leg from the fixed foot; lifted foot by eq 6, integrated exactly:
@@ -158,8 +204,9 @@ class Steps:
         fa_x = x_hip_td + p["Lx"] + p["xdot"] * p["Sx"] * tau
         fa_y_raw = y_td + p["Ly"] + p["Sy"] * (y_st - y_td)
         fa_y = np.maximum(fa_y_raw, 0.0)
-        sup_phi_st = np.arctan2(foot_sup_x - x_hip, y_hip)
-        sup_d_st = np.hypot(foot_sup_x - x_hip, y_hip)
+        sup_dx = foot_sup_x - x_hip
+        sup_phi_st = np.arctan2(sup_dx, y_hip)
+        sup_d_st = np.hypot(sup_dx, y_hip)
         lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
         lift_d_st = np.hypot(lift_dx, lift_dy)
         lift_phi_st = np.arctan2(lift_dx, -lift_dy)
@@ -187,19 +234,23 @@ class Steps:
         lift_d = np.where(in_stance, np.minimum(lift_d_st, reach), land_d)
 
         is_left_sup = support == LEFT
-        phi = np.stack([np.where(is_left_sup, sup_phi, lift_phi),
-                        np.where(is_left_sup, lift_phi, sup_phi)], axis=-1)
-        d = np.stack([np.where(is_left_sup, sup_d, lift_d),
-                      np.where(is_left_sup, lift_d, sup_d)], axis=-1)
-        fx = x_hip[..., None] + d * np.sin(phi)
-        fy = y_hip[..., None] - d * np.cos(phi)
-        # The supporting foot is pinned exactly where it landed (no sliding).
-        sup_mask = np.stack([is_left_sup, ~is_left_sup], axis=-1) & in_stance[..., None]
-        fx = np.where(sup_mask, foot_sup_x[..., None], fx)
-        fy = np.where(sup_mask, 0.0, fy)
+        out = {}
+        for name, mine in (("left", is_left_sup), ("right", ~is_left_sup)):
+            phi = np.where(mine, sup_phi, lift_phi)
+            d = np.where(mine, sup_d, lift_d)
+            sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+            fx = x_hip + d * sin_phi
+            fy = y_hip - d * cos_phi
+            # The supporting foot is pinned exactly where it landed (no sliding).
+            contact = mine & in_stance
+            fx = np.where(contact, foot_sup_x, fx)
+            fy = np.where(contact, 0.0, fy)
+            out[name] = {"phi": phi, "d": d, "sin_phi": sin_phi, "cos_phi": cos_phi, "fx": fx,
+                         "fy": fy, "contact": contact}
         # Flight feet stay above the ground; how far below they would have gone is reported.
-        fl_low = np.where(in_stance, np.inf, np.min(fy, axis=-1))
-        fy = np.maximum(fy, 0.0)
+        fl_low = np.where(in_stance, np.inf, np.minimum(out["left"]["fy"], out["right"]["fy"]))
+        for lg in out.values():
+            lg["fy"] = np.maximum(lg["fy"], 0.0)
 
         # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
         # read as the lifted foot's landing point (where it supports next). Its current position
@@ -213,30 +264,28 @@ class Steps:
         target_x = foot_sup_x + (landing_x - foot_sup_x) * frac
         target_z = z_sup + (z_lift - z_sup) * frac
 
-        mode = np.where(in_stance, 2 * support, 2 * support + 1)
-        contact = sup_mask
+        mode = 2 * support + ~in_stance
         swing_low = np.minimum(np.where(in_stance, fa_y_raw, np.inf), fl_low)
         swing_reach = np.where(in_stance, lift_d_st / reach, 0.0)
-        return {
-            "hip": np.stack([x_hip, y_hip], axis=-1), "hip_vy": vy_hip,
-            "phi": phi, "d": d, "foot": np.stack([fx, fy], axis=-1), "contact": contact,
-            "mode": mode, "step": j, "in_stance": in_stance,
-            "target": np.stack([target_x, target_z], axis=-1),
-            "swing_low": swing_low, "swing_reach": swing_reach, "t_local": t_loc,
-        }
+        out.update(x_hip=x_hip, y_hip=y_hip, vy_hip=vy_hip, target_x=target_x,
+                   target_z=target_z, mode=mode, step=j, in_stance=in_stance,
+                   swing_low=swing_low, swing_reach=swing_reach, t_local=t_loc)
+        return out
 
-    def _stance_height(self, j, tau):
-        """Cubic Hermite interpolation of the stance samples of step j at time tau, (B, Q)."""
+    def _stance_height(self, flat, tau):
+        """Cubic Hermite interpolation of the stance samples at time tau, (B, Q).
+
+        ``flat`` (B, Q) indexes (individual, step) in a (B, S) array.
+        """
         B, S, K = self.y.shape
         u = tau / self.h
         k = np.clip(np.floor(u).astype(np.int64), 0, K - 2)
         f = u - k
-        flat = j * K + k
-        yf, vf = self.y.reshape(B, S * K), self.v.reshape(B, S * K)
-        y0 = np.take_along_axis(yf, flat, 1)
-        y1 = np.take_along_axis(yf, flat + 1, 1)
-        v0 = np.take_along_axis(vf, flat, 1) * self.h
-        v1 = np.take_along_axis(vf, flat + 1, 1) * self.h
+        at = flat * K + k  # index of sample k of that step in y.ravel()
+        y0 = np.take(self.y, at)
+        y1 = np.take(self.y, at + 1)
+        v0 = np.take(self.v, at) * self.h
+        v1 = np.take(self.v, at + 1) * self.h
         f2, f3 = f * f, f * f * f
         y = (2 * f3 - 3 * f2 + 1) * y0 + (f3 - 2 * f2 + f) * v0 + (-2 * f3 + 3 * f2) * y1 \
             + (f3 - f2) * v1

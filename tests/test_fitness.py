@@ -1,0 +1,31 @@
+"""Scores (eq 14-16) of an individual do not depend on the batch it is scored in.
+
+The GA compares evals bit for bit, and a Dask map scores a generation in chunks, so an
+individual's γ, E_r and eval must be the same in any batch (padding, neighbours, order).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from runner_usd import genes as G
+from runner_usd.fitness import evaluate
+
+
+def _same(a, b):
+    return np.all((a == b) | (np.isinf(a) & np.isinf(b)))
+
+
+def test_scores_are_bit_identical_whatever_the_batch():
+    rng = np.random.default_rng(4)
+    X = np.repeat(G.default_gene()[None], 160, 0)  # cycles of many lengths, some infeasible
+    X[:, G.INDEX["stiffness"]] = np.exp(rng.uniform(np.log(5e3), np.log(2e5), 160))
+    X[:, G.INDEX["landing_angle"]] = rng.uniform(0.15, 0.6, 160)
+    X[:, G.INDEX["speed"]] = rng.uniform(2.0, 8.0, 160)
+    full = evaluate(X, 0.2)
+    assert full.feasible.sum() >= 10  # enough feasible individuals of varied cycle lengths
+    few = np.flatnonzero(full.feasible)[:5]
+    for idx in (np.arange(0, len(X), 3), np.arange(len(X))[::-1], few):
+        part = evaluate(X[idx], 0.2)
+        for k in ("eval", "gamma", "effort"):
+            assert _same(getattr(part, k), getattr(full, k)[idx]), k
