@@ -174,3 +174,17 @@ def test_console_command(tmp_path):
     p = subprocess.run([sys.executable, *main, "render", NOSKEL, "--out",
                         str(tmp_path / "x")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_auto_falls_back_to_osmesa_when_egl_fails(tmp_path):
+    """No EGL vendor library: auto picks OSMesa where it works, else one line and exit 1."""
+    broken = {"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "no-such-vendor.json")}
+    p = one("render", RUN, "--out", str(tmp_path / "auto"), "--frames", "0:0", "--size",
+            "160x90", "--json", env=broken)
+    if gl.quick_check("osmesa")[0]:
+        assert p.returncode == 0, p.stderr
+        assert json.loads(p.stdout)["gl"]["platform"] == "osmesa"
+    else:
+        lines = [s for s in p.stderr.splitlines() if s.strip()]
+        assert p.returncode == 1 and len(lines) == 1 and "egl" in lines[0], p.stderr
+        assert not (tmp_path / "auto").exists() or not os.listdir(tmp_path / "auto")
