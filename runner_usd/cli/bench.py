@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import json
 import sys
@@ -9,7 +10,9 @@ import sys
 HELP = "run a benchmark (model, optimizers, usd-write, render, farm) and print what it measured"
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
-  runner-usd bench model --json"""
+  runner-usd bench optimizers --population 128 --generations 30 --seeds 5
+  runner-usd bench farm --runs 8 --json
+  runner-usd bench render --help  # each benchmark's own options"""
 
 # name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
 BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write",
@@ -19,6 +22,8 @@ BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write
 def add_arguments(p):
     p.add_argument("name", choices=sorted(BENCHES), help="which benchmark")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    p.add_argument("options", nargs=argparse.REMAINDER,
+                   help="the benchmark's own options (runner-usd bench NAME --help)")
 
 
 def run(args) -> int:
@@ -28,14 +33,14 @@ def run(args) -> int:
         mod = importlib.import_module(f"runner_usd.bench.{BENCHES[args.name]}")
     except ModuleNotFoundError as e:
         raise InputError(f"benchmark {args.name!r} is not available ({e})") from None
+    if hasattr(mod, "main"):
+        return int(mod.main([*args.options, *(["--json"] if args.json else [])]) or 0)
     if args.json:
         json.dump(mod.run(), sys.stdout, indent=2, default=float)
         print()
         return 0
-    if hasattr(mod, "report"):
-        print(mod.report(mod.run()))
-        return 0
-    return int(mod.main([]) or 0)
+    print(mod.report(mod.run()))
+    return 0
 
 
 def main(argv=None) -> int:
