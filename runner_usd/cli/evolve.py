@@ -18,7 +18,8 @@ EXAMPLES = """\
   runner-usd evolve --speed 5 --seed 1 --out run5.json --resume    # continue after Ctrl-C
   runner-usd evolve --speed 7 --pareto --out front7.json            # front over (gamma, E_r)
   runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l
-  runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop"""
+  runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop
+  runner-usd evolve --speed 5 --population 4096 --workers 2          # generations split on Dask"""
 
 
 def add_arguments(p) -> None:
@@ -56,6 +57,9 @@ def add_arguments(p) -> None:
     p.add_argument("--loop-cycles", type=int, default=8,
                    help="cycles of the looping run written with --usd (0: none)")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
+    from ..farm import add_cluster_arguments
+
+    add_cluster_arguments(p, retries=False)
 
 
 def _fixed(args) -> dict[str, float]:
@@ -160,8 +164,11 @@ def run(args) -> int:
     delivery, usd_paths = _delivery_plan(args, spec)
     ckpt = args.checkpoint or (out.with_name(out.name + ".ckpt.npz") if out else None)
     evaluate = load_evaluate(args.fitness)
-    result = evolve(spec, args.seed, evaluate, chunks=args.chunks, checkpoint=ckpt,
-                    resume=args.resume, force=args.force, progress=not args.quiet)
+    from ..farm import evolve_map
+
+    with evolve_map(args) as (dask_map, chunks):  # in-process unless --workers / --scheduler
+        result = evolve(spec, args.seed, evaluate, map=dask_map, chunks=chunks, checkpoint=ckpt,
+                        resume=args.resume, force=args.force, progress=not args.quiet)
     result.describe(fps=args.fps)
     if delivery and result.feasible and result.extra.get("motion") is None:
         print(f"runner-usd evolve: the model cannot run the best gene "

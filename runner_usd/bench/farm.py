@@ -1,0 +1,235 @@
+"""Benchmark: one batch on a LocalCluster of 2 worker processes against 1, side by side.
+
+The same batch (by default 8 small but real runs: population 64 x 10 generations, USD delivery,
+tiny review renders in 2 frame chunks and a contact sheet) runs on a 1-worker and then on a
+2-worker LocalCluster, each into its own folder; the wall times give the speed-up (the goal of
+issue 6 is >= 1.7x on 2 cores) and the two batches are checked to give the same summaries and
+byte-identical USD files. The scheduling overhead per task is measured on the 2-worker cluster:
+many no-op tasks submitted at once (throughput, ms/task) and one after another (round trip).
+
+Cluster start-up and the workers' first imports (numpy, usd-core, pyrender) are timed apart,
+not in the batch times. The machine may be shared: the load average before and after is
+printed with the numbers; a loaded machine lowers the speed-up.
+
+Run: ``runner-usd bench farm [--json]`` or ``python -m runner_usd.bench.farm [--runs 8]
+[--population 64] [--generations 10] [--stages batch|selftest]``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+__all__ = ["run", "report", "main", "bench_runs"]
+
+_SPEEDS = (5.0, 6.0, 7.0, 5.5, 6.5, 8.0, 4.5, 7.5)  # m/s, cycled over the runs
+_BETAS = (0.0, 0.3)  # cycled: economical and brisk
+
+
+def bench_runs(runs: int = 8, population: int = 64, generations: int = 10,
+               size: str = "96x54") -> list[dict]:
+    """The benchmark's batch: resolved runs from a generated TOML spec (seed 11)."""
+    from ..batch.spec import loads
+
+    lines = ["[batch]", "seed = 11", f"population = {int(population)}",
+             f"generations = {int(generations)}", f'size = "{size}"', "strobe = false",
+             "sheet = true", 'formats = "png"', ""]
+    for i in range(int(runs)):
+        lines += ["[[run]]", f'name = "bench{i:02d}"', f"speed = {_SPEEDS[i % len(_SPEEDS)]}",
+                  f"beta = {_BETAS[i % len(_BETAS)]}", ""]
+    return loads("\n".join(lines), "<bench farm>").runs
+
+
+def _noop(x):
+    return x
+
+
+def _warm() -> int:  # the workers' first imports, outside the timed batch
+    import runner_usd.batch.stages  # noqa: F401
+    import runner_usd.model  # noqa: F401
+    import runner_usd.review.render  # noqa: F401
+
+    return os.getpid()
+
+
+def _usd_digest(folder: Path) -> dict[str, str]:
+    """SHA-256 of every USD file under ``folder``, by relative path."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.suffix in (".usda", ".usdc", ".usd"):
+            out[p.relative_to(folder).as_posix()] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def _core(results: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in ("seconds", "dir", "skipped")}
+            for r in results]
+
+
+def _load() -> list[float]:
+    return [round(v, 2) for v in os.getloadavg()]
+
+
+def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 2),
+        render_chunks: int = 2, noop_tasks: int = 1000, roundtrips: int = 100,
+        stages: str = "batch", progress: bool = False, repeat: int = 1) -> dict:
+    """Measure, side by side in one process (``repeat`` interleaved rounds, best of each).
+
+    Returns
+    -------
+    dict
+        ``runs``, ``population``, ``generations``, ``render_chunks``, ``cpu_count``, ``stages``;
+        per worker count (dicts keyed by str(workers)): ``batch_s``, ``startup_s``,
+        ``work_s`` (the stages' own times summed over runs; more than with 1 worker means
+        tasks slowed each other down, e.g. sharing cores with other users) and
+        ``utilization`` (work_s / (batch_s x workers): the rest is idle or overhead),
+        ``stage_s`` (work_s by stage: evolve, render, finish),
+        ``speedup`` (batch time on the fewest workers / on the most), ``task_slowdown``
+        (work_s on the most workers / on the fewest: > 1 when the cores are shared),
+        ``speedup_bound`` (the speed-up that slow-down allows), ``ok_runs`` (runs with
+        status ok), ``identical`` (same summaries), ``usd_identical`` (same USD bytes),
+        ``usd_files``, ``noop_ms_per_task`` (throughput of ``noop_tasks`` tasks at once),
+        ``roundtrip_ms`` (one task submitted and gathered at a time), ``load_before`` /
+        ``load_after`` (1, 5, 15 min load averages).
+    """
+    if stages == "selftest":
+        from ..farm import selftest as st
+
+        batch = [{"name": r["name"], "seed": r["seed"], "evolve": r["evolve"]}
+                 for r in bench_runs(runs, population, generations)]
+    else:
+        from ..batch import stages as st
+
+        batch = bench_runs(runs, population, generations)
+    out: dict = {"runs": len(batch), "population": population, "generations": generations,
+                 "render_chunks": render_chunks, "cpu_count": os.cpu_count(), "stages": stages,
+                 "batch_s": {}, "startup_s": {}, "work_s": {}, "utilization": {}, "stage_s": {},
+                 "load_before": _load()}
+    results, digests = {}, {}
+    with tempfile.TemporaryDirectory(prefix="runner-usd-bench-farm-") as tmp:
+        # interleaved repeats, best of each: load from other users only ever adds time
+        for rep in range(max(1, int(repeat))):
+            for n in workers:
+                folder = Path(tmp) / f"w{n}-{rep}"
+                m = _measure(n, batch, folder, st, render_chunks, progress,
+                             (noop_tasks, roundtrips) if n == max(workers) else None)
+                results.setdefault(n, m["results"])
+                if m["results"] != results[n]:
+                    results[n] = None  # not repeatable: reported as not identical
+                digests.setdefault(n, _usd_digest(folder))
+                key = str(n)
+                if key not in out["batch_s"] or m["batch_s"] < out["batch_s"][key]:
+                    for k in ("batch_s", "startup_s", "work_s", "utilization", "stage_s"):
+                        out[k][key] = m[k]
+                    if "noop_ms_per_task" in m:
+                        out.update({k: m[k] for k in ("noop_tasks", "noop_ms_per_task",
+                                                      "roundtrip_ms")})
+    lo, hi = min(workers), max(workers)
+    out["repeat"] = max(1, int(repeat))
+    out["speedup"] = out["batch_s"][str(lo)] / out["batch_s"][str(hi)]
+    # Tasks running side by side each took this much longer than alone: the cores were not
+    # all ours (other users' load) or shared a bottleneck. The speed-up it leaves, at best:
+    if out["work_s"][str(lo)] > 0:
+        out["task_slowdown"] = out["work_s"][str(hi)] / out["work_s"][str(lo)]
+        out["speedup_bound"] = (hi / lo) / out["task_slowdown"]
+    else:  # stages that report no times
+        out["task_slowdown"] = out["speedup_bound"] = None
+    out["ok_runs"] = sum(r.get("status") == "ok" for r in results[hi] or [])
+    out["identical"] = (results[lo] is not None and results[hi] is not None
+                        and _core(results[lo]) == _core(results[hi]))
+    out["usd_identical"] = digests[lo] == digests[hi]
+    out["usd_files"] = len(digests[hi])
+    out["load_after"] = _load()
+    return out
+
+
+def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool,
+             overhead) -> dict:
+    """One batch on a fresh n-worker LocalCluster (and the no-op overhead if asked)."""
+    from ..farm import connect, run_batch
+
+    m: dict = {}
+    t0 = time.perf_counter()
+    with connect(workers=n) as client:
+        client.run(_warm)
+        m["startup_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = run_batch(client, batch, folder, render_chunks=render_chunks,
+                        progress=progress, stages=st)
+        m["batch_s"] = time.perf_counter() - t0
+        if overhead is not None:
+            m.update(_overhead(client, *overhead))
+    m["results"] = _core(res)
+    # the stages' own times: per-task slow-down from sharing cores, idle workers
+    m["stage_s"] = {k: sum((r.get("seconds") or {}).get(k) or 0.0 for r in res)
+                    for k in ("evolve", "render", "finish")}
+    m["work_s"] = sum((r.get("seconds") or {}).get("total") or 0.0 for r in res)
+    m["utilization"] = m["work_s"] / (m["batch_s"] * n)
+    return m
+
+
+def _overhead(client, n: int, roundtrips: int) -> dict:
+    client.gather(client.map(_noop, range(50), pure=False))  # warm the path
+    t0 = time.perf_counter()
+    client.gather(client.map(_noop, range(n), pure=False))
+    many = (time.perf_counter() - t0) / n
+    t0 = time.perf_counter()
+    for i in range(roundtrips):
+        client.submit(_noop, i, pure=False).result()
+    one = (time.perf_counter() - t0) / roundtrips
+    return {"noop_tasks": n, "noop_ms_per_task": many * 1e3, "roundtrip_ms": one * 1e3}
+
+
+def report(r: dict) -> str:
+    """The measurements as a few lines."""
+    ws = sorted(r["batch_s"], key=int)
+    lines = [f"farm: {r['runs']}-run batch ({r['stages']} stages: population {r['population']} "
+             f"x {r['generations']} generations, {r['render_chunks']} render chunks per run; "
+             f"{r['ok_runs']} runs ok) on a LocalCluster, {r['cpu_count']} CPUs",
+             f"  best of {r['repeat']}:" if r["repeat"] > 1 else "  one round:",
+             f"  {'workers':>8s}{'batch':>10s}{'start-up':>10s}{'task time':>11s}"
+             f"{'busy':>7s}"]
+    for w in ws:
+        lines.append(f"  {w:>8s}{r['batch_s'][w]:9.2f}s{r['startup_s'][w]:9.2f}s"
+                     f"{r['work_s'][w]:10.2f}s{r['utilization'][w]:6.0%}   ("
+                     + ", ".join(f"{k} {v:.1f}s" for k, v in r["stage_s"][w].items()) + ")")
+    why = "" if r["task_slowdown"] is None else (
+        f"; each task ran {r['task_slowdown']:.2f}x slower side by side, which allows "
+        f"{r['speedup_bound']:.2f}x at best")
+    lines += [f"  speed-up {ws[0]} -> {ws[-1]} workers: {r['speedup']:.2f}x (goal >= 1.7x){why}",
+              f"  same results: summaries {'yes' if r['identical'] else 'NO'}, USD bytes "
+              f"{'yes' if r['usd_identical'] else 'NO'} ({r['usd_files']} files)",
+              f"  scheduling overhead: {r['noop_ms_per_task']:.2f} ms/task ({r['noop_tasks']} "
+              f"no-op tasks at once), {r['roundtrip_ms']:.2f} ms round trip (one at a time)",
+              f"  load average (1/5/15 min): before {r['load_before']}, after {r['load_after']}"]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m runner_usd.bench.farm",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=8, help="runs in the batch (default 8)")
+    p.add_argument("--population", type=int, default=64, help="per run (default 64)")
+    p.add_argument("--generations", type=int, default=10, help="per run (default 10)")
+    p.add_argument("--stages", choices=("batch", "selftest"), default="batch",
+                   help="the real batch stages (default) or the farm's light stand-ins")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="interleaved rounds, best time of each (default 1; more on a busy "
+                        "machine)")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    args = p.parse_args(argv)
+    r = run(args.runs, args.population, args.generations, stages=args.stages,
+            repeat=args.repeat)
+    print(json.dumps(r, indent=2) if args.json else report(r))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

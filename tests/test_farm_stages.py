@@ -1,0 +1,64 @@
+"""The farm with the real batch stages (runner_usd.batch.stages) on a 2-worker LocalCluster:
+the same summaries and byte-identical USD files as the serial executor."""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+
+from runner_usd import farm
+from runner_usd.batch import is_complete, loads, run_serial
+
+# Small but real: evolve, write USD (gene asset, animation, loop), render 12 frames of 64x36 in
+# two chunks on the workers, contact sheet.
+SPEC = """
+[batch]
+seed = 5
+population = 32
+generations = 4
+size = "64x36"
+frames = "0:11"
+strobe = false
+
+[[run]]
+name = "run6"
+speed = 6.0
+seed = 3
+
+[[run]]
+name = "run7_brisk"
+speed = 7.0
+seed = 3
+beta = 0.3
+"""
+
+
+def _core(results):
+    return [{k: v for k, v in r.items() if k not in ("skipped", "seconds", "dir")}
+            for r in results]
+
+
+def _usd(folder):
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.suffix in (".usda", ".usdc")}
+
+
+@pytest.mark.slow
+def test_real_stages_match_serial(tmp_path):
+    runs = loads(SPEC).runs
+    serial = run_serial(runs, str(tmp_path / "serial"), render_chunks=2, progress=False)
+    assert any(r["status"] == "ok" for r in serial), [r.get("reason") for r in serial]
+    with farm.connect(workers=2) as client:
+        states = farm.check_workers(client)
+        assert all(s["setup"] and s["schema"] for s in states.values())
+        out = farm.run_batch(client, runs, tmp_path / "farm", render_chunks=2, progress=False)
+    assert _core(out) == _core(serial)
+    usd = _usd(tmp_path / "farm")
+    assert usd and usd == _usd(tmp_path / "serial")  # byte-identical USD files
+    for r, s in zip(runs, out, strict=True):
+        assert is_complete(r, str(tmp_path / "farm")) == (s["status"] == "ok" or s["final"])
+        if s["status"] == "ok":  # both chunks rendered, on whichever worker: every frame
+            frames = {p.name for p in (tmp_path / "farm" / r["name"]).rglob("*.png")}
+            assert len(frames) > 2
+            assert frames == {p.name for p in (tmp_path / "serial" / r["name"]).rglob("*.png")}
