@@ -8,7 +8,8 @@ Side by side in one run, each at ``population x generations`` evaluations and fo
   ``toolbox.map`` — the way a DEAP user plugs in a per-individual fitness function.
 - **cma**: pycma's CMA-ES, ask/tell, population = our population, the batched evaluation,
   started from the default gene (σ₀ = 0.25 of the unit box); infeasible genes get eval 1.0
-  (worse than any feasible one, eq 16 < 1; CMA-ES uses ranks only).
+  (worse than any feasible one, eq 16 < 1; CMA-ES uses ranks only); restarted with a new seed
+  when it stops early (a flat all-infeasible generation) until the budget is spent.
 - **ours**: :func:`runner_usd.evolve.evolve`, in-process batched map.
 
 Prints the best eval and the wall time of each, and the ratios. deap and cma are the optional
@@ -67,17 +68,23 @@ def _cma(evaluate, spec: EvolveSpec, seed: int) -> dict:
     best, evals = np.inf, 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # flat-fitness notices while everything is infeasible
+        restarts = 0
         es = cma.CMAEvolutionStrategy(x0, 0.25, opts)
         for _ in range(spec.generations):
+            if es.stop():
+                # e.g. a first generation with no feasible gene is flat (tolfun): restart with
+                # another seed, as CMA-ES users do, until the budget is spent
+                restarts += 1
+                opts["seed"] = seed + 1 + 1000 * restarts
+                es = cma.CMAEvolutionStrategy(x0, 0.25, opts)
             u = np.array(es.ask())
             s = as_scores(evaluate(enc.decode(u), spec.beta), len(u))
             evals += len(u)
             best = min(best, float(s["eval"].min()))
             es.tell(list(u), np.where(s["feasible"], s["eval"], INFEASIBLE_EVAL).tolist())
-            if es.stop():
-                break
     wall = time.perf_counter() - t0
-    return {"best_eval": best if np.isfinite(best) else None, "wall_s": wall, "evaluations": evals}
+    return {"best_eval": best if np.isfinite(best) else None, "wall_s": wall, "evaluations": evals,
+            "restarts": restarts}
 
 
 def _deap(evaluate, spec: EvolveSpec, seed: int) -> dict:

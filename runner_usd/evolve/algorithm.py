@@ -18,6 +18,12 @@ The design, for a bounded continuous problem where many points are infeasible:
   feasible parents' standard deviation (rate 1/2). The second adapts its step to the
   population's convergence and brings the final precision to that of CMA-ES on the stand-in
   problems of the tests (see runner_usd.bench.optimizers); the first keeps exploring.
+- A quarter of the bred children (``spec.model_share``) are instead sampled from a Gaussian
+  fitted, rank-weighted as in CMA-ES, to the best half of the feasible parents
+  (:func:`~runner_usd.evolve.operators.model_sample`): the genes of a good run are correlated
+  (stiffness with landing angle, swing scales with α), which per-gene mutation cannot follow.
+  Measured at 128 × 30, seeds 0–7, real fitness at 5 m/s: median best eval 0.5907 without,
+  0.5896 with a quarter, 0.5918 with half (a small gain, within the spread between seeds).
 - Elitism: (μ + λ) survival with μ = λ = B, so the best gene is never lost. Infeasible genes
   (eliminated, §4.1: eval = +inf) rank after every feasible one; exact duplicates rank after the
   unique genes so that copies don't crowd out diversity.
@@ -41,7 +47,14 @@ from .. import genes as gt
 from ..errors import InputError, ParameterError
 from . import checkpoint as ckpt
 from .evaluation import as_scores, concat_scores, empty_scores, take_scores
-from .operators import gaussian_mutation, latin_hypercube, polynomial_mutation, sbx, tournament
+from .operators import (
+    gaussian_mutation,
+    latin_hypercube,
+    model_sample,
+    polynomial_mutation,
+    sbx,
+    tournament,
+)
 from .pareto import crowding_distance, eval_beta, pick, target_effort, two_sided_rank
 from .result import EvolveResult, Front
 from .spec import Encoding, EvolveSpec
@@ -167,6 +180,9 @@ class GeneticAlgorithm:
         spread = np.maximum(self._u[:k].std(axis=0), 1e-8) if k >= 2 else np.full(n, 0.1)
         gauss = gaussian_mutation(rng, children, spread, sp.gaussian_rate)
         children = np.where(rng.random((n_bred, 1)) < sp.gaussian_share, gauss, poly)
+        n_model = int(sp.model_share * n_bred)
+        if n_model:
+            children[:n_model] = model_sample(rng, self._u[:k], n_model)
         return np.concatenate([children, rng.random((n_imm, n))])
 
     def _survival_order(self, u: np.ndarray, s: dict) -> np.ndarray:

@@ -139,3 +139,40 @@ def gaussian_mutation(rng: np.random.Generator, x: np.ndarray, sigma: np.ndarray
     mutate = rng.random(x.shape) < rate
     step = rng.standard_normal(x.shape) * sigma
     return np.where(mutate, np.clip(x + step, 0.0, 1.0), x)
+
+
+def model_sample(rng: np.random.Generator, parents: np.ndarray, count: int) -> np.ndarray:
+    """Children sampled from a Gaussian fitted to the best parents (estimation of distribution).
+
+    The mean and covariance are rank-weighted over the best half of ``parents`` with the
+    weights of CMA-ES's rank-μ update (w_i ∝ ln(μ + ½) − ln i), so the samples follow the
+    correlations between genes that coordinate-wise mutation misses (e.g. stiffness against
+    landing angle). Samples are reflected into the box. The draw is ``count × n`` normals
+    whatever the parents, so the generator's stream does not depend on the data.
+
+    Parameters
+    ----------
+    parents : (K, n) float64 in [0, 1]
+        Feasible parents, best first (K >= 4 for a model; fewer returns uniform samples).
+    count : int
+
+    Returns
+    -------
+    (count, n) float64 in [0, 1]
+    """
+    n = parents.shape[1]
+    z = rng.standard_normal((count, n))
+    u = rng.random((count, n))
+    K = len(parents)
+    if K < 4:
+        return u
+    mu = K // 2
+    w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+    w /= w.sum()
+    best = parents[:mu]
+    mean = w @ best
+    d = best - mean
+    cov = (d * w[:, None]).T @ d + 1e-12 * np.eye(n)  # ridge: copies make it singular
+    y = mean + z @ np.linalg.cholesky(cov).T
+    y = 1.0 - np.abs(1.0 - np.abs(y))  # reflect at 0 and 1
+    return np.clip(y, 0.0, 1.0)

@@ -65,6 +65,9 @@ class EvolveSpec:
         Share of children mutated by the spread-scaled Gaussian instead of the polynomial one.
     gaussian_rate : float
         Per-gene probability of the Gaussian mutation.
+    model_share : float
+        Share of each bred generation sampled from a Gaussian fitted to the best feasible
+        parents (:func:`~runner_usd.evolve.operators.model_sample`) instead of bred by SBX.
     immigrants : float
         Largest share of a generation drawn at random (not bred) while the population is
         short of feasible individuals.
@@ -86,6 +89,7 @@ class EvolveSpec:
     gaussian_share: float = 0.5
     gaussian_rate: float = 0.5
     immigrants: float = 0.5
+    model_share: float = 0.25
 
     def __post_init__(self):
         object.__setattr__(self, "speed", _real("speed", self.speed))
@@ -125,7 +129,8 @@ class EvolveSpec:
                                  f"|alpha - 0.5| >= {gt.ALPHA_SINGULAR_BAND} (eq 8)")
         if not 0.0 < self.pareto_beta_max < 1.0:
             raise ParameterError("pareto_beta_max", self.pareto_beta_max, "0 < value < 1")
-        for name in ("crossover_rate", "immigrants", "gaussian_share", "gaussian_rate"):
+        for name in ("crossover_rate", "immigrants", "gaussian_share", "gaussian_rate",
+                     "model_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ParameterError(name, v, "[0, 1]")
