@@ -30,7 +30,7 @@ def test_beta_raises_effort_monotonically_at_10_ms_for_three_seeds():
     for seed in (1, 2, 3):
         e = []
         for beta in betas:
-            r = evolve(EvolveSpec(speed=10.0, beta=beta, population=48, generations=15),
+            r = evolve(EvolveSpec(speed=10.0, beta=beta, population=96, generations=20),
                        seed=seed, progress=False)
             assert r.gene is not None
             e.append(r.scores["effort"])

@@ -29,3 +29,19 @@ def test_scores_are_bit_identical_whatever_the_batch():
         part = evaluate(X[idx], 0.2)
         for k in ("eval", "gamma", "effort"):
             assert _same(getattr(part, k), getattr(full, k)[idx]), k
+
+
+def test_bounding_cycles_are_eliminated_as_not_running():
+    """A steady cycle longer than MAX_CYCLE_PERIOD (cadence < 100 steps/min) is not a run."""
+    from runner_usd.model import MAX_CYCLE_PERIOD, REASONS, simulate
+
+    rng = np.random.default_rng(7)
+    X = np.repeat(G.default_gene()[None], 300, 0)
+    X[:, G.INDEX["stiffness"]] = np.exp(rng.uniform(np.log(2e3), np.log(2e5), 300))
+    X[:, G.INDEX["landing_angle"]] = rng.uniform(0.1, 0.8, 300)
+    sim = simulate(X)
+    code = REASONS.index("not_running")
+    assert (sim.reason == code).sum() >= 3  # the sample does reach bounding gaits
+    assert np.all(sim.steps.duration[sim.feasible] <= MAX_CYCLE_PERIOD)
+    assert np.all(sim.steps.duration[sim.reason == code] > MAX_CYCLE_PERIOD)
+    assert not evaluate(X[sim.reason == code], 0.0).feasible.any()

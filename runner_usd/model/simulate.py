@@ -24,7 +24,7 @@ from ..rotation import axis_angle, hemisphere_align, quat_multiply
 from . import balance, legs
 from .steps import Steps, free_steps, steady_steps
 
-__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H"]
+__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD"]
 
 DEFAULT_H = 1.0 / 240.0  # s, integration step of eq 2
 
@@ -37,8 +37,17 @@ REASONS = (
     "no_knee",  # the lifted foot is out of the leg's reach (eq 5 has no solution)
     "foot_below_ground",  # a lifted foot would go below the ground
     "no_balance",  # the balance rule falls over or has no periodic orbit
+    "not_running",  # a steady cycle longer than MAX_CYCLE_PERIOD: bounding, not running
 )
-R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE = 4, 5, 6
+R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE, R_NOT_RUNNING = 4, 5, 6, 7
+
+# Departure (§4.1 eliminates what the model cannot run; we also eliminate what is not a human
+# run): a steady cycle of two steps longer than this, i.e. a cadence below 100 steps/min, is a
+# bounding hop with flights of half a metre and more. Human runners keep 150-200 steps/min from
+# jogging to sprinting (e.g. Cavanagh & Kram 1989, Med Sci Sports Exerc 21(4):467-479). Left in,
+# such genes form a basin the GA can settle in (periods of 1.4 s seen at 5 m/s), and their long
+# grids dominate the cost of a batch.
+MAX_CYCLE_PERIOD = 1.2  # s
 
 # Joint angles scored by the fitness (E_r over all; γ over the legs, whose rule changes at the
 # phase switches — the arms follow the thighs by a fixed ratio and the trunk is continuous).
@@ -348,6 +357,8 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     else:
         steps = free_steps(genes, geo.as_dict(), h, int(n_steps), initial_velocity, tuple(sc))
     reason = steps.reason.copy()
+    if steady:
+        reason[(reason == 0) & (steps.duration > MAX_CYCLE_PERIOD)] = R_NOT_RUNNING
 
     # Only individuals whose hopper runs go further; they move on as one compacted batch.
     B = len(genes)
