@@ -38,7 +38,7 @@ def _row(r: dict) -> dict:
     if status == "ok" and r.get("skipped"):
         status = "ok (done)"
     return {"name": r.get("name", run.get("name", "?")), "speed": _num(run.get("speed"), 3),
-            "beta": _num(run.get("beta"), 3), "status": status, "eval": _num(s.get("eval")),
+            "beta": _num(run.get("beta"), 3), "status": status, "eval": _num(s.get("eval"), 6),
             "gamma": _num(s.get("gamma")), "E_r": _num(s.get("effort")),
             "cadence": _num(m.get("step_frequency"), 4), "stride": _num(m.get("stride_length"), 3),
             "time": _num((r.get("seconds") or {}).get("total"), 3)}
