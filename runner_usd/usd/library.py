@@ -176,7 +176,8 @@ def build_library(path, runs: list[dict]):
         first = entries[0]  # the spec's first gait is the default selection
         runner.variantSelections["speed"] = first["speed_variant"]
 
-    _sdf_metadata(layer, fps=fps, up=up, mpu=mpu, end=end)
+    _stage.set_layer_metadata(layer, fps=fps, up_axis=up, meters_per_unit=mpu, end=end,
+                              default_prim=LIBRARY_ROOT)
     prov = schema.provenance()
     gaits = {e["name"]: {"speed": e["speed"], "beta": e["beta"], "emotion": e["emotion"],
                          "asset": e["asset"], "clip": e["clip"], "variants": e["variants"],
@@ -188,17 +189,6 @@ def build_library(path, runs: list[dict]):
         info["failedReasons"] = dict(sorted(failed.items()))
     layer.customLayerData = {"runner": info}
     return layer, entries, failed
-
-
-def _sdf_metadata(layer, *, fps, up, mpu, end) -> None:
-    _stage.check_axes(up, mpu)
-    layer.pseudoRoot.SetInfo("upAxis", up)
-    layer.pseudoRoot.SetInfo("metersPerUnit", float(mpu))
-    layer.timeCodesPerSecond = fps
-    layer.framesPerSecond = fps
-    layer.startTimeCode = 0.0
-    layer.endTimeCode = float(end)
-    layer.defaultPrim = LIBRARY_ROOT
 
 
 def write_library(path, runs: list[dict], force: bool = False) -> Path:

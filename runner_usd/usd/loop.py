@@ -87,18 +87,6 @@ def _rel(target: Path, start: Path) -> str:
     return "./" + os.path.relpath(target.resolve(), start.resolve().parent).replace(os.sep, "/")
 
 
-def _sdf_metadata(layer, *, fps, up_axis, meters_per_unit, end) -> None:
-    """The stage metadata of :func:`runner_usd.usd.stage.set_metadata`, on a bare layer."""
-    _stage.check_axes(up_axis, meters_per_unit)
-    layer.pseudoRoot.SetInfo("upAxis", up_axis)
-    layer.pseudoRoot.SetInfo("metersPerUnit", float(meters_per_unit))
-    layer.timeCodesPerSecond = fps
-    layer.framesPerSecond = fps
-    layer.startTimeCode = 0.0
-    layer.endTimeCode = end
-    layer.defaultPrim = animation.ROOT
-
-
 def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: bool = False,
                up_axis: str = "Y", meters_per_unit: float = 1.0, **options) -> dict[str, Path]:
     """Write a run of ``cycles`` gait cycles that loops one cycle with value clips.
@@ -139,8 +127,9 @@ def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: 
     anim_path = skel_path.AppendChild(animation.ANIM)
     # One clip set on the Skeleton covers its subtree: the CM on the Skeleton, the joints on Anim.
     man_layer = Usd.ClipsAPI.GenerateClipManifestFromLayers([clip_layer], skel_path)
-    _sdf_metadata(man_layer, fps=float(cyc.fps), up_axis=up_axis,
-                  meters_per_unit=meters_per_unit, end=0.0)
+    _stage.set_layer_metadata(man_layer, fps=float(cyc.fps), up_axis=up_axis,
+                              meters_per_unit=meters_per_unit, end=0.0,
+                              default_prim=animation.ROOT)
 
     # The run layer is authored with Sdf only: composing it in memory would try to resolve the
     # (not yet written) clip file relative to an anonymous layer.
@@ -170,8 +159,9 @@ def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: 
     info.update(cycles=int(cycles), looped=True, rootMotion="travel", clip=clip_rel,
                 framesPerCycle=int(n))
     anim.customData = {"runner": info}
-    _sdf_metadata(layer, fps=float(cyc.fps), up_axis=up_axis, meters_per_unit=meters_per_unit,
-                  end=float(n * cycles))
+    _stage.set_layer_metadata(layer, fps=float(cyc.fps), up_axis=up_axis,
+                              meters_per_unit=meters_per_unit, end=float(n * cycles),
+                              default_prim=animation.ROOT)
     prov = dict(clip_layer.customLayerData["runner"])
     prov.update(kind="loop", cycles=int(cycles))
     layer.customLayerData = {"runner": prov}

@@ -71,6 +71,19 @@ def set_metadata(stage, *, fps: float, up_axis: str = "Y", meters_per_unit: floa
         stage.SetDefaultPrim(stage.GetPrimAtPath("/" + default_prim))
 
 
+def set_layer_metadata(layer, *, fps: float, up_axis: str, meters_per_unit: float,
+                       end: float, default_prim: str) -> None:
+    """:func:`set_metadata` on a bare Sdf layer (for layers authored without a stage)."""
+    check_axes(up_axis, meters_per_unit)
+    layer.pseudoRoot.SetInfo("upAxis", up_axis)
+    layer.pseudoRoot.SetInfo("metersPerUnit", float(meters_per_unit))
+    layer.timeCodesPerSecond = fps
+    layer.framesPerSecond = fps
+    layer.startTimeCode = 0.0
+    layer.endTimeCode = float(end)
+    layer.defaultPrim = default_prim
+
+
 def check_axes(up_axis: str, meters_per_unit: float) -> None:
     if up_axis not in UP_AXES:
         raise ParameterError("up_axis", up_axis, "Y or Z")
