@@ -25,7 +25,7 @@ def add_arguments(p):
     p.add_argument("--speed", type=float, default=5.0, help="requested speed, m/s")
     p.add_argument("--beta", type=float, default=0.0, help="emotion dial, 0 <= beta < 1")
     p.add_argument("--seed", type=int, default=1)
-    # 256 x 60 finds a gait of natural cadence (~190 steps/min at 5 m/s) in ~20 s here;
+    # 256 x 60 finds a gait of natural cadence (~190 steps/min at 5 m/s) in ~12 s here;
     # 128 x 30 stops at a stiff, high-cadence one (~340 steps/min)
     p.add_argument("--population", type=int, default=256, help="individuals per generation")
     p.add_argument("--generations", type=int, default=60, help="generations")
