@@ -62,7 +62,8 @@ class Clip:
     cm_current, cm_target : (F, 3) float64 or None
         Centre of mass, metres, Y-up world.
     cm_source : str
-        ``"file"`` when read from the file, ``"joints"`` when derived.
+        ``"file"`` when both series are read from the file, ``"file current, target
+        approximated"`` when the file has only the current CM, ``"joints"`` when derived.
     """
 
     source: str

@@ -183,7 +183,7 @@ def cm_series(clip: Clip) -> dict:
     Returns
     -------
     dict
-        ``source`` ("file" or "joints"), ``current`` and ``target`` (F, 3) float64 (world,
+        ``source`` (:attr:`Clip.cm_source`), ``current`` and ``target`` (F, 3) float64 (world,
         metres, Y up), the plot axes ``forward``, ``up``, ``lateral`` (3,) and, for both
         series, their ``*_forward``, ``*_lateral``, ``*_height`` components (F,) m.
     """
@@ -216,7 +216,7 @@ def cm_plot(clip: Clip, path: str, width: int = 1000, height: int = 640) -> dict
     Returns
     -------
     dict
-        ``cm_source`` ("file" or "joints"), ``title``, and the mean absolute lateral and
+        ``cm_source`` (:attr:`Clip.cm_source`), ``title``, and the mean absolute lateral and
         forward CM error (target − current), m.
     """
     cs = cm_series(clip)
