@@ -35,7 +35,7 @@ __all__ = ["Scores", "gamma", "effort", "eval_eq15", "eval_beta", "evaluate", "s
            "check_beta", "GAMMA_EPS", "EFFORT_SCALE"]
 
 GAMMA_EPS = 0.5  # rad/s, floor of the rate magnitudes in γ
-EFFORT_SCALE = 25.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
+EFFORT_SCALE = 60.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
 _G = 9.81  # m/s²
 
 
@@ -108,16 +108,16 @@ def gamma(switch_rates: dict, h: float) -> np.ndarray:
     return np.sum((ratio - 1.0) ** 2, axis=(1, 2)) / steps
 
 
-def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length, speed) -> np.ndarray:
+def effort(node_acc, node_dt, inertia, distance, mass, leg_length, speed) -> np.ndarray:
     """Energy consumption rate E_r of eq 14, dimensionless (see the module docstring).
 
     Parameters
     ----------
-    angles : (B, K, N+1) float64, rad
-    smooth : (B, N+1) bool
-        Grid points whose second difference stays within one phase.
+    node_acc : (B, K, Q) float64, rad/s²
+        θ̈ of each scored angle at the quadrature nodes (``Simulation.node_acc``).
+    node_dt : (B, Q) float64, s
+        The nodes' weights.
     inertia : (B, K) float64, kg·m²
-    grid_h : (B,) float64, s
     distance : (B,) float64, m
     mass, leg_length, speed : (B,) float64, kg, m and m/s
 
@@ -125,14 +125,10 @@ def effort(angles, smooth, inertia, grid_h, distance, mass, leg_length, speed) -
     -------
     (B,) float64
     """
-    h = grid_h[:, None]
-    acc = (angles[:, :, 2:] - 2 * angles[:, :, 1:-1] + angles[:, :, :-2]) / (h[..., None] ** 2)
-    w = smooth[:, None, 1:-1]
-    per_step = np.sum(np.where(w, acc * acc, 0.0) * inertia[:, :, None], axis=1)  # (B, N-1)
-    # A running sum, read at the end: the padding past a short individual's grid adds exact
-    # zeros, so E_r does not depend on which individuals share its batch (np.sum's pairwise
-    # order would, in the last bit — and the GA compares evals).
-    work = np.cumsum(per_step, axis=1)[:, -1] * grid_h
+    per_node = np.zeros(node_dt.shape)
+    for k in range(node_acc.shape[1]):  # a fixed order: the sum does not depend on the batch
+        per_node += inertia[:, k, None] * node_acc[:, k] ** 2
+    work = np.sum(per_node * node_dt, axis=1)  # ∫ Σ I θ̈² dt over the cycle
     per_metre = work / distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
     unit = EFFORT_SCALE * mass * speed * _G / leg_length
     return per_metre / unit
@@ -161,7 +157,7 @@ def score(sim, beta: float = 0.0) -> Scores:
 
     beta = check_beta(beta)
     g = gamma(sim.switch_rates, sim.steps.h)
-    e = effort(sim.angles, sim.smooth, sim.inertia, sim.grid_h, sim.distance,
+    e = effort(sim.node_acc, sim.node_dt, sim.inertia, sim.distance,
                sim.genes[:, G.INDEX["mass"]], sim.genes[:, G.INDEX["leg_length"]],
                sim.genes[:, G.INDEX["speed"]])
     if beta == 0.0:

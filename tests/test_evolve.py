@@ -320,13 +320,24 @@ def test_resume_after_ctrl_c_gives_the_uninterrupted_result_bit_for_bit(tmp_path
 
 
 def test_resume_with_more_generations_extends_the_run(tmp_path):
-    ck = tmp_path / "c.npz"
+    # The phases are planned when a run starts; more generations go on refining its best gene.
+    ck, ck2 = tmp_path / "c.npz", tmp_path / "c2.npz"
     longer = small(generations=16)
-    evolve(small(), seed=4, evaluate=standin_evaluate, checkpoint=ck, progress=False)
+    short = evolve(small(), seed=4, evaluate=standin_evaluate, checkpoint=ck, progress=False)
+    ck2.write_bytes(ck.read_bytes())
     extended = evolve(longer, seed=4, evaluate=standin_evaluate, checkpoint=ck, resume=True,
                       progress=False)
-    ref = evolve(longer, seed=4, evaluate=standin_evaluate, progress=False)
-    assert extended.to_json() == ref.to_json()
+    assert extended.generations == 16 and extended.history[:12] == short.history
+    assert [h["phase"] for h in extended.history[12:]] == ["refine"] * 4
+    assert extended.scores["eval"] <= short.scores["eval"]
+    assert GeneticAlgorithm.load(ck).plan == 12
+    # ... and an extension interrupted and resumed is the uninterrupted extension, bit for bit.
+    with pytest.raises(KeyboardInterrupt):
+        evolve(longer, seed=4, evaluate=Interrupt(standin_evaluate, at=3), checkpoint=ck2,
+               resume=True, progress=False)
+    again = evolve(longer, seed=4, evaluate=standin_evaluate, checkpoint=ck2, resume=True,
+                   progress=False)
+    assert again.to_json() == extended.to_json()
 
 
 def test_checkpoint_guards(tmp_path):

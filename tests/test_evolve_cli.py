@@ -42,12 +42,13 @@ def test_evolve_resume_after_interruption(tmp_path, cli_run, capsys):
     ref = out.read_text()
     out.unlink()
     # an interrupted run: a checkpoint of 3 generations and no result
-    from test_evolve import standin_evaluate
+    from test_evolve import Interrupt, standin_evaluate
 
     from runner_usd.evolve import EvolveSpec, evolve
 
-    evolve(EvolveSpec(speed=5.0, population=24, generations=3), seed=1,
-           evaluate=standin_evaluate, checkpoint=ck, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        evolve(EvolveSpec(speed=5.0, population=24, generations=6), seed=1,
+               evaluate=Interrupt(standin_evaluate, at=4), checkpoint=ck, progress=False)
     assert cli_run("evolve", [*SMALL, *STANDIN, "--out", str(out)]) == 2  # neither flag
     assert "--resume" in capsys.readouterr().err
     assert cli_run("evolve", [*SMALL, *STANDIN, "--out", str(out), "--resume"]) == 0

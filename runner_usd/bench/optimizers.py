@@ -168,6 +168,8 @@ def run(evaluate: Callable | None = None, *, speed: float = 5.0, beta: float = 0
                                  "in the optional extra: pip install -e '.[bench]')")
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ParameterError("seeds", seeds, "an integer >= 1")
+    if isinstance(seed0, bool) or not isinstance(seed0, int) or seed0 < 0:
+        raise ParameterError("first seed", seed0, "an integer >= 0")
     evaluate = evaluate or load_evaluate()
     spec = EvolveSpec(speed=speed, beta=beta, population=population, generations=generations)
     out = {"evaluate": _name(evaluate), "speed": spec.speed, "beta": spec.beta,
@@ -224,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--population", type=int, default=256, help="default 256")
     p.add_argument("--generations", type=int, default=100, help="default 100")
     p.add_argument("--seeds", type=int, default=5, help="seeds per method (default 5)")
+    p.add_argument("--first-seed", type=int, default=0, metavar="N",
+                   help="seeds are N .. N + seeds - 1 (default 0)")
     p.add_argument("--methods", default=",".join(METHODS),
                    help="comma-separated subset of " + ",".join(METHODS))
     p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
@@ -241,6 +245,7 @@ def main(argv=None) -> int:
     try:
         res = run(load_evaluate(args.fitness), speed=args.speed, beta=args.beta,
                   population=args.population, generations=args.generations, seeds=args.seeds,
+                  seed0=args.first_seed,
                   methods=[m.strip() for m in args.methods.split(",") if m.strip()],
                   log=None if args.json else lambda line: print(line, file=sys.stderr))
     except RunnerError as e:

@@ -8,32 +8,44 @@
         ga.tell(X, evaluate(X, beta))    # Scores with (B,) eval, gamma, effort, feasible, reason
     result = ga.result()
 
-The design, for a bounded continuous problem where many points are infeasible:
+The design, for a bounded continuous problem where many points are infeasible and whose good
+runs fall in a few separate basins (gait families: a stiff, short-stepped spring against a soft,
+bounding one at the same speed — measured at 5 m/s, a single population settles in the wrong
+one on 3 seeds of 8 by generation 20 and never leaves it):
 
-- Free genes live in the unit box (:class:`~runner_usd.evolve.spec.Encoding`); the first
-  generation is a Latin hypercube sample of it.
-- Offspring: binary tournament on survival rank among the feasible parents, bounded SBX
-  (η_c = 15), then either bounded polynomial mutation (η_m = 20, rate 1/n; the NSGA-II reference
-  operators) or, for half of the children, a Gaussian mutation whose step per gene is the
-  feasible parents' standard deviation (rate 1/2). The second adapts its step to the
-  population's convergence and brings the final precision to that of CMA-ES on the stand-in
-  problems of the tests (see runner_usd.bench.optimizers); the first keeps exploring.
-- A quarter of the bred children (``spec.model_share``) are instead sampled from a Gaussian
-  fitted, rank-weighted as in CMA-ES, to the best half of the feasible parents
-  (:func:`~runner_usd.evolve.operators.model_sample`): the genes of a good run are correlated
-  (stiffness with landing angle, swing scales with α), which per-gene mutation cannot follow.
-  Measured at 128 × 30, seeds 0–7, real fitness at 5 m/s: median best eval 0.5907 without,
-  0.5896 with a quarter, 0.5918 with half (a small gain, within the spread between seeds).
-- Elitism: (μ + λ) survival with μ = λ = B, so the best gene is never lost. Infeasible genes
+- Free genes live in the unit box (:class:`~runner_usd.evolve.spec.Encoding`). The first
+  generation is a Latin hypercube sample of it, of which ``spec.prior_share`` is replaced by a
+  Gaussian cloud (σ = ``spec.prior_sigma`` box widths) around the table's default gene: the
+  defaults describe a human run, so they are a prior on where good runs are, as CMA-ES's start
+  point is (the optimizer benchmark starts CMA-ES there too).
+- Islands with successive halving (exploration): the population is split into ``spec.islands``
+  sub-populations that breed separately; at equal intervals the worse half of the islands (by
+  best eval) is dropped and the survivors grow to fill the population, down to one. Independent
+  islands settle in different basins; halving spends the budget on the best ones.
+- Offspring within an island: binary tournament on survival rank among the feasible parents,
+  bounded SBX (η_c = 15), then either bounded polynomial mutation (η_m = 20, rate 1/n; the
+  NSGA-II reference operators) or, for half of the children, a Gaussian mutation whose step per
+  gene is the feasible parents' standard deviation (rate 1/2); a quarter of the children
+  (``spec.model_share``) are instead sampled from a Gaussian fitted, rank-weighted as in CMA-ES,
+  to the best half of the feasible parents (:func:`~runner_usd.evolve.operators.model_sample`).
+- Elitism within an island: (μ + λ) survival, so its best gene is never lost. Infeasible genes
   (eliminated, §4.1: eval = +inf) rank after every feasible one; exact duplicates rank after the
-  unique genes so that copies don't crowd out diversity.
-- Keeping the population alive: while fewer than B parents are feasible, up to
-  ``spec.immigrants`` of each generation are fresh uniform samples instead of children of
-  infeasible parents (with no feasible parent at all, the whole generation is resampled). Every
-  generation is exactly B evaluations, so budgets compare fairly with other optimizers.
-- Multi-objective mode (``spec.pareto``): survival by the two-sided non-dominated rank over
-  (γ, E_r) and crowding distance (NSGA-II) measured in eq 15's coordinates γ/(1+γ) and
-  E_r/(1+E_r) (the latter is the β that targets E_r), see :mod:`runner_usd.evolve.pareto`.
+  unique genes so that copies don't crowd out diversity. While fewer parents than the island's
+  size are feasible, up to ``spec.immigrants`` of its children are fresh uniform samples.
+- Refinement: after ``spec.explore`` of the generations, a CMA-ES
+  (:class:`~runner_usd.evolve.strategy.EvolutionStrategy`, λ = B) starts at the best gene with a
+  step from the best island's spread, and refines it for the rest of the budget: inside a basin
+  the genes that matter are correlated (κ with θ₀), and covariance adaptation follows that
+  valley far faster than crossover does. The best gene ever evaluated is kept (a hall of fame),
+  so the reported best never gets worse. Measured (``runner-usd bench optimizers``, 256 × 100 at
+  5 m/s): see the README's performance section.
+- Multi-objective mode (``spec.pareto``): one population, no refinement phase; survival by the
+  two-sided non-dominated rank over (γ, E_r) and crowding distance (NSGA-II) measured in eq 15's
+  coordinates γ/(1+γ) and E_r/(1+E_r) (the latter is the β that targets E_r), see
+  :mod:`runner_usd.evolve.pareto`.
+- Every generation is exactly B evaluations, so budgets compare fairly with other optimizers.
+- The phases are planned for the run's generations when it starts; resuming with more
+  generations extends the last phase (the plan is part of the checkpoint).
 - Determinism: one ``numpy.random.Generator`` (PCG64) seeded from ``seed``; every operator draws a
   data-independent amount of randomness, so the same spec and seed give the same genes bit for
   bit, whatever map evaluated them. The generator's state is part of the checkpoint.
@@ -58,12 +70,26 @@ from .operators import (
 from .pareto import crowding_distance, eval_beta, pick, target_effort, two_sided_rank
 from .result import EvolveResult, Front
 from .spec import Encoding, EvolveSpec
+from .strategy import EvolutionStrategy
 
 __all__ = ["GeneticAlgorithm"]
 
-# Spec keys that may differ when a run is resumed: more generations extend a finished run and
-# give exactly the longer uninterrupted run (nothing else depends on the total).
+# Spec keys that may differ when a run is resumed: more generations extend a finished run (its
+# last phase goes on; the plan of phases is kept from the run's start).
 _RESUMABLE_CHANGES = ("generations",)
+
+_MIN_ISLAND = 8  # individuals; smaller islands breed too few distinct children to explore
+# Unit-box widths: the refinement's start step, twice the best island's spread within these.
+# The floor keeps the strategy's first generations wide enough to see past the shallow dips
+# the step map's discretisation leaves in the landscape (measured at 5 m/s, seeds 0-7: with a
+# floor of 0.001, 4 of 8 runs stopped in a dip 1e-4 above the best; with 0.05, none did).
+_SIGMA0_RANGE = (0.05, 0.3)
+
+
+def island_sizes(population: int, count: int) -> list[int]:
+    """Split ``population`` into ``count`` islands, the first ones one larger if uneven."""
+    q, r = divmod(population, count)
+    return [q + (k < r) for k in range(count)]
 
 
 class GeneticAlgorithm:
@@ -85,9 +111,12 @@ class GeneticAlgorithm:
         Genes told so far.
     history : list of dict
         See :class:`~runner_usd.evolve.result.EvolveResult`.
+    plan : int
+        The generations the phases were planned for (``spec.generations`` at the start).
     """
 
-    def __init__(self, spec: EvolveSpec, seed: int = 0, character=None, *, _fixed=None):
+    def __init__(self, spec: EvolveSpec, seed: int = 0, character=None, *, _fixed=None,
+                 _plan=None):
         if not isinstance(spec, EvolveSpec):
             raise TypeError(f"spec must be an EvolveSpec, not {type(spec).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -97,14 +126,37 @@ class GeneticAlgorithm:
         self.fixed = dict(_fixed) if _fixed is not None else spec.fixed_values(character)
         self.encoding = Encoding(self.fixed)
         self.rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(self.seed)))
+        self.plan = int(spec.generations if _plan is None else _plan)
         self.generation = 0
         self.evaluations = 0
         self.history: list[dict] = []
         n = self.encoding.n
-        self._u = np.empty((0, n))  # parents, unit box, sorted best first
-        self._x = np.empty((0, gt.G))  # parents, genes
-        self._s = empty_scores()  # parents' scores
+        # Islands' parents, each sorted best first: unit box, genes, scores.
+        self._islands: list[tuple[np.ndarray, np.ndarray, dict]] = []
+        self._es: EvolutionStrategy | None = None
+        # The best gene ever told (single-objective mode): unit box, gene, scores of one.
+        self._hof = (np.empty((0, n)), np.empty((0, gt.G)), empty_scores())
         self._pending: tuple[np.ndarray, np.ndarray] | None = None
+
+    # -- the plan -----------------------------------------------------------------------------
+
+    @property
+    def explore_generations(self) -> int:
+        """Generations bred by the islands before the refinement (all of them in pareto mode)."""
+        if self.spec.pareto or self.spec.explore >= 1.0:
+            return self.plan
+        return max(1, min(self.plan, round(self.spec.explore * self.plan)))
+
+    def islands_at(self, generation: int) -> int:
+        """Islands breeding ``generation`` (0-based); 0 once the refinement has started."""
+        if generation >= self.explore_generations:
+            return 0
+        first = 1 if self.spec.pareto else max(1, min(self.spec.islands,
+                                                       self.spec.population // _MIN_ISLAND))
+        counts = [first]
+        while counts[-1] > 1:
+            counts.append((counts[-1] + 1) // 2)
+        return counts[generation * len(counts) // self.explore_generations]
 
     # -- ask / tell ---------------------------------------------------------------------------
 
@@ -122,8 +174,16 @@ class GeneticAlgorithm:
             before :meth:`tell` returns the same genes.
         """
         if self._pending is None:
-            u = self._breed() if len(self._u) else latin_hypercube(
-                self.rng, self.spec.population, self.encoding.n)
+            B = self.spec.population
+            if self._es is not None:
+                u = self._es.ask(self.rng)
+            elif not self._islands:
+                u = np.concatenate([self._first(m)
+                                    for m in island_sizes(B, self.islands_at(0))])
+            else:
+                sizes = island_sizes(B, len(self._islands))
+                u = np.concatenate([self._breed(isl[0], isl[2], m)
+                                    for isl, m in zip(self._islands, sizes, strict=True)])
             self._pending = (u, self.encoding.decode(u))
         return self._pending[1].copy()
 
@@ -134,7 +194,7 @@ class GeneticAlgorithm:
         ----------
         genes : (B', G) float64
             Usually what :meth:`ask` returned; other genes are accepted (their fixed genes are
-            taken as they are).
+            taken as they are; in the island phase they are split over the islands in order).
         scores : Scores or mapping
             ``(B',)`` eval, gamma, effort, feasible, reason.
         """
@@ -149,40 +209,113 @@ class GeneticAlgorithm:
         feasible = int(s["feasible"].sum())
         codes, counts = np.unique(s["reason"][~s["feasible"]], return_counts=True)
         eliminated = {str(int(c)): int(k) for c, k in zip(codes, counts, strict=True)}
+        if not self.spec.pareto:
+            self._keep_best(u, genes, s)
 
-        all_u = np.concatenate([self._u, u])
-        all_x = np.concatenate([self._x, genes])
-        all_s = concat_scores([self._s, s])
-        keep = self._survival_order(all_u, all_s)[: self.spec.population]
-        self._u, self._x, self._s = all_u[keep], all_x[keep], take_scores(all_s, keep)
+        if self._es is not None:
+            self._es.tell(u, s["eval"], s["feasible"])
+            evals = s["eval"][s["feasible"]]
+        else:
+            self._survive(u, genes, s)
+            evals = self._parent_evals()
+        islands = len(self._islands) if self._es is None else 0
 
         self._pending = None
-        self.history.append(self._record(len(genes), feasible, eliminated))
+        self.history.append(self._record(len(genes), feasible, eliminated, evals, islands))
         self.generation += 1
         self.evaluations += len(genes)
+        self._advance()
+
+    # -- the phases ---------------------------------------------------------------------------
+
+    def _first(self, m: int) -> np.ndarray:
+        """An island's first generation: Latin hypercube, part of it around the default gene."""
+        sp, n = self.spec, self.encoding.n
+        u = latin_hypercube(self.rng, m, n)
+        z = self.rng.standard_normal((m, n))
+        k = round(sp.prior_share * m)
+        if k:
+            x0 = self.encoding.encode(self.encoding.template[None, :])
+            y = x0 + sp.prior_sigma * z[:k]
+            u[:k] = np.clip(1.0 - np.abs(1.0 - np.abs(y)), 0.0, 1.0)  # reflect into the box
+        return u
+
+    def _survive(self, u: np.ndarray, x: np.ndarray, s: dict) -> None:
+        if not self._islands:  # the first generation: nobody to compete with yet
+            self._islands = [(np.empty((0, u.shape[1])), np.empty((0, gt.G)), empty_scores())
+                             for _ in range(self.islands_at(0))]
+        sizes = island_sizes(self.spec.population, len(self._islands))
+        bounds = np.cumsum([0] + island_sizes(len(u), len(self._islands)))
+        out = []
+        for k, (pu, px, ps) in enumerate(self._islands):
+            sl = slice(bounds[k], bounds[k + 1])
+            all_u, all_x = np.concatenate([pu, u[sl]]), np.concatenate([px, x[sl]])
+            all_s = concat_scores([ps, take_scores(s, np.arange(len(u))[sl])])
+            keep = self._survival_order(all_u, all_s)[: sizes[k]]
+            out.append((all_u[keep], all_x[keep], take_scores(all_s, keep)))
+        self._islands = out
+
+    def _advance(self) -> None:
+        """Between generations: drop the worse islands, or start the refinement."""
+        if self._es is not None or self.generation >= self.spec.generations:
+            return
+        nxt = self.islands_at(self.generation)
+        if nxt == 0 and self.generation >= self.explore_generations:
+            self._start_refinement()
+        elif 0 < nxt < len(self._islands):
+            best = [float(isl[2]["eval"][0]) if len(isl[0]) and isl[2]["feasible"][0]
+                    else np.inf for isl in self._islands]
+            keep = sorted(np.lexsort((np.arange(len(best)), best))[:nxt])
+            # Survivors keep their parents; the next generation's children fill them up.
+            self._islands = [self._islands[k] for k in keep]
+
+    def _start_refinement(self) -> None:
+        hu = self._hof[0]
+        if len(hu):
+            island = min(self._islands, key=lambda isl: (
+                np.inf if not isl[2]["feasible"][0] else float(isl[2]["eval"][0])))
+            f = island[0][island[2]["feasible"]]
+            top = f[: max(4, len(f) // 4)]
+            sigma = 2.0 * float(top.std(axis=0).mean()) if len(top) >= 2 else _SIGMA0_RANGE[1]
+            mean = hu[0]
+        else:  # nothing feasible yet: start where CMA-ES users would, at the default gene
+            mean = self.encoding.encode(self.encoding.template[None, :])[0]
+            sigma = self.spec.prior_sigma
+        sigma = min(max(sigma, _SIGMA0_RANGE[0]), _SIGMA0_RANGE[1])
+        self._es = EvolutionStrategy(mean, sigma, self.spec.population)
+        self._islands = []
+
+    def _keep_best(self, u: np.ndarray, x: np.ndarray, s: dict) -> None:
+        f = np.flatnonzero(s["feasible"])
+        if not len(f):
+            return
+        i = int(f[np.argmin(s["eval"][f])])  # the first of equal bests
+        hs = self._hof[2]
+        if not len(hs["eval"]) or s["eval"][i] < hs["eval"][0]:
+            self._hof = (u[i:i + 1].copy(), x[i:i + 1].copy(), take_scores(s, [i]))
 
     # -- the operators ------------------------------------------------------------------------
 
-    def _breed(self) -> np.ndarray:
+    def _breed(self, pu: np.ndarray, ps: dict, B: int) -> np.ndarray:
+        """``B`` children of one island's parents ``pu`` (sorted best first)."""
         sp, rng, n = self.spec, self.rng, self.encoding.n
-        B = sp.population
-        k = int(self._s["feasible"].sum())  # feasible parents come first
+        k = int(ps["feasible"].sum())  # feasible parents come first
         n_imm = B if k == 0 else min(B - min(k, B), int(sp.immigrants * B))
         n_bred = B - n_imm
         pairs = (n_bred + 1) // 2
         idx = tournament(rng, max(k, 1), 2 * pairs, sp.tournament)
-        p1, p2 = self._u[idx[0::2]], self._u[idx[1::2]]
+        p1, p2 = pu[idx[0::2]], pu[idx[1::2]]
         c1, c2 = sbx(rng, p1, p2, sp.crossover_eta, sp.crossover_rate)
         children = np.stack([c1, c2], axis=1).reshape(-1, n)[:n_bred]
         rate = sp.mutation_rate if sp.mutation_rate is not None else 1.0 / n
         poly = polynomial_mutation(rng, children, sp.mutation_eta, rate)
         # Step = the feasible parents' spread per gene (floored so that copies still move).
-        spread = np.maximum(self._u[:k].std(axis=0), 1e-8) if k >= 2 else np.full(n, 0.1)
+        spread = np.maximum(pu[:k].std(axis=0), 1e-8) if k >= 2 else np.full(n, 0.1)
         gauss = gaussian_mutation(rng, children, spread, sp.gaussian_rate)
         children = np.where(rng.random((n_bred, 1)) < sp.gaussian_share, gauss, poly)
         n_model = int(sp.model_share * n_bred)
         if n_model:
-            children[:n_model] = model_sample(rng, self._u[:k], n_model)
+            children[:n_model] = model_sample(rng, pu[:k], n_model)
         return np.concatenate([children, rng.random((n_imm, n))])
 
     def _survival_order(self, u: np.ndarray, s: dict) -> np.ndarray:
@@ -207,44 +340,58 @@ class GeneticAlgorithm:
 
     # -- results ------------------------------------------------------------------------------
 
+    def _pareto_parents(self) -> tuple[np.ndarray, dict]:
+        if not self._islands:
+            return np.empty((0, gt.G)), empty_scores()
+        return self._islands[0][1], self._islands[0][2]
+
     def _front_index(self) -> np.ndarray:
-        """Parents on the front (feasible, rank 0), sorted by E_r then γ."""
-        f = self._s["feasible"]
+        """Parents on the front (feasible, rank 0), sorted by E_r then γ (pareto mode)."""
+        x, s = self._pareto_parents()
+        f = s["feasible"]
         if not f.any():
             return np.empty(0, dtype=int)
-        rank, _ = self._front_rank(self._s)
+        rank, _ = self._front_rank(s)
         idx = np.flatnonzero(f & (rank == 0))
         dup = np.ones(len(idx), dtype=bool)
-        dup[np.unique(self._x[idx], axis=0, return_index=True)[1]] = False
+        dup[np.unique(x[idx], axis=0, return_index=True)[1]] = False
         idx = idx[~dup]
-        return idx[np.lexsort((self._s["gamma"][idx], self._s["effort"][idx]))]
+        return idx[np.lexsort((s["gamma"][idx], s["effort"][idx]))]
 
-    def _best(self) -> tuple[int | None, float | None]:
-        """Index of the best parent and its eval (eq 16 over the front in pareto mode)."""
-        if not self._s["feasible"].any():
-            return None, None
+    def _best(self) -> tuple[np.ndarray, float, float, float] | None:
+        """The best gene (G,), its γ, E_r and eval (eq 16 over the front in pareto mode)."""
         if not self.spec.pareto:
-            return 0, float(self._s["eval"][0])
+            x, s = self._hof[1], self._hof[2]
+            if not len(x):
+                return None
+            return x[0], float(s["gamma"][0]), float(s["effort"][0]), float(s["eval"][0])
+        x, s = self._pareto_parents()
         idx = self._front_index()
-        j = pick(self._s["gamma"][idx], self._s["effort"][idx], self.spec.beta)
-        return int(idx[j]), float(eval_beta(self._s["gamma"][idx[j]], self._s["effort"][idx[j]],
-                                            self.spec.beta))
+        if not len(idx):
+            return None
+        i = int(idx[pick(s["gamma"][idx], s["effort"][idx], self.spec.beta)])
+        g, e = float(s["gamma"][i]), float(s["effort"][i])
+        return x[i], g, e, float(eval_beta(g, e, self.spec.beta))
 
     def _parent_evals(self) -> np.ndarray:
-        f = self._s["feasible"]
         if self.spec.pareto:
-            return eval_beta(self._s["gamma"][f], self._s["effort"][f], self.spec.beta)
-        return self._s["eval"][f]
+            _, s = self._pareto_parents()
+            f = s["feasible"]
+            return eval_beta(s["gamma"][f], s["effort"][f], self.spec.beta)
+        if not self._islands:
+            return np.empty(0)
+        return np.concatenate([isl[2]["eval"][isl[2]["feasible"]] for isl in self._islands])
 
-    def _record(self, batch: int, feasible: int, eliminated: dict) -> dict:
-        i, best = self._best()
-        evals = self._parent_evals()
+    def _record(self, batch: int, feasible: int, eliminated: dict, evals: np.ndarray,
+                islands: int) -> dict:
+        b = self._best()
         h = {"generation": self.generation, "evaluations": self.evaluations + batch,
              "batch": batch, "feasible": feasible, "eliminated": eliminated,
-             "best_eval": best,
+             "best_eval": None if b is None else b[3],
              "median_eval": float(np.median(evals)) if len(evals) else None,
-             "best_gamma": None if i is None else float(self._s["gamma"][i]),
-             "best_effort": None if i is None else float(self._s["effort"][i])}
+             "best_gamma": None if b is None else b[1],
+             "best_effort": None if b is None else b[2],
+             "phase": "islands" if islands else "refine", "islands": islands}
         if self.spec.pareto:
             h["front_size"] = int(len(self._front_index()))
         return h
@@ -252,24 +399,24 @@ class GeneticAlgorithm:
     @property
     def best(self) -> tuple[np.ndarray | None, float | None]:
         """The best gene so far, (G,) float64 or None, and its eval."""
-        i, e = self._best()
-        return (None if i is None else self._x[i].copy()), e
+        b = self._best()
+        return (None, None) if b is None else (b[0].copy(), b[3])
 
     def result(self) -> EvolveResult:
         """The best gene, its scores, the history and (pareto mode) the front."""
-        i, e = self._best()
-        if i is None:
+        b = self._best()
+        if b is None:
             gene, scores = None, {"eval": None, "gamma": None, "effort": None,
                                   "feasible": False, "reason": None}
         else:
-            gene = self._x[i].copy()
-            scores = {"eval": e, "gamma": float(self._s["gamma"][i]),
-                      "effort": float(self._s["effort"][i]), "feasible": True, "reason": 0}
+            gene = b[0].copy()
+            scores = {"eval": b[3], "gamma": b[1], "effort": b[2], "feasible": True,
+                      "reason": 0}
         front = None
         if self.spec.pareto:
+            x, s = self._pareto_parents()
             idx = self._front_index()
-            front = Front(self._x[idx].copy(), self._s["gamma"][idx].copy(),
-                          self._s["effort"][idx].copy())
+            front = Front(x[idx].copy(), s["gamma"][idx].copy(), s["effort"][idx].copy())
         return EvolveResult(spec=self.spec, seed=self.seed, fixed=dict(self.fixed), gene=gene,
                             scores=scores, history=[dict(h) for h in self.history],
                             generations=self.generation, evaluations=self.evaluations,
@@ -279,11 +426,22 @@ class GeneticAlgorithm:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         """The whole state: arrays and JSON metadata (what a checkpoint holds)."""
-        arrays = {"parents_u": self._u, "parents_x": self._x,
-                  **{f"score_{k}": v for k, v in self._s.items()}}
+        n = self.encoding.n
+        isl = self._islands
+        arrays = {
+            "parents_u": np.concatenate([i[0] for i in isl]) if isl else np.empty((0, n)),
+            "parents_x": np.concatenate([i[1] for i in isl]) if isl else np.empty((0, gt.G)),
+            "island_sizes": np.array([len(i[0]) for i in isl], dtype=np.int64),
+            **{f"score_{k}": v for k, v in concat_scores([empty_scores()] + [i[2] for i in isl]).items()},
+            "best_u": self._hof[0], "best_x": self._hof[1],
+            **{f"best_score_{k}": v for k, v in self._hof[2].items()}}
         meta = {"spec": self.spec.to_dict(), "seed": self.seed, "fixed": self.fixed,
-                "generation": self.generation, "evaluations": self.evaluations,
-                "history": self.history, "rng": self.rng.bit_generator.state}
+                "plan": self.plan, "generation": self.generation,
+                "evaluations": self.evaluations, "history": self.history,
+                "rng": self.rng.bit_generator.state, "strategy": None}
+        if self._es is not None:
+            es_arrays, meta["strategy"] = self._es.state()
+            arrays.update(es_arrays)
         return arrays, meta
 
     def save(self, path) -> None:
@@ -293,16 +451,29 @@ class GeneticAlgorithm:
     @classmethod
     def from_state(cls, arrays: dict, meta: dict) -> GeneticAlgorithm:
         spec = EvolveSpec.from_dict(meta["spec"])
-        ga = cls(spec, int(meta["seed"]), _fixed=meta["fixed"])
+        ga = cls(spec, int(meta["seed"]), _fixed=meta["fixed"], _plan=int(meta["plan"]))
         bg = np.random.PCG64()
         bg.state = meta["rng"]
         ga.rng = np.random.Generator(bg)
         ga.generation, ga.evaluations = int(meta["generation"]), int(meta["evaluations"])
         ga.history = [dict(h) for h in meta["history"]]
-        ga._u, ga._x = arrays["parents_u"], arrays["parents_x"]
-        ga._s = as_scores({k: arrays[f"score_{k}"] for k in ga._s}, len(ga._u))
-        if ga._u.shape != (len(ga._x), ga.encoding.n) or ga._x.shape[1:] != (gt.G,):
+        pu, px = arrays["parents_u"], arrays["parents_x"]
+        n = ga.encoding.n
+        if pu.shape != (len(px), n) or px.shape[1:] != (gt.G,):
             raise InputError("checkpoint arrays do not match its spec")
+        ps = as_scores({k: arrays[f"score_{k}"] for k in empty_scores()}, len(pu))
+        bounds = np.cumsum([0, *arrays["island_sizes"].tolist()])
+        if bounds[-1] != len(pu):
+            raise InputError("checkpoint island sizes do not match its parents")
+        ga._islands = [(pu[a:b], px[a:b], take_scores(ps, np.arange(a, b)))
+                       for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        bu, bx = arrays["best_u"], arrays["best_x"]
+        ga._hof = (bu, bx, as_scores({k: arrays[f"best_score_{k}"] for k in empty_scores()},
+                                     len(bu)))
+        if meta["strategy"] is not None:
+            ga._es = EvolutionStrategy.from_state(arrays, meta["strategy"])
+            if ga._es.n != n:
+                raise InputError("checkpoint strategy does not match its spec")
         return ga
 
     @classmethod

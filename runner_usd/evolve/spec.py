@@ -71,6 +71,17 @@ class EvolveSpec:
     immigrants : float
         Largest share of a generation drawn at random (not bred) while the population is
         short of feasible individuals.
+    islands : int
+        Sub-populations that breed apart at the start; the worse half is dropped at equal
+        intervals of the exploration (successive halving). At most one per 8 individuals.
+    explore : float
+        Share of the generations bred by the islands, ``0 < explore <= 1``; the rest refine the
+        best gene with CMA-ES (:mod:`~runner_usd.evolve.strategy`). 1: the GA alone.
+    prior_share : float
+        Share of the first generation drawn around the table's default gene (the rest is a
+        Latin hypercube sample of the box).
+    prior_sigma : float
+        Spread of those draws, in unit-box widths (> 0).
     """
 
     speed: float
@@ -90,6 +101,10 @@ class EvolveSpec:
     gaussian_rate: float = 0.5
     immigrants: float = 0.5
     model_share: float = 0.25
+    islands: int = 4
+    explore: float = 0.5
+    prior_share: float = 0.5
+    prior_sigma: float = 0.25
 
     def __post_init__(self):
         object.__setattr__(self, "speed", _real("speed", self.speed))
@@ -109,6 +124,7 @@ class EvolveSpec:
         _int_at_least("population", self.population, 4)
         _int_at_least("generations", self.generations, 1)
         _int_at_least("tournament", self.tournament, 1)
+        _int_at_least("islands", self.islands, 1)
         for name in self.free:
             if name not in gt.INDEX:
                 raise ParameterError("free", name, "gene names: " + ", ".join(gt.NAMES))
@@ -130,10 +146,14 @@ class EvolveSpec:
         if not 0.0 < self.pareto_beta_max < 1.0:
             raise ParameterError("pareto_beta_max", self.pareto_beta_max, "0 < value < 1")
         for name in ("crossover_rate", "immigrants", "gaussian_share", "gaussian_rate",
-                     "model_share"):
+                     "model_share", "prior_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ParameterError(name, v, "[0, 1]")
+        if not 0.0 < self.explore <= 1.0:
+            raise ParameterError("explore", self.explore, "0 < explore <= 1")
+        if not (math.isfinite(self.prior_sigma) and self.prior_sigma > 0):
+            raise ParameterError("prior_sigma", self.prior_sigma, "a finite number > 0")
         for name in ("crossover_eta", "mutation_eta"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):

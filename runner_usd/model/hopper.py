@@ -39,6 +39,8 @@ class Stance:
         Hip height at t = k·h from touchdown, m (samples past ``n + 2`` are padding).
     v : (*S, K) float64
         Hip vertical velocity at the samples (central differences), m/s.
+    a : (*S, K) float64
+        Hip vertical acceleration at the samples (second differences: eq 2's own), m/s².
     n : (*S,) int
         Index of the last sample with the leg compressed (d ≤ l).
     duration : (*S,) float64
@@ -53,6 +55,7 @@ class Stance:
 
     y: np.ndarray
     v: np.ndarray
+    a: np.ndarray
     n: np.ndarray
     duration: np.ndarray
     y_takeoff: np.ndarray
@@ -132,16 +135,25 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
     d_at_n, d_at_n1, y_at_n, y_at_n1 = d_n, d_n1, y_n, y_n1
     y_at_nm1, y_at_n2 = y_nm1, y_n2
 
-    # Interpolate the crossing d = l between samples n and n+1 (continuous in v_td, so the
-    # fixed-point search sees a continuous step map). Velocities at n and n+1 are central
-    # differences; the takeoff velocity interpolates them.
-    tau = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
+    # The crossing d = l between samples n and n+1, on the quintic Hermite through them (the
+    # heights, central-difference velocities and eq 2's accelerations at both samples; the one
+    # runner_usd.model.steps interpolates the stance with): a linear guess, then Newton. It is
+    # continuous in v_td, so the fixed-point search sees a continuous step map, and accurate
+    # to far below h, so takeoff and flight do not wobble as the crossing slides past samples.
     v_n = (y_at_n1 - y_at_nm1) / (2 * h)
     v_n1 = (y_at_n2 - y_at_n) / (2 * h)
+    a_n = (y_at_n1 - 2 * y_at_n + y_at_nm1) / (h * h)
+    a_n1 = (y_at_n2 - 2 * y_at_n1 + y_at_n) / (h * h)
     n_safe = np.maximum(n, 0)
-    duration = (n_safe + tau) * h
-    y_to = y_at_n + tau * (y_at_n1 - y_at_n)
-    v_to = v_n + tau * (v_n1 - v_n)
+    f = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
+    for _ in range(3):
+        y_f, vy_f = _quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
+        x_f = x0 + xdot * ((n_safe + f) * h)
+        d_f = np.sqrt(x_f * x_f + y_f * y_f)
+        slope = (x_f * xdot + y_f * vy_f) / np.maximum(d_f, 1e-12) * h  # dd/df
+        f = np.clip(f - (d_f - l) / np.where(np.abs(slope) > 1e-12, slope, 1e-12), 0.0, 1.0)
+    duration = (n_safe + f) * h
+    y_to, v_to = _quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
     x_to = x0 + xdot * duration
 
     if keep_samples:
@@ -150,12 +162,31 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
         V = np.empty_like(Y)
         V[..., :-1] = (Yp[..., 2:] - Yp[..., :-2]) / (2 * h)
         V[..., -1] = V[..., -2]
+        A = np.empty_like(Y)
+        A[..., :-1] = (Yp[..., 2:] - 2 * Yp[..., 1:-1] + Yp[..., :-2]) / (h * h)
+        A[..., -1] = A[..., -2]
     else:
-        Y = V = np.zeros(shape + (0,))
+        Y = V = A = np.zeros(shape + (0,))
     bad = reason != REASON_OK
-    return Stance(y=Y, v=V, n=np.where(bad, 0, n_safe), duration=np.where(bad, 0.0, duration),
+    return Stance(y=Y, v=V, a=A, n=np.where(bad, 0, n_safe), duration=np.where(bad, 0.0, duration),
                   y_takeoff=np.where(bad, 0.0, y_to), v_takeoff=np.where(bad, 0.0, v_to),
                   x_takeoff=np.where(bad, 0.0, x_to), reason=reason)
+
+
+def _quintic(f, h, y0, v0, a0, y1, v1, a1):
+    """Height and its rate at fraction f of a step on the quintic Hermite through two samples."""
+    v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
+    f2 = f * f
+    f3 = f2 * f
+    f4 = f3 * f
+    f5 = f4 * f
+    y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
+         + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0 + (10 * f3 - 15 * f4 + 6 * f5) * y1
+         + (-4 * f3 + 7 * f4 - 3 * f5) * v1 + (0.5 * f3 - f4 + 0.5 * f5) * a1)
+    dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
+          + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
+          + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
+    return y, dy
 
 
 def jump_time(y0, v0, y_f):

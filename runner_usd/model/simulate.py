@@ -58,6 +58,13 @@ _LEG_ANGLES = 4
 _INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
                ("l_shoulder", 2), ("r_shoulder", 2), ("spine", 2), ("spine", 0))
 
+# Quadrature nodes per stance or flight phase for E_r (eq 14). The integrand θ̈² has a steep
+# transient just after touchdown and before takeoff (the knee near full extension: eq 5's
+# cosine), so a sum over the uniform grid depends on where the grid falls against the switch —
+# measured at 5 m/s, E_r jumped by 15 % between genes 1e-6 apart, and the GA optimised that
+# aliasing. On nodes placed per phase the sum is a smooth function of the genes.
+EFFORT_NODES = 96
+
 CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
 KIN_CHUNK = 128  # individuals per slice of the grid kinematics (temporaries stay in cache)
 _FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
@@ -118,6 +125,13 @@ class Simulation:
         The :data:`FIT_ANGLES` on the grid, rad.
     smooth : (B, N+1) bool
         True where the 3-sample stencil around a grid point stays in one phase.
+    mode : (B, N+1) int8
+        Phase at each grid point: 2 × supporting leg (0 left, 1 right) + 1 in flight.
+    node_acc : (B, K, P·M) float64
+        θ̈ of the :data:`FIT_ANGLES` at :data:`EFFORT_NODES` (M) midpoint nodes of each of the
+        P stance and flight phases, rad/s² (the quadrature of E_r, eq 14).
+    node_dt : (B, P·M) float64
+        Quadrature weight of each node, s (they sum to the cycle's duration).
     inertia : (B, K) float64
         Moment of inertia of each scored angle, kg·m².
     switch_rates : dict of (B, W, 4) float64
@@ -142,6 +156,9 @@ class Simulation:
     grid_n: np.ndarray
     angles: np.ndarray
     smooth: np.ndarray
+    mode: np.ndarray
+    node_acc: np.ndarray
+    node_dt: np.ndarray
     inertia: np.ndarray
     switch_rates: dict
     distance: np.ndarray
@@ -375,10 +392,13 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     W = 2 * steps.num_steps - (0 if steady else 1)
     out = {
         "grid_t": np.zeros((B, N + 1)), "grid_h": np.full(B, h), "angles": np.zeros((B, K, N + 1)),
-        "smooth": np.zeros((B, N + 1), dtype=bool), "Z": np.zeros((B, N + 1)),
+        "smooth": np.zeros((B, N + 1), dtype=bool), "mode": np.zeros((B, N + 1), dtype=np.int8),
+        "Z": np.zeros((B, N + 1)),
         "X": np.zeros((B, N + 1)), "cm": np.zeros((B, N + 1, 3)),
         "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
+        "node_acc": np.zeros((B, K, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
     }
     # Chunks bound memory; results do not depend on them.
     for c in range(0, len(live), CHUNK):
@@ -388,7 +408,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
                                 out, idx)
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
-    for arr in (out["angles"], *out["rates"].values()):
+    for arr in (out["angles"], out["node_acc"], *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
     for k in ("Z", "X", "cm"):
@@ -397,7 +417,9 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     return Simulation(
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
-        angles=out["angles"], smooth=out["smooth"], inertia=_inertia(character, geo),
+        angles=out["angles"], smooth=out["smooth"], mode=out["mode"],
+        node_acc=out["node_acc"], node_dt=out["node_dt"],
+        inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
         balance_residual=np.nan_to_num(out["residual"], nan=np.inf))
@@ -455,12 +477,18 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         _put(out["target"][..., 0], rows, g["target_x"])
         _put(out["target"][..., 2], rows, g["target_z"])
         mode = g["mode"]
+        _put(out["mode"], rows, mode)
         smooth = np.zeros(mode.shape, dtype=bool)
         smooth[:, 1:-1] = (mode[:, :-2] == mode[:, 1:-1]) & (mode[:, 2:] == mode[:, 1:-1])
         smooth &= cols[:w] < n_b  # no stencil reaches into the padding
         out["smooth"][rows, :w] = smooth  # False over the rest of the padding
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
+        st_sl = steps.take(sl)
+        t_nodes, length = _phase_nodes(st_sl, EFFORT_NODES)
+        gn = _leg_grid(st_sl, _take_geometry(geo, sl), character, t_nodes)
+        for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
+            out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
         reach[sl], low[sl] = g["reach"], g["low"]
 
     # The lifted foot must stay within reach (eq 5) and above the ground.
@@ -481,6 +509,13 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         arm_l, arm_r = balance.arm_angles(thigh_l, thigh_r, Z)
         for j, v in ((4, arm_l), (5, arm_r), (6, Z), (7, X)):
             _put(out["angles"][:, j], rows, v)
+        # The trunk is smooth: its θ̈ on the grid, interpolated to the nodes. The arms are linear
+        # in the thighs (at the nodes) and the trunk.
+        t_nodes, _ = _phase_nodes(steps.take(sl), EFFORT_NODES)
+        Za, Xa = (_grid_acc_at(v, grid_h[sl], n_grid[sl], t_nodes) for v in (Z, X))
+        acc = out["node_acc"]
+        acc[rows, 4], acc[rows, 5] = balance.arm_angles(acc[rows, 0], acc[rows, 2], Za)
+        acc[rows, 6], acc[rows, 7] = Za, Xa
         _put(out["Z"], rows, Z)
         _put(out["X"], rows, X)
         for j, v in enumerate(rule.cm(sl, Z, X, thigh_l, thigh_r)):
@@ -492,6 +527,77 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     for k, v in _switch_rates(steps, geo, h).items():
         out["rates"][k][idx] = v
     return reason
+
+
+def _phase_nodes(steps: Steps, M: int):
+    """Quadrature nodes of every stance and flight phase: M midpoints of M equal parts.
+
+    Returns
+    -------
+    t : (b, P·M) float64
+        Node times, s: M per phase, P = 2 × steps, stance then flight of each step; never on a
+        switch itself.
+    length : (b, P) float64
+        Duration of each phase, s.
+    """
+    b = len(steps.t0)
+    start = np.stack([steps.t0, steps.t0 + steps.ts], axis=2).reshape(b, -1)
+    length = np.stack([steps.ts, steps.T], axis=2).reshape(b, -1)
+    t = start[..., None] + length[..., None] * ((np.arange(M) + 0.5) / M)
+    return t.reshape(b, -1), length
+
+
+def _phase_acc(theta, length):
+    """θ̈ at the nodes of :func:`_phase_nodes`, and each node's quadrature weight.
+
+    Central second differences; one-sided (4 points, second order) at a phase's ends, so that
+    no stencil crosses a switch.
+
+    Parameters
+    ----------
+    theta : (b, P·M) float64
+    length : (b, P) float64
+
+    Returns
+    -------
+    acc : (b, P·M) float64, rad/s²
+    weight : (b, P·M) float64, s
+        The node spacing of its phase (midpoint rule).
+    """
+    b, P = length.shape
+    th = theta.reshape(b, P, -1)
+    M = th.shape[-1]
+    acc = np.empty_like(th)
+    acc[..., 1:-1] = th[..., 2:] - 2.0 * th[..., 1:-1] + th[..., :-2]
+    acc[..., 0] = 2.0 * th[..., 0] - 5.0 * th[..., 1] + 4.0 * th[..., 2] - th[..., 3]
+    acc[..., -1] = 2.0 * th[..., -1] - 5.0 * th[..., -2] + 4.0 * th[..., -3] - th[..., -4]
+    dt = length / M
+    h2 = np.where(dt > 0, dt * dt, np.inf)[..., None]  # an empty phase weighs nothing
+    weight = np.repeat(dt, M, axis=1)
+    return (acc / h2).reshape(b, -1), weight
+
+
+def _grid_acc_at(v, grid_h, n_grid, t):
+    """θ̈ of a grid series (central differences) interpolated linearly at times ``t``.
+
+    Parameters
+    ----------
+    v : (b, w) float64
+        Values on each individual's grid (``n_grid`` steps, padded).
+    grid_h : (b,) float64
+    n_grid : (b,) int
+    t : (b, Q) float64, within [0, n_grid · grid_h]
+    """
+    acc = np.zeros_like(v)
+    acc[:, 1:-1] = (v[:, 2:] - 2.0 * v[:, 1:-1] + v[:, :-2]) / (grid_h[:, None] ** 2)
+    acc[:, 0] = acc[:, 1]
+    rows = np.arange(len(v))[:, None]
+    last = n_grid[:, None]
+    acc[rows, last] = acc[rows, last - 1]  # the grid's end, as its start
+    p = t / grid_h[:, None]
+    i = np.clip(np.floor(p).astype(np.int64), 0, last - 1)
+    f = p - i
+    return (1.0 - f) * acc[rows, i] + f * acc[rows, i + 1]
 
 
 def _periodic_balance(rule: balance.Rule, iterations, tol):

@@ -69,6 +69,7 @@ class Steps:
     T: np.ndarray
     y: np.ndarray
     v: np.ndarray
+    a: np.ndarray
     y_to: np.ndarray
     v_to: np.ndarray
     x_to: np.ndarray
@@ -273,24 +274,33 @@ class Steps:
         return out
 
     def _stance_height(self, flat, tau):
-        """Cubic Hermite interpolation of the stance samples at time tau, (B, Q).
+        """Quintic Hermite interpolation of the stance samples at time tau, (B, Q).
 
+        Matching height, velocity and eq 2's acceleration at every sample makes ÿ continuous,
+        so the leg angles' θ̈ (scored by E_r) has no jumps at the integration samples; with the
+        cubic form it had, and E_r wobbled by ~1 % as the takeoff slid past them.
         ``flat`` (B, Q) indexes (individual, step) in a (B, S) array.
         """
         B, S, K = self.y.shape
-        u = tau / self.h
+        h = self.h
+        u = tau / h
         k = np.clip(np.floor(u).astype(np.int64), 0, K - 2)
         f = u - k
         at = flat * K + k  # index of sample k of that step in y.ravel()
-        y0 = np.take(self.y, at)
-        y1 = np.take(self.y, at + 1)
-        v0 = np.take(self.v, at) * self.h
-        v1 = np.take(self.v, at + 1) * self.h
-        f2, f3 = f * f, f * f * f
-        y = (2 * f3 - 3 * f2 + 1) * y0 + (f3 - 2 * f2 + f) * v0 + (-2 * f3 + 3 * f2) * y1 \
-            + (f3 - f2) * v1
-        dy = ((6 * f2 - 6 * f) * y0 + (3 * f2 - 4 * f + 1) * v0 + (-6 * f2 + 6 * f) * y1
-              + (3 * f2 - 2 * f) * v1) / self.h
+        y0, y1 = np.take(self.y, at), np.take(self.y, at + 1)
+        v0, v1 = np.take(self.v, at) * h, np.take(self.v, at + 1) * h
+        a0, a1 = np.take(self.a, at) * (h * h), np.take(self.a, at + 1) * (h * h)
+        f2 = f * f
+        f3 = f2 * f
+        f4 = f3 * f
+        f5 = f4 * f
+        y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
+             + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0
+             + (10 * f3 - 15 * f4 + 6 * f5) * y1 + (-4 * f3 + 7 * f4 - 3 * f5) * v1
+             + (0.5 * f3 - f4 + 0.5 * f5) * a1)
+        dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
+              + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
+              + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
         return y, dy
 
     def _takeoff_configs(self) -> dict[str, np.ndarray]:
@@ -344,6 +354,7 @@ def _assemble(base, h, stances, Ts, v_tds, steady, reason) -> Steps:
     return Steps(**base, h=h, t0=t0, ts=ts, T=T,
                  y=np.stack([pad(s.y) for s in stances], axis=1),
                  v=np.stack([pad(s.v) for s in stances], axis=1),
+                 a=np.stack([pad(s.a) for s in stances], axis=1),
                  y_to=np.stack([np.where(ok, s.y_takeoff, base["l"]) for s in stances], 1),
                  v_to=np.stack([np.where(ok, s.v_takeoff, 0.0) for s in stances], 1),
                  x_to=np.stack([np.where(ok, s.x_takeoff, 0.0) for s in stances], 1),
