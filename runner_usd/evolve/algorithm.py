@@ -428,11 +428,12 @@ class GeneticAlgorithm:
         """The whole state: arrays and JSON metadata (what a checkpoint holds)."""
         n = self.encoding.n
         isl = self._islands
+        scores = concat_scores([empty_scores()] + [i[2] for i in isl])
         arrays = {
             "parents_u": np.concatenate([i[0] for i in isl]) if isl else np.empty((0, n)),
             "parents_x": np.concatenate([i[1] for i in isl]) if isl else np.empty((0, gt.G)),
             "island_sizes": np.array([len(i[0]) for i in isl], dtype=np.int64),
-            **{f"score_{k}": v for k, v in concat_scores([empty_scores()] + [i[2] for i in isl]).items()},
+            **{f"score_{k}": v for k, v in scores.items()},
             "best_u": self._hof[0], "best_x": self._hof[1],
             **{f"best_score_{k}": v for k, v in self._hof[2].items()}}
         meta = {"spec": self.spec.to_dict(), "seed": self.seed, "fixed": self.fixed,
