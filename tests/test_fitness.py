@@ -31,9 +31,10 @@ def test_scores_are_bit_identical_whatever_the_batch():
             assert _same(getattr(part, k), getattr(full, k)[idx]), k
 
 
-def test_bounding_cycles_are_eliminated_as_not_running():
-    """A steady cycle longer than MAX_CYCLE_PERIOD (cadence < 100 steps/min) is not a run."""
-    from runner_usd.model import MAX_CYCLE_PERIOD, REASONS, simulate
+def test_cadences_outside_the_human_range_are_eliminated_as_not_running():
+    """A steady cycle longer than MAX_CYCLE_PERIOD (cadence < 100 steps/min: bounding) or
+    shorter than MIN_CYCLE_PERIOD (> 300 steps/min: vibrating) is not a run."""
+    from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, REASONS, simulate
 
     rng = np.random.default_rng(7)
     X = np.repeat(G.default_gene()[None], 300, 0)
@@ -41,7 +42,10 @@ def test_bounding_cycles_are_eliminated_as_not_running():
     X[:, G.INDEX["landing_angle"]] = rng.uniform(0.1, 0.8, 300)
     sim = simulate(X)
     code = REASONS.index("not_running")
-    assert (sim.reason == code).sum() >= 3  # the sample does reach bounding gaits
-    assert np.all(sim.steps.duration[sim.feasible] <= MAX_CYCLE_PERIOD)
-    assert np.all(sim.steps.duration[sim.reason == code] > MAX_CYCLE_PERIOD)
+    d = sim.steps.duration
+    out = sim.reason == code
+    assert (out & (d > MAX_CYCLE_PERIOD)).sum() >= 3  # the sample reaches bounding gaits ...
+    assert (out & (d < MIN_CYCLE_PERIOD)).sum() >= 3  # ... and vibrating ones
+    assert np.all((d[sim.feasible] <= MAX_CYCLE_PERIOD) & (d[sim.feasible] >= MIN_CYCLE_PERIOD))
+    assert np.all((d[out] > MAX_CYCLE_PERIOD) | (d[out] < MIN_CYCLE_PERIOD))
     assert not evaluate(X[sim.reason == code], 0.0).feasible.any()

@@ -92,12 +92,12 @@ def test_islands_halve_then_the_refinement_takes_over():
 
 def test_refinement_beats_the_ga_alone_in_a_narrow_valley_at_the_same_budget():
     def best(explore, seed):
-        spec = EvolveSpec(speed=5.0, population=32, generations=40, explore=explore)
+        spec = EvolveSpec(speed=5.0, population=32, generations=80, explore=explore)
         return evolve(spec, seed, valley_evaluate, progress=False).scores["gamma"]
 
-    # Measured: 0.027 vs 0.146, 0.007 vs 0.635, 0.115 vs 0.412 (seeds 0-2).
+    # Measured: 0.0005 vs 0.23, 0.0002 vs 0.26, 0.0005 vs 0.033 (seeds 0-2).
     for seed in range(3):
-        assert best(0.5, seed) < 0.5 * best(1.0, seed)
+        assert best(0.5, seed) < 0.1 * best(1.0, seed)
 
 
 def test_small_populations_use_fewer_islands():

@@ -14,10 +14,11 @@ bounding one at the same speed — measured at 5 m/s, a single population settle
 one on 3 seeds of 8 by generation 20 and never leaves it):
 
 - Free genes live in the unit box (:class:`~runner_usd.evolve.spec.Encoding`). The first
-  generation is a Latin hypercube sample of it, of which ``spec.prior_share`` is replaced by a
-  Gaussian cloud (σ = ``spec.prior_sigma`` box widths) around the table's default gene: the
+  generation is a Latin hypercube sample of it, of which ``spec.prior_share`` is replaced by the
+  table's default gene and a Gaussian cloud (σ = ``spec.prior_sigma`` box widths) around it: the
   defaults describe a human run, so they are a prior on where good runs are, as CMA-ES's start
-  point is (the optimizer benchmark starts CMA-ES there too).
+  point is (the optimizer benchmark starts CMA-ES there too). Random genes rarely run (measured
+  at 5 m/s: 0.05 % of uniform samples, 1 % of the cloud), so this also makes small budgets work.
 - Islands with successive halving (exploration): the population is split into ``spec.islands``
   sub-populations that breed separately; at equal intervals the worse half of the islands (by
   best eval) is dropped and the survivors grow to fill the population, down to one. Independent
@@ -237,6 +238,7 @@ class GeneticAlgorithm:
         if k:
             x0 = self.encoding.encode(self.encoding.template[None, :])
             y = x0 + sp.prior_sigma * z[:k]
+            y[0] = x0[0]  # the default gene itself: feasible wherever the defaults run
             u[:k] = np.clip(1.0 - np.abs(1.0 - np.abs(y)), 0.0, 1.0)  # reflect into the box
         return u
 

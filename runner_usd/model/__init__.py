@@ -3,6 +3,15 @@
 It knows nothing of USD, rendering, Dask or the command line.
 """
 
-from .simulate import DEFAULT_H, FIT_ANGLES, MAX_CYCLE_PERIOD, REASONS, Simulation, simulate
+from .simulate import (
+    DEFAULT_H,
+    FIT_ANGLES,
+    MAX_CYCLE_PERIOD,
+    MIN_CYCLE_PERIOD,
+    REASONS,
+    Simulation,
+    simulate,
+)
 
-__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD"]
+__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
+           "MIN_CYCLE_PERIOD"]

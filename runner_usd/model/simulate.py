@@ -24,7 +24,8 @@ from ..rotation import axis_angle, hemisphere_align, quat_multiply
 from . import balance, legs
 from .steps import Steps, free_steps, steady_steps
 
-__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD"]
+__all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
+           "MIN_CYCLE_PERIOD"]
 
 DEFAULT_H = 1.0 / 240.0  # s, integration step of eq 2
 
@@ -37,7 +38,7 @@ REASONS = (
     "no_knee",  # the lifted foot is out of the leg's reach (eq 5 has no solution)
     "foot_below_ground",  # a lifted foot would go below the ground
     "no_balance",  # the balance rule falls over or has no periodic orbit
-    "not_running",  # a steady cycle longer than MAX_CYCLE_PERIOD: bounding, not running
+    "not_running",  # a steady cadence outside the human range (see MAX/MIN_CYCLE_PERIOD)
 )
 R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE, R_NOT_RUNNING = 4, 5, 6, 7
 
@@ -48,6 +49,11 @@ R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE, R_NOT_RUNNING = 4, 5, 6, 7
 # such genes form a basin the GA can settle in (periods of 1.4 s seen at 5 m/s), and their long
 # grids dominate the cost of a batch.
 MAX_CYCLE_PERIOD = 1.2  # s
+# ... and one shorter than this, a cadence above 300 steps/min, is a vibration, not a run:
+# sprinters peak near 5 steps/s (Weyand et al. 2000, J Appl Physiol 89:1991-1999). Eq 14 scores
+# joint accelerations only, so left in, a stiff spring with a tiny landing angle and 50 ms
+# contacts (640 steps/min, measured at 5 m/s) is the cheapest gait of the model.
+MIN_CYCLE_PERIOD = 0.4  # s
 
 # Joint angles scored by the fitness (E_r over all; γ over the legs, whose rule changes at the
 # phase switches — the arms follow the thighs by a fixed ratio and the trunk is continuous).
@@ -375,7 +381,8 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         steps = free_steps(genes, geo.as_dict(), h, int(n_steps), initial_velocity, tuple(sc))
     reason = steps.reason.copy()
     if steady:
-        reason[(reason == 0) & (steps.duration > MAX_CYCLE_PERIOD)] = R_NOT_RUNNING
+        cadence_ok = (steps.duration <= MAX_CYCLE_PERIOD) & (steps.duration >= MIN_CYCLE_PERIOD)
+        reason[(reason == 0) & ~cadence_ok] = R_NOT_RUNNING
 
     # Only individuals whose hopper runs go further; they move on as one compacted batch.
     B = len(genes)
