@@ -21,8 +21,9 @@ one on 3 seeds of 8 by generation 20 and never leaves it):
   at 5 m/s: 0.05 % of uniform samples, 1 % of the cloud), so this also makes small budgets work.
 - Islands with successive halving (exploration): the population is split into ``spec.islands``
   sub-populations that breed separately; at equal intervals the worse half of the islands (by
-  best eval) is dropped and the survivors grow to fill the population, down to one. Independent
-  islands settle in different basins; halving spends the budget on the best ones.
+  best eval) is dropped and the survivors grow to fill the population, down to two (one when no
+  refinement follows). Independent islands settle in different basins; halving spends the
+  budget on the best ones.
 - Offspring within an island: binary tournament on survival rank among the feasible parents,
   bounded SBX (η_c = 15), then either bounded polynomial mutation (η_m = 20, rate 1/n; the
   NSGA-II reference operators) or, for half of the children, a Gaussian mutation whose step per
@@ -33,13 +34,15 @@ one on 3 seeds of 8 by generation 20 and never leaves it):
   (eliminated, §4.1: eval = +inf) rank after every feasible one; exact duplicates rank after the
   unique genes so that copies don't crowd out diversity. While fewer parents than the island's
   size are feasible, up to ``spec.immigrants`` of its children are fresh uniform samples.
-- Refinement: after ``spec.explore`` of the generations, a CMA-ES
-  (:class:`~runner_usd.evolve.strategy.EvolutionStrategy`, λ = B) starts at the best gene with a
-  step from the best island's spread, and refines it for the rest of the budget: inside a basin
-  the genes that matter are correlated (κ with θ₀), and covariance adaptation follows that
-  valley far faster than crossover does. The best gene ever evaluated is kept (a hall of fame),
-  so the reported best never gets worse. Measured (``runner-usd bench optimizers``, 256 × 100 at
-  5 m/s): see the README's performance section.
+- Refinement: after ``spec.explore`` of the generations, each surviving island's best gene is
+  refined by its own CMA-ES (:class:`~runner_usd.evolve.strategy.EvolutionStrategy`, λ = the
+  island's size, a step from the island's spread) for the rest of the budget: inside a basin the
+  genes that matter are correlated (κ with θ₀), and covariance adaptation follows that valley
+  far faster than crossover does; two basins refined to the end, rather than one, is what makes
+  the better one come out (measured at 5 m/s, whose best runs sit on the cadence limit in two
+  basins 1.5e-4 apart). The best gene ever evaluated is kept (a hall of fame), so the reported
+  best never gets worse. Measured (``runner-usd bench optimizers``, 256 × 100 at 5 m/s): see the
+  README's performance section.
 - Multi-objective mode (``spec.pareto``): one population, no refinement phase; survival by the
   two-sided non-dominated rank over (γ, E_r) and crowding distance (NSGA-II) measured in eq 15's
   coordinates γ/(1+γ) and E_r/(1+E_r) (the latter is the β that targets E_r), see
@@ -134,7 +137,7 @@ class GeneticAlgorithm:
         n = self.encoding.n
         # Islands' parents, each sorted best first: unit box, genes, scores.
         self._islands: list[tuple[np.ndarray, np.ndarray, dict]] = []
-        self._es: EvolutionStrategy | None = None
+        self._es: list[EvolutionStrategy] = []  # the refinement: one per surviving island
         # The best gene ever told (single-objective mode): unit box, gene, scores of one.
         self._hof = (np.empty((0, n)), np.empty((0, gt.G)), empty_scores())
         self._pending: tuple[np.ndarray, np.ndarray] | None = None
@@ -154,8 +157,11 @@ class GeneticAlgorithm:
             return 0
         first = 1 if self.spec.pareto else max(1, min(self.spec.islands,
                                                        self.spec.population // _MIN_ISLAND))
+        # Halve down to one island, or to two when a refinement follows: each of those is
+        # refined on its own (two basins are kept to the end; the better wins).
+        last = 2 if self.explore_generations < self.plan else 1
         counts = [first]
-        while counts[-1] > 1:
+        while counts[-1] > last:
             counts.append((counts[-1] + 1) // 2)
         return counts[generation * len(counts) // self.explore_generations]
 
@@ -176,8 +182,8 @@ class GeneticAlgorithm:
         """
         if self._pending is None:
             B = self.spec.population
-            if self._es is not None:
-                u = self._es.ask(self.rng)
+            if self._es:
+                u = np.concatenate([es.ask(self.rng) for es in self._es])
             elif not self._islands:
                 u = np.concatenate([self._first(m)
                                     for m in island_sizes(B, self.islands_at(0))])
@@ -213,13 +219,17 @@ class GeneticAlgorithm:
         if not self.spec.pareto:
             self._keep_best(u, genes, s)
 
-        if self._es is not None:
-            self._es.tell(u, s["eval"], s["feasible"])
+        if self._es:
+            bounds = np.cumsum([0] + [es.popsize for es in self._es])
+            if bounds[-1] != len(u):
+                raise ValueError(f"the refinement asked for {bounds[-1]} genes, not {len(u)}")
+            for es, a, b in zip(self._es, bounds[:-1], bounds[1:], strict=True):
+                es.tell(u[a:b], s["eval"][a:b], s["feasible"][a:b])
             evals = s["eval"][s["feasible"]]
         else:
             self._survive(u, genes, s)
             evals = self._parent_evals()
-        islands = len(self._islands) if self._es is None else 0
+        islands = 0 if self._es else len(self._islands)
 
         self._pending = None
         self.history.append(self._record(len(genes), feasible, eliminated, evals, islands))
@@ -259,7 +269,19 @@ class GeneticAlgorithm:
 
     def _advance(self) -> None:
         """Between generations: drop the worse islands, or start the refinement."""
-        if self._es is not None or self.generation >= self.spec.generations:
+        if self.generation >= self.spec.generations:
+            return
+        if len(self._es) > 1:
+            # Half-way through the refinement the worse basin is dropped; the better strategy
+            # goes on with the whole population (λ = B) to converge.
+            e = self.explore_generations
+            if self.generation >= e + (self.plan - e) // 2:
+                best = [es.best_eval for es in self._es]
+                k = int(np.lexsort((np.arange(len(best)), best))[0])
+                self._es = [self._es[k]]
+                self._es[0].resize(self.spec.population)
+            return
+        if self._es:
             return
         nxt = self.islands_at(self.generation)
         if nxt == 0 and self.generation >= self.explore_generations:
@@ -272,19 +294,20 @@ class GeneticAlgorithm:
             self._islands = [self._islands[k] for k in keep]
 
     def _start_refinement(self) -> None:
-        hu = self._hof[0]
-        if len(hu):
-            island = min(self._islands, key=lambda isl: (
-                np.inf if not isl[2]["feasible"][0] else float(isl[2]["eval"][0])))
-            f = island[0][island[2]["feasible"]]
-            top = f[: max(4, len(f) // 4)]
-            sigma = 2.0 * float(top.std(axis=0).mean()) if len(top) >= 2 else _SIGMA0_RANGE[1]
-            mean = hu[0]
-        else:  # nothing feasible yet: start where CMA-ES users would, at the default gene
-            mean = self.encoding.encode(self.encoding.template[None, :])[0]
-            sigma = self.spec.prior_sigma
-        sigma = min(max(sigma, _SIGMA0_RANGE[0]), _SIGMA0_RANGE[1])
-        self._es = EvolutionStrategy(mean, sigma, self.spec.population)
+        """One CMA-ES per island with a feasible best, from that best, λ = the island's size."""
+        starts = []
+        for pu, _, ps in self._islands:
+            f = pu[ps["feasible"]]  # best first
+            if len(f):
+                top = f[: max(4, len(f) // 4)]
+                sigma = 2.0 * float(top.std(axis=0).mean()) if len(top) >= 2 else 1.0
+                starts.append((f[0], min(max(sigma, _SIGMA0_RANGE[0]), _SIGMA0_RANGE[1])))
+        if not starts:  # nothing feasible yet: start where CMA-ES users would, at the default
+            starts = [(self.encoding.encode(self.encoding.template[None, :])[0],
+                       self.spec.prior_sigma)]
+        sizes = island_sizes(self.spec.population, len(starts))
+        self._es = [EvolutionStrategy(m, sg, lam) for (m, sg), lam in zip(starts, sizes,
+                                                                          strict=True)]
         self._islands = []
 
     def _keep_best(self, u: np.ndarray, x: np.ndarray, s: dict) -> None:
@@ -441,10 +464,12 @@ class GeneticAlgorithm:
         meta = {"spec": self.spec.to_dict(), "seed": self.seed, "fixed": self.fixed,
                 "plan": self.plan, "generation": self.generation,
                 "evaluations": self.evaluations, "history": self.history,
-                "rng": self.rng.bit_generator.state, "strategy": None}
-        if self._es is not None:
-            es_arrays, meta["strategy"] = self._es.state()
-            arrays.update(es_arrays)
+                "rng": self.rng.bit_generator.state}
+        meta["strategy"] = []
+        for k, es in enumerate(self._es):
+            es_arrays, es_meta = es.state()
+            arrays.update({f"{name}_{k}": v for name, v in es_arrays.items()})
+            meta["strategy"].append(es_meta)
         return arrays, meta
 
     def save(self, path) -> None:
@@ -473,9 +498,11 @@ class GeneticAlgorithm:
         bu, bx = arrays["best_u"], arrays["best_x"]
         ga._hof = (bu, bx, as_scores({k: arrays[f"best_score_{k}"] for k in empty_scores()},
                                      len(bu)))
-        if meta["strategy"] is not None:
-            ga._es = EvolutionStrategy.from_state(arrays, meta["strategy"])
-            if ga._es.n != n:
+        for k, es_meta in enumerate(meta["strategy"]):
+            es_arrays = {name: arrays[f"{name}_{k}"] for name in ("es_mean", "es_C", "es_pc",
+                                                                  "es_ps")}
+            ga._es.append(EvolutionStrategy.from_state(es_arrays, es_meta))
+            if ga._es[-1].n != n:
                 raise InputError("checkpoint strategy does not match its spec")
         return ga
 

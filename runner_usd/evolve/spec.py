@@ -102,7 +102,7 @@ class EvolveSpec:
     immigrants: float = 0.5
     model_share: float = 0.25
     islands: int = 4
-    explore: float = 0.5
+    explore: float = 0.4
     prior_share: float = 0.5
     prior_sigma: float = 0.25
 

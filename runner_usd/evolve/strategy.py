@@ -61,17 +61,26 @@ class EvolutionStrategy:
     pc, ps : (n,) float64
         Evolution paths of the covariance and of the step (eq 24, 31).
     generation : int
+    best_eval : float
+        The lowest feasible eval told so far (inf before any).
     """
 
     def __init__(self, mean: np.ndarray, sigma: float, popsize: int):
         self.mean = np.array(mean, dtype=np.float64)
         n = self.n = len(self.mean)
         self.sigma = float(min(max(sigma, 1e-12), _SIGMA_MAX))
-        self.popsize = lam = int(popsize)
         self.C = np.eye(n)
         self.pc = np.zeros(n)
         self.ps = np.zeros(n)
         self.generation = 0
+        self.best_eval = np.inf
+        self._pending: np.ndarray | None = None
+        self.resize(popsize)
+
+    def resize(self, popsize: int) -> None:
+        """Change λ (and the constants that follow from it), keeping the learned state."""
+        n = self.n
+        self.popsize = lam = int(popsize)
         # Strategy constants: the tutorial's defaults (its table 1), positive weights only.
         mu = lam // 2
         w = math.log((lam + 1) / 2) - np.log(np.arange(1, mu + 1))
@@ -83,7 +92,6 @@ class EvolutionStrategy:
         self.cmu = min(1 - self.c1, 2 * (mueff - 2 + 1 / mueff) / ((n + 2) ** 2 + mueff))
         self.damps = 1 + 2 * max(0.0, math.sqrt((mueff - 1) / (n + 1)) - 1) + self.cs
         self.chin = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))  # E‖N(0, I)‖
-        self._pending: np.ndarray | None = None
 
     def _eigen(self) -> tuple[np.ndarray, np.ndarray]:
         d2, B = np.linalg.eigh(self.C)
@@ -112,6 +120,8 @@ class EvolutionStrategy:
             x = self._pending
         self._pending = None
         self.generation += 1
+        if feasible.any():
+            self.best_eval = min(self.best_eval, float(np.min(evals[feasible])))
         if not feasible.any():
             self.sigma *= 0.5
             return
@@ -142,7 +152,8 @@ class EvolutionStrategy:
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         arrays = {"es_mean": self.mean, "es_C": self.C, "es_pc": self.pc, "es_ps": self.ps}
         return arrays, {"sigma": self.sigma, "popsize": self.popsize,
-                        "generation": self.generation}
+                        "generation": self.generation,
+                        "best_eval": None if math.isinf(self.best_eval) else self.best_eval}
 
     @classmethod
     def from_state(cls, arrays: dict, meta: dict) -> EvolutionStrategy:
@@ -152,6 +163,7 @@ class EvolutionStrategy:
         es.pc = np.array(arrays["es_pc"], dtype=np.float64)
         es.ps = np.array(arrays["es_ps"], dtype=np.float64)
         es.generation = int(meta["generation"])
+        es.best_eval = np.inf if meta["best_eval"] is None else float(meta["best_eval"])
         if es.C.shape != (es.n, es.n) or es.pc.shape != (es.n,) or es.ps.shape != (es.n,):
             raise ValueError("evolution strategy arrays do not match its mean")
         return es
