@@ -11,15 +11,20 @@ Choices the paper leaves open (errata), made here:
   as (|a| + |b| + ε)/ε — a large disconnect that is continuous with the same-sign branch at 0.
   We score both phase switches of each step (takeoff, as printed, and touchdown, because a
   looping clip shows both) and average over the steps.
-* **E_r, where and how scaled.** θ̈ is taken by second differences on the simulation grid,
-  integrated in time (Σ … ·dt, so it does not depend on the step) and only over stencils that
-  stay within one phase: at a switch θ̇ jumps and θ̈ is a delta whose square would grow as 1/h;
-  that jump is what γ measures. E_r is made dimensionless by m·ẋ·g/l (kg·m/s³, the units of
-  ∫Iθ̈²dt per metre) times :data:`EFFORT_SCALE`. The speed is in the scale because this
-  model's least-effort gaits cost about ∝ ẋ per metre (measured at 1–5 m/s), so β means the
-  same at every speed; the constant puts a human's most economical runs near E_r ≈ 0.2 and
-  brisk ones at a few units, the range β ∈ [0, 1) addresses (β/(1−β) = 0.25 at β = 0.2,
-  2.33 at β = 0.7).
+* **E_r, where and how scaled.** θ̈ is taken on quadrature nodes placed per phase (stance and
+  flight of each step, :data:`runner_usd.model.simulate.EFFORT_NODES` midpoints each) by second
+  differences that stay within the phase, and integrated by the midpoint rule (Σ … ·dt, so it
+  does not depend on the step). At a switch θ̇ jumps and θ̈ is a delta whose square would grow
+  as 1/h; that jump is what γ measures. Why per phase: just after touchdown and before takeoff
+  the knee, near full extension, has a steep θ̈ transient, and a sum over the uniform grid
+  depended on where the grid fell against the switch — E_r jumped by 15 % between genes 1e-6
+  apart, and the GA optimised that aliasing. On the phase nodes E_r is a smooth function of the
+  genes (within 2 % of the converged integral at 96 nodes). E_r is made dimensionless by m·ẋ·g/l
+  (kg·m/s³, the units of ∫Iθ̈²dt per metre) times :data:`EFFORT_SCALE`. The constant puts the
+  most economical runs (β = 0) at E_r ≈ 0.05 at 2 m/s, 0.15 at 5 m/s and 0.23 at 10 m/s
+  (measured, 128 × 40 evolutions), below the target of every β ≥ 0.2, so β sweeps from the
+  minimum-effort gait (β = 0) through brisk ones (β/(1−β) = 0.25 at β = 0.2, 2.33 at β = 0.7)
+  at 2–10 m/s.
 * **β = 0.** Eq 15 (E_r itself); β > 0 uses eq 16 (E = (β/(1−β) − E_r)²).
 """
 

@@ -2,7 +2,7 @@
 
 Fixtures: tests/data/batch_bad_toml.toml, batch_bad_key.toml, batch_bad_range.toml,
 batch_bad_duplicate.toml, batch_bad_name.toml, batch_bad_type.toml, batch_tiny.toml; the
-samples/batch_small.toml and samples/library.toml specs.
+samples/batch_small.toml, samples/library.toml and samples/section5.toml specs.
 """
 
 from __future__ import annotations
@@ -146,7 +146,7 @@ def test_relative_out_is_resolved_against_the_spec_folder(tmp_path):
     assert Path(load(spec).out) == tmp_path / "shots"
 
 
-@pytest.mark.parametrize("sample", ["batch_small.toml", "library.toml"])
+@pytest.mark.parametrize("sample", ["batch_small.toml", "library.toml", "section5.toml"])
 def test_samples_check_and_nothing_is_written(sample, tmp_path, capsys, cli_run):
     out = tmp_path / "never"
     assert cli_run("batch", [str(SAMPLES / sample), "--check", "--out", str(out)]) == 0

@@ -49,3 +49,29 @@ def test_cadences_outside_the_human_range_are_eliminated_as_not_running():
     assert np.all((d[sim.feasible] <= MAX_CYCLE_PERIOD) & (d[sim.feasible] >= MIN_CYCLE_PERIOD))
     assert np.all((d[out] > MAX_CYCLE_PERIOD) | (d[out] < MIN_CYCLE_PERIOD))
     assert not evaluate(X[sim.reason == code], 0.0).feasible.any()
+
+
+def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
+    """E_r along a fine line of genes changes smoothly: no jumps as switches cross grid points.
+
+    Summed over the uniform simulation grid, E_r jumped by up to 15 % between genes 1e-6 apart
+    (where a touchdown slid past a grid point); on the per-phase quadrature nodes it does not.
+    """
+    from runner_usd.model import simulate
+
+    n = 81
+    X = np.repeat(G.default_gene()[None], n, 0)
+    k0 = X[0, G.INDEX["stiffness"]]
+    X[:, G.INDEX["stiffness"]] = k0 * (1 + np.linspace(-0.03, 0.03, n))  # ±3 %
+    s = evaluate(X, 0.0)
+    assert s.feasible.all()
+    sim = simulate(X)
+    st = sim.steps
+    switches = np.concatenate([st.t0, st.t0 + st.ts], axis=1) / sim.grid_h[:, None]
+    assert np.abs(np.diff(np.floor(switches), axis=0)).sum() >= 20  # switches cross the grid
+    e = s.effort
+    step = np.diff(e)
+    # Smooth: every step is small and the steps change slowly (measured 7.5e-4 and 7e-6 of
+    # E_r; summed on the uniform grid, single steps of up to 15 %).
+    assert np.abs(step).max() < 2e-3 * e.mean()
+    assert np.abs(np.diff(step)).max() < 1e-4 * e.mean()
