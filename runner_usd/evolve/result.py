@@ -87,8 +87,11 @@ class EvolveResult:
         In the multi-objective mode eval is eq 16 at ``spec.beta`` over the front.
     history : list of dict
         One entry per generation: generation, evaluations (cumulative), batch, feasible,
-        eliminated ({reason code: count}), best_eval, median_eval, best_gamma, best_effort
-        (None where no feasible individual), and front_size in the multi-objective mode.
+        eliminated ({reason code: count}), best_eval (the best gene so far), median_eval (of
+        the parents in the island phase, of the generation in the refinement), best_gamma,
+        best_effort (None where no feasible individual), phase ("islands" or "refine"),
+        islands (breeding that generation; 0 in the refinement), and front_size in the
+        multi-objective mode.
     generations, evaluations : int
         Generations run and genes evaluated.
     front : Front or None
