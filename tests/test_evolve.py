@@ -319,6 +319,21 @@ def test_resume_after_ctrl_c_gives_the_uninterrupted_result_bit_for_bit(tmp_path
     assert resumed.gene.tobytes() == ref.gene.tobytes()
 
 
+def test_resume_from_any_generation_of_every_phase_is_bit_exact(tmp_path):
+    # 12 generations: islands 4 → 2 (0-4), two refinements (5-7), the better one alone (8-11).
+    spec = small()
+    ref = evolve(spec, seed=3, evaluate=standin_evaluate, progress=False).to_json()
+    assert [h["phase"] for h in json.loads(ref)["history"]] == ["islands"] * 5 + ["refine"] * 7
+    for at in range(2, 13):
+        ck = tmp_path / f"c{at}.npz"
+        with pytest.raises(KeyboardInterrupt):
+            evolve(spec, seed=3, evaluate=Interrupt(standin_evaluate, at=at), checkpoint=ck,
+                   progress=False)
+        again = evolve(spec, seed=3, evaluate=standin_evaluate, checkpoint=ck, resume=True,
+                       progress=False)
+        assert again.to_json() == ref, at
+
+
 def test_resume_with_more_generations_extends_the_run(tmp_path):
     # The phases are planned when a run starts; more generations go on refining its best gene.
     ck, ck2 = tmp_path / "c.npz", tmp_path / "c2.npz"
