@@ -201,7 +201,8 @@ class GeneticAlgorithm:
         ----------
         genes : (B', G) float64
             Usually what :meth:`ask` returned; other genes are accepted (their fixed genes are
-            taken as they are; in the island phase they are split over the islands in order).
+            taken as they are; in the island phase they are split over the islands in order,
+            in the refinement they must be as many as asked).
         scores : Scores or mapping
             ``(B',)`` eval, gamma, effort, feasible, reason.
         """
