@@ -147,13 +147,13 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
     n_safe = np.maximum(n, 0)
     f = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
     for _ in range(3):
-        y_f, vy_f = _quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
+        y_f, vy_f = quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
         x_f = x0 + xdot * ((n_safe + f) * h)
         d_f = np.sqrt(x_f * x_f + y_f * y_f)
         slope = (x_f * xdot + y_f * vy_f) / np.maximum(d_f, 1e-12) * h  # dd/df
         f = np.clip(f - (d_f - l) / np.where(np.abs(slope) > 1e-12, slope, 1e-12), 0.0, 1.0)
     duration = (n_safe + f) * h
-    y_to, v_to = _quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
+    y_to, v_to = quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
     x_to = x0 + xdot * duration
 
     if keep_samples:
@@ -173,8 +173,20 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
                   x_takeoff=np.where(bad, 0.0, x_to), reason=reason)
 
 
-def _quintic(f, h, y0, v0, a0, y1, v1, a1):
-    """Height and its rate at fraction f of a step on the quintic Hermite through two samples."""
+def quintic(f, h, y0, v0, a0, y1, v1, a1):
+    """Height and its rate at fraction f of a step on the quintic Hermite through two samples.
+
+    Parameters
+    ----------
+    f : array, in [0, 1]
+        Fraction of the step h (s) from sample 0.
+    y0, v0, a0, y1, v1, a1 : arrays
+        Height (m), rate (m/s) and acceleration (m/s²) at the two samples.
+
+    Returns
+    -------
+    y, dy : arrays, m and m/s
+    """
     v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
     f2 = f * f
     f3 = f2 * f

@@ -277,8 +277,9 @@ class Steps:
         """Quintic Hermite interpolation of the stance samples at time tau, (B, Q).
 
         Matching height, velocity and eq 2's acceleration at every sample makes ÿ continuous,
-        so the leg angles' θ̈ (scored by E_r) has no jumps at the integration samples; with the
-        cubic form it had, and E_r wobbled by ~1 % as the takeoff slid past them.
+        so the leg angles' θ̈ (scored by E_r) has no jumps at the integration samples, as it
+        had with a cubic Hermite (:func:`runner_usd.model.hopper.quintic`; takeoff is found on
+        the same curve).
         ``flat`` (B, Q) indexes (individual, step) in a (B, S) array.
         """
         B, S, K = self.y.shape
@@ -287,21 +288,9 @@ class Steps:
         k = np.clip(np.floor(u).astype(np.int64), 0, K - 2)
         f = u - k
         at = flat * K + k  # index of sample k of that step in y.ravel()
-        y0, y1 = np.take(self.y, at), np.take(self.y, at + 1)
-        v0, v1 = np.take(self.v, at) * h, np.take(self.v, at + 1) * h
-        a0, a1 = np.take(self.a, at) * (h * h), np.take(self.a, at + 1) * (h * h)
-        f2 = f * f
-        f3 = f2 * f
-        f4 = f3 * f
-        f5 = f4 * f
-        y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
-             + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0
-             + (10 * f3 - 15 * f4 + 6 * f5) * y1 + (-4 * f3 + 7 * f4 - 3 * f5) * v1
-             + (0.5 * f3 - f4 + 0.5 * f5) * a1)
-        dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
-              + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
-              + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
-        return y, dy
+        y, v, a = self.y, self.v, self.a
+        return hopper.quintic(f, h, np.take(y, at), np.take(v, at), np.take(a, at),
+                              np.take(y, at + 1), np.take(v, at + 1), np.take(a, at + 1))
 
     def _takeoff_configs(self) -> dict[str, np.ndarray]:
         """Leg configurations at each step's takeoff, (B, S) each (the start values of eq 7)."""
