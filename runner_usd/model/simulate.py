@@ -129,10 +129,6 @@ class Simulation:
         Number of grid steps of each individual (``grid_t[:, grid_n:]`` is padding).
     angles : (B, K, N+1) float64
         The :data:`FIT_ANGLES` on the grid, rad.
-    smooth : (B, N+1) bool
-        True where the 3-sample stencil around a grid point stays in one phase.
-    mode : (B, N+1) int8
-        Phase at each grid point: 2 × supporting leg (0 left, 1 right) + 1 in flight.
     node_acc : (B, K, P·M) float64
         θ̈ of the :data:`FIT_ANGLES` at :data:`EFFORT_NODES` (M) midpoint nodes of each of the
         P stance and flight phases, rad/s² (the quadrature of E_r, eq 14).
@@ -161,8 +157,6 @@ class Simulation:
     grid_h: np.ndarray
     grid_n: np.ndarray
     angles: np.ndarray
-    smooth: np.ndarray
-    mode: np.ndarray
     node_acc: np.ndarray
     node_dt: np.ndarray
     inertia: np.ndarray
@@ -247,7 +241,7 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
     dict of (b, Q) float64 arrays
         ``thigh_l``, ``knee_l``, ``thigh_r``, ``knee_r`` (rad), ``lower_x``, ``lower_y``
         (kg·m, x relative to the pelvis), ``pelvis_y`` (m), ``target_x`` (relative to the
-        pelvis), ``target_z`` (m), ``mode`` (int8); and (b,) ``reach``, ``low`` (the worst
+        pelvis), ``target_z`` (m); and (b,) ``reach``, ``low`` (the worst
         lifted-foot reach, 1, and height, m, over the grid).
     """
     k = steps.legs_at(t)
@@ -282,7 +276,6 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
     out["lower_x"], out["lower_y"] = lower_x, lower_y
     out["target_x"] = k["target_x"] - k["x_hip"]
     out["target_z"] = k["target_z"]
-    out["mode"] = k["mode"].astype(np.int8)
     out["reach"] = np.max(k["swing_reach"], axis=1)
     out["low"] = np.min(k["swing_low"], axis=1)
     return out
@@ -399,7 +392,6 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     W = 2 * steps.num_steps - (0 if steady else 1)
     out = {
         "grid_t": np.zeros((B, N + 1)), "grid_h": np.full(B, h), "angles": np.zeros((B, K, N + 1)),
-        "smooth": np.zeros((B, N + 1), dtype=bool), "mode": np.zeros((B, N + 1), dtype=np.int8),
         "Z": np.zeros((B, N + 1)),
         "X": np.zeros((B, N + 1)), "cm": np.zeros((B, N + 1, 3)),
         "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
@@ -424,8 +416,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     return Simulation(
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
-        angles=out["angles"], smooth=out["smooth"], mode=out["mode"],
-        node_acc=out["node_acc"], node_dt=out["node_dt"],
+        angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -472,28 +463,23 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     rule = balance.Rule(ub, lower_mass, lower_z, eta, xdot, grid_h, n_grid)
     blocks = [slice(a, min(a + KIN_CHUNK, B)) for a in range(0, B, KIN_CHUNK)]
     reach, low = np.empty(B), np.empty(B)
+    node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
     for sl in blocks:
         rows = idx[sl]
         w = int(n_grid[sl.start]) + 1  # the longest grid of the slice
         n_b = n_grid[sl, None]
         t = grid_h[sl, None] * np.minimum(cols[:w], n_b)  # padding holds the last time
         _put(out["grid_t"], rows, t)
-        g = _leg_grid(steps.take(sl), _take_geometry(geo, sl), character, t)
+        st_sl, geo_sl = steps.take(sl), _take_geometry(geo, sl)
+        g = _leg_grid(st_sl, geo_sl, character, t)
         for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
             _put(out["angles"][:, j], rows, g[k])
         _put(out["target"][..., 0], rows, g["target_x"])
         _put(out["target"][..., 2], rows, g["target_z"])
-        mode = g["mode"]
-        _put(out["mode"], rows, mode)
-        smooth = np.zeros(mode.shape, dtype=bool)
-        smooth[:, 1:-1] = (mode[:, :-2] == mode[:, 1:-1]) & (mode[:, 2:] == mode[:, 1:-1])
-        smooth &= cols[:w] < n_b  # no stencil reaches into the padding
-        out["smooth"][rows, :w] = smooth  # False over the rest of the padding
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
-        st_sl = steps.take(sl)
-        t_nodes, length = _phase_nodes(st_sl, EFFORT_NODES)
-        gn = _leg_grid(st_sl, _take_geometry(geo, sl), character, t_nodes)
+        t_nodes, length = node_t[sl.start] = _phase_nodes(st_sl, EFFORT_NODES)
+        gn = _leg_grid(st_sl, geo_sl, character, t_nodes)
         for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
             out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
         reach[sl], low[sl] = g["reach"], g["low"]
@@ -518,7 +504,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
             _put(out["angles"][:, j], rows, v)
         # The trunk is smooth: its θ̈ on the grid, interpolated to the nodes. The arms are linear
         # in the thighs (at the nodes) and the trunk.
-        t_nodes, _ = _phase_nodes(steps.take(sl), EFFORT_NODES)
+        t_nodes, _ = node_t[sl.start]
         Za, Xa = (_grid_acc_at(v, grid_h[sl], n_grid[sl], t_nodes) for v in (Z, X))
         acc = out["node_acc"]
         acc[rows, 4], acc[rows, 5] = balance.arm_angles(acc[rows, 0], acc[rows, 2], Za)
