@@ -36,12 +36,19 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Scores", "gamma", "effort", "eval_eq15", "eval_beta", "evaluate", "score",
-           "check_beta", "GAMMA_EPS", "EFFORT_SCALE"]
+__all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
+           "excess", "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
+           "BOUNCE_WEIGHT", "SWING_WEIGHT", "FORCE_WEIGHT", "SUPPORT_WEIGHT"]
 
-GAMMA_EPS = 0.5  # rad/s, floor of the rate magnitudes in γ
+GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
 EFFORT_SCALE = 60.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
+# Weights of the metabolic terms (dimensionless; a fit, see the module docstring).
+BOUNCE_WEIGHT = 5.0  # 1
+SWING_WEIGHT = 2.3  # 1
+FORCE_WEIGHT = 0.02  # 1
+SUPPORT_WEIGHT = 0.1  # 1
 _G = 9.81  # m/s²
+_DEFAULT_LEG = 0.846  # m, the default gene's l (γ's floor when no leg length is given)
 
 
 @dataclass
@@ -52,7 +59,9 @@ class Scores:
     ----------
     eval : float64, in [0, 1]; 1 for infeasible genes
     gamma : float64, γ (inf if infeasible)
-    effort : float64, E_r (inf if infeasible)
+    effort : float64, E_r of eq 14 with the metabolic terms, E_θ + E_m (inf if infeasible)
+    angular : float64, E_θ, eq 14's angular-acceleration effort as printed (inf if infeasible)
+    metabolic : float64, E_m, the weighted metabolic terms (inf if infeasible)
     energy : float64, the E of eq 16 (E_r itself when β = 0)
     feasible : bool
     reason : int, index into runner_usd.model.REASONS
@@ -61,6 +70,8 @@ class Scores:
     eval: np.ndarray
     gamma: np.ndarray
     effort: np.ndarray
+    angular: np.ndarray
+    metabolic: np.ndarray
     energy: np.ndarray
     feasible: np.ndarray
     reason: np.ndarray
@@ -88,55 +99,121 @@ def check_beta(beta) -> float:
     return b
 
 
-def gamma(switch_rates: dict, h: float) -> np.ndarray:
+def gamma(switch_rates: dict, h: float, leg_length=None) -> np.ndarray:
     """Smoothness γ of eq 14 (robust form, see the module docstring).
 
     Parameters
     ----------
     switch_rates : dict of (B, W, 4) float64
-        ``before`` θ̇_s, ``before_acc`` θ̈_s, ``after`` θ̇_j at W phase switches.
+        ``before`` θ̇_s, ``before_acc`` θ̈_s, ``after`` θ̇_j at W phase switches, rad/s.
     h : float
         Integration step, s (θ̈_s·h is the predicted change of rate over one step).
+    leg_length : (B,) float64, optional
+        l, m: sets the rate floor ω₀ = √(g/l) (default: the default gene's leg).
 
     Returns
     -------
-    (B,) float64
+    (B,) float64, in [0, 1]
     """
     a = switch_rates["after"]
     b = switch_rates["before"] + switch_rates["before_acc"] * h
-    ma, mb = np.abs(a), np.abs(b)
-    same = a * b >= 0
-    ratio = np.where(same, (np.maximum(ma, mb) + GAMMA_EPS) / (np.minimum(ma, mb) + GAMMA_EPS),
-                     (ma + mb + GAMMA_EPS) / GAMMA_EPS)
-    W = a.shape[1]
-    steps = max(1, int(np.ceil(W / 2)))  # two switches per step
-    return np.sum((ratio - 1.0) ** 2, axis=(1, 2)) / steps
+    l = np.full(a.shape[0], _DEFAULT_LEG) if leg_length is None else np.asarray(leg_length)
+    floor = (GAMMA_RATE_FLOOR * np.sqrt(_G / l))[:, None, None]  # rad/s
+    # |max/min − 1| of eq 14 is |a − b| / min(|a|, |b|); the symmetric, bounded reading:
+    r = (a - b) / (np.abs(a) + np.abs(b) + floor)
+    return np.mean(r * r, axis=(1, 2))
 
 
-def effort(node_acc, node_dt, inertia, distance, mass, leg_length, speed) -> np.ndarray:
-    """Energy consumption rate E_r of eq 14, dimensionless (see the module docstring).
+def _phase_views(sim):
+    """(B, P, M) views of the node arrays and the stance mask of each phase (P,)."""
+    B, K, Q = sim.node_acc.shape
+    P = 2 * sim.steps.num_steps
+    M = Q // P
+    stance = (np.arange(P) % 2) == 0  # each step: stance, then flight
+    return P, M, stance
+
+
+def angular_effort(sim) -> np.ndarray:
+    """E_θ, the angular-acceleration part of E_r (eq 14 as printed), dimensionless.
+
+    Σ over the actuated angles of ∫ I θ̈² dt per metre, on the phase nodes. The supporting
+    leg's hip and knee during its stance are the hopper's spring (eq 2) and are left out: their
+    cost is the support force's (:func:`metabolic`).
 
     Parameters
     ----------
-    node_acc : (B, K, Q) float64, rad/s²
-        θ̈ of each scored angle at the quadrature nodes (``Simulation.node_acc``).
-    node_dt : (B, Q) float64, s
-        The nodes' weights.
-    inertia : (B, K) float64, kg·m²
-    distance : (B,) float64, m
-    mass, leg_length, speed : (B,) float64, kg, m and m/s
+    sim : runner_usd.model.Simulation
+        Uses ``node_acc`` (B, K, P·M) rad/s², ``node_dt`` (B, P·M) s, ``inertia`` (B, K)
+        kg·m², ``distance`` (B,) m and the mass, leg length and speed genes.
 
     Returns
     -------
     (B,) float64
     """
-    per_node = np.zeros(node_dt.shape)
-    for k in range(node_acc.shape[1]):  # a fixed order: the sum does not depend on the batch
-        per_node += inertia[:, k, None] * node_acc[:, k] ** 2
-    work = np.sum(per_node * node_dt, axis=1)  # ∫ Σ I θ̈² dt over the cycle
-    per_metre = work / distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
-    unit = EFFORT_SCALE * mass * speed * _G / leg_length
+    from . import genes as G
+
+    P, M, stance = _phase_views(sim)
+    B, K, _ = sim.node_acc.shape
+    acc = sim.node_acc.reshape(B, K, P, M)
+    dt = sim.node_dt.reshape(B, P, M)
+    # actuated[k, p]: angle k is scored in phase p (step p // 2 stands on leg (p // 2) % 2).
+    actuated = np.ones((K, P), dtype=bool)
+    for p in np.flatnonzero(stance):
+        leg = (p // 2) % 2
+        actuated[2 * leg:2 * leg + 2, p] = False
+    per_node = np.zeros((B, P, M))
+    for k in range(K):  # a fixed order: the sum does not depend on the batch
+        per_node += (sim.inertia[:, k, None, None] * actuated[k][None, :, None]
+                     * acc[:, k] ** 2)
+    work = np.sum((per_node * dt).reshape(B, -1), axis=1)  # ∫ Σ I θ̈² dt over the run
+    per_metre = work / sim.distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
+    g = sim.genes
+    unit = (EFFORT_SCALE * g[:, G.INDEX["mass"]] * g[:, G.INDEX["speed"]] * _G
+            / g[:, G.INDEX["leg_length"]])
     return per_metre / unit
+
+
+def metabolic(sim) -> dict[str, np.ndarray]:
+    """The costs eq 14 lacks, per metre and body weight (dimensionless), each (B,).
+
+    ``bounce``: Σ over steps of the hip's rise from its lowest point in stance to the flight's
+    apex, per metre — the vertical work of Cavagna's external work (Cavagna, Franzetti,
+    Heglund & Willems 1988, J Physiol 399:81–92), which long, high flights cost.
+    ``swing``: (f·√(l/g))⁴ · √(g·l) / ẋ, f the stride frequency — swinging the leg faster
+    costs roughly the fourth power of its frequency (Doke, Donelan & Kuo 2005, J Exp Biol
+    208:439–445); per metre, so short, quick steps cost.
+    ``force``: √(g·l) · ∫ (F/mg)³ dt per metre over stance, F the vertical ground force of eq 2
+    — the cubed muscle stress of Crowninshield & Brand (1981, J Biomech 14:793–801), which
+    short, hard contacts cost.
+    ``support``: l / (ẋ·t_c) summed over the steps' contacts per stride — Kram & Taylor's
+    (1990, Nature 346:265–267) cost of supporting body weight, ∝ 1/t_c, per metre.
+    ``total``: their sum with the weights :data:`BOUNCE_WEIGHT`, :data:`SWING_WEIGHT`,
+    :data:`FORCE_WEIGHT`.
+    Lengths are in units of l and times of √(l/g), so one set of weights serves every body
+    and speed (Froude scaling).
+    """
+    from . import genes as G
+
+    P, M, stance = _phase_views(sim)
+    B = sim.size
+    g = sim.genes
+    l, xdot = g[:, G.INDEX["leg_length"]], g[:, G.INDEX["speed"]]
+    st = sim.steps
+    y = sim.node_height.reshape(B, P, M)[:, stance]  # (B, S, M) stance heights
+    apex = st.y_to + np.maximum(st.v_to, 0.0) ** 2 / (2 * _G)  # (B, S), m
+    rise = np.sum(apex - np.min(y, axis=2), axis=1)
+    dist = sim.distance
+    bounce = rise / dist
+    f = st.num_steps / (2.0 * st.duration)  # strides per second
+    swing = (f * np.sqrt(l / _G)) ** 4 * np.sqrt(_G * l) / xdot
+    F = np.maximum(1.0 + sim.node_vacc.reshape(B, P, M)[:, stance] / _G, 0.0)  # (B, S, M), BW
+    dt = sim.node_dt.reshape(B, P, M)[:, stance]
+    force = np.sqrt(_G * l) * np.sum((F ** 3 * dt).reshape(B, -1), axis=1) / dist
+    support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
+    total = (BOUNCE_WEIGHT * bounce + SWING_WEIGHT * swing + FORCE_WEIGHT * force
+             + SUPPORT_WEIGHT * support)
+    return {"bounce": bounce, "swing": swing, "force": force, "support": support,
+            "total": total}
 
 
 def eval_eq15(gamma_, effort_):
@@ -144,45 +221,71 @@ def eval_eq15(gamma_, effort_):
     return 1.0 - 0.5 / (1.0 + gamma_) - 0.5 / (1.0 + effort_)
 
 
-def eval_beta(gamma_, effort_, beta):
-    """eval(γ, E) with E = (β/(1−β) − E_r)² (eq 16).
+def excess(effort_, reference):
+    """E_r's excess over a speed's own least effort, E_r / E_ref − 1 (what β aims at)."""
+    return np.asarray(effort_) / reference - 1.0
+
+
+def eval_beta(gamma_, effort_, beta, reference=None):
+    """eval(γ, E) with E = (β/(1−β) − x)² (eq 16).
+
+    x is E_r itself as printed, or with ``reference`` E_ref (the least E_r of the speed, from a
+    β = 0 evolution) the excess E_r / E_ref − 1: β = 0.2 then asks for a run that spends 25 %
+    more per metre than the most economical one, β = 0.7 for 233 % more (departure, see the
+    module docstring).
 
     Returns
     -------
     eval, E : arrays
     """
     beta = check_beta(beta)
-    E = (beta / (1.0 - beta) - effort_) ** 2
+    x = effort_ if reference is None else excess(effort_, reference)
+    E = (beta / (1.0 - beta) - x) ** 2
     return eval_eq15(gamma_, E), E
 
 
-def score(sim, beta: float = 0.0) -> Scores:
-    """Scores of a :class:`runner_usd.model.Simulation`."""
+def eval_any(gamma_, effort_, beta, reference=None):
+    """Eq 15 at β = 0, eq 16 otherwise: the one place eval is computed. Returns eval, E."""
+    if float(beta) == 0.0:
+        return eval_eq15(gamma_, effort_), np.asarray(effort_, dtype=np.float64)
+    return eval_beta(gamma_, effort_, beta, reference)
+
+
+def score(sim, beta: float = 0.0, reference: float | None = None) -> Scores:
+    """Scores of a :class:`runner_usd.model.Simulation` (eq 14–16 with the metabolic terms).
+
+    ``reference``: the speed's least E_r (β > 0 aims at the excess over it, see
+    :func:`eval_beta`); None scores eq 16 as printed.
+    """
     from . import genes as G
 
     beta = check_beta(beta)
-    g = gamma(sim.switch_rates, sim.steps.h)
-    e = effort(sim.node_acc, sim.node_dt, sim.inertia, sim.distance,
-               sim.genes[:, G.INDEX["mass"]], sim.genes[:, G.INDEX["leg_length"]],
-               sim.genes[:, G.INDEX["speed"]])
-    if beta == 0.0:
-        ev, E = eval_eq15(g, e), e
-    else:
-        ev, E = eval_beta(g, e, beta)
+    g = gamma(sim.switch_rates, sim.steps.h, sim.genes[:, G.INDEX["leg_length"]])
+    a = angular_effort(sim)
+    m = metabolic(sim)["total"]
+    e = a + m
+    ev, E = eval_any(g, e, beta, reference)
     ok = sim.feasible & np.isfinite(ev)
     inf = np.full(len(ok), np.inf)
     return Scores(eval=np.where(ok, ev, 1.0), gamma=np.where(ok, g, inf),
-                  effort=np.where(ok, e, inf), energy=np.where(ok, E, inf), feasible=ok,
+                  effort=np.where(ok, e, inf), angular=np.where(ok, a, inf),
+                  metabolic=np.where(ok, m, inf), energy=np.where(ok, E, inf), feasible=ok,
                   reason=np.where(ok | (sim.reason != 0), sim.reason, 6))
 
 
-def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None) -> Scores:
+def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None,
+             reference: float | None = None) -> Scores:
     """Simulate and score a population: the function the genetic algorithm calls.
 
     Parameters
     ----------
     genes : (B, G) float64
     beta : float, 0 ≤ β < 1
+    character : Character, optional
+    h : float, optional
+        Integration step of eq 2, s.
+    reference : float, optional
+        The speed's least E_r; β > 0 then aims at the excess over it (:func:`eval_beta`).
 
     Returns
     -------
@@ -192,4 +295,4 @@ def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None) -
 
     beta = check_beta(beta)
     sim = simulate(genes, character=character, h=DEFAULT_H if h is None else h)
-    return score(sim, beta)
+    return score(sim, beta, reference)

@@ -19,6 +19,7 @@ import pytest
 from runner_usd import genes as gt
 from runner_usd.character import default_character
 from runner_usd.errors import InputError, OutputExistsError, ParameterError
+from runner_usd.fitness import eval_any
 from runner_usd.evolve import (
     NONFINITE,
     Encoding,
@@ -64,7 +65,7 @@ def _unit(genes):
 
 def _scores(gamma, effort, reason, beta):
     feasible = reason == 0
-    ev = np.asarray(eval_beta(gamma, effort, beta))
+    ev = np.asarray(eval_any(gamma, effort, beta)[0])  # eq 15/16 as printed
     nan = np.where(feasible, 1.0, np.nan)  # what a careless model might return
     return Scores(ev * nan, gamma * nan, effort * nan, feasible, reason)
 
@@ -408,15 +409,19 @@ def test_nondominated_rank_and_crowding_on_a_known_set():
     assert two_sided_rank(g, e, 9.0).tolist() == [0, 1, 0]
 
 
-def test_eval_beta_is_eq16_and_agrees_with_the_fitness_module():
+def test_eval_beta_is_eq16_on_the_excess_and_agrees_with_the_fitness_module():
     g, e = np.array([0.0, 0.3, 2.0]), np.array([0.25, 1.0, 4.0])
-    np.testing.assert_allclose(eval_beta(g, e, 0.2),
-                               1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
-    assert eval_beta(0.0, 0.25, 0.2) == 0.0  # γ = 0 and E_r on target
+    # reference 0.2: excess x = E_r / 0.2 − 1, and β = 0.2 aims at x = 0.25
+    x = e / 0.2 - 1
+    np.testing.assert_allclose(eval_beta(g, e, 0.2, 0.2),
+                               1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - x) ** 2))
+    assert eval_beta(0.0, 0.25, 0.2, 0.2) == 0.0  # γ = 0 and 25 % above the least effort
+    # without a reference, eq 16 as printed (the front's mode)
+    np.testing.assert_allclose(eval_beta(g, e, 0.2), 1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
     fitness = pytest.importorskip("runner_usd.fitness")
     for beta in (0.0, 0.2, 0.7):
-        ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta)[0]
-        np.testing.assert_allclose(eval_beta(g, e, beta), ref)
+        ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta, 0.25)[0]
+        np.testing.assert_allclose(eval_beta(g, e, beta, 0.25), ref)
 
 
 def test_pareto_front_serves_every_beta_without_evolving_again():

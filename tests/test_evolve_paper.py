@@ -25,14 +25,22 @@ def test_optimized_runs_are_feasible_steady_and_smooth(speed):
     assert np.isfinite(r.scores["gamma"]) and np.isfinite(r.scores["effort"])
 
 
-def test_beta_raises_effort_monotonically_at_10_ms_for_three_seeds():
+@pytest.mark.parametrize("speed", [5.0, 10.0])
+def test_beta_raises_effort_strictly_above_the_speeds_least_at_three_seeds(speed):
+    """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7}; β aims at the excess over β = 0's E_r."""
     betas = (0.0, 0.2, 0.45, 0.7)
     for seed in (1, 2, 3):
-        e = []
+        e, ref = [], None
         for beta in betas:
-            r = evolve(EvolveSpec(speed=10.0, beta=beta, population=96, generations=20),
+            r = evolve(EvolveSpec(speed=speed, beta=beta, population=64, generations=16),
                        seed=seed, progress=False)
             assert r.gene is not None
             e.append(r.scores["effort"])
-        assert all(b >= a for a, b in zip(e, e[1:], strict=False)), (seed, e)
-        assert e[3] > 3 * e[1], (seed, e)  # brisk (β = 0.7) clearly above normal (β = 0.2)
+            if beta > 0:
+                ref = r.extra["effort_reference"]
+                assert ref == e[0]  # the same evolution at β = 0
+        assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
+        excess = np.array(e[1:]) / ref - 1
+        target = np.array(betas[1:]) / (1 - np.array(betas[1:]))
+        # near the aim (64 × 16 is a small budget; γ trades against E in eq 16)
+        assert np.all((excess > 0.4 * target) & (excess < 1.6 * target)), (seed, excess)

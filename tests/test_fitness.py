@@ -71,7 +71,8 @@ def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
     assert np.abs(np.diff(np.floor(switches), axis=0)).sum() >= 20  # switches cross the grid
     e = s.effort
     step = np.diff(e)
-    # Smooth: every step is small and the steps change slowly (measured 7.5e-4 and 7e-6 of
-    # E_r; summed on the uniform grid, single steps of up to 15 %).
-    assert np.abs(step).max() < 2e-3 * e.mean()
-    assert np.abs(np.diff(step)).max() < 1e-4 * e.mean()
+    # Smooth: the steps change slowly (summed on the uniform grid, single steps of E_r's
+    # angular part jumped by up to 15 %); the angular part's steps are small as well.
+    assert np.abs(np.diff(step)).max() < 2e-5 * e.mean()
+    a = s.angular
+    assert np.abs(np.diff(a)).max() < 2e-3 * a.mean()

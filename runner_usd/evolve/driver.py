@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import inspect
+import json
 import logging
 from collections.abc import Callable
 from pathlib import Path
@@ -64,6 +68,12 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     """
     if evaluate is None:
         evaluate = default_evaluate()
+    reference = None
+    if spec.beta > 0 and not spec.pareto and _takes_reference(evaluate):
+        reference = least_effort(spec, seed, evaluate, map=map, chunks=chunks,
+                                 character=character)
+        if reference is not None:
+            evaluate = functools.partial(evaluate, reference=reference)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists() and resume:
         ga = GeneticAlgorithm.load(path, spec, seed, character)
@@ -101,4 +111,37 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
         raise
     finally:
         bar.close()
-    return ga.result()
+    result = ga.result()
+    if reference is not None:
+        result.extra["effort_reference"] = float(reference)
+    return result
+
+
+def _takes_reference(evaluate: Callable) -> bool:
+    """Whether a fitness function accepts ``reference=`` (the built-in one does)."""
+    try:
+        return "reference" in inspect.signature(evaluate).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+_LEAST: dict = {}  # (spec at β = 0, seed, evaluate) -> least E_r, for this process
+
+
+def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, chunks: int = 1,
+                 character=None) -> float | None:
+    """The speed's own least E_r: the best E_r of the same evolution at β = 0.
+
+    β > 0 aims at the excess over it (eq 16, see :func:`runner_usd.fitness.eval_beta`), so that
+    every β above 0 asks for a run brisker than the most economical one, at every speed. The
+    same spec and seed give the same reference (it is an evolution like any other), so results
+    stay bit-identical whatever the map; within a process it is computed once.
+    """
+    base = dataclasses.replace(spec, beta=0.0)
+    key = (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, id(character))
+    if key not in _LEAST:
+        r = evolve(base, seed, evaluate, map=map, chunks=chunks, progress=False,
+                   character=character)
+        # no feasible gene at β = 0: eq 16 as printed (the β run will most likely fail too)
+        _LEAST[key] = None if r.gene is None else float(r.scores["effort"])
+    return _LEAST[key]

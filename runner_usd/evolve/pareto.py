@@ -17,18 +17,25 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["eval_beta", "target_effort", "nondominated_rank", "crowding_distance",
+__all__ = ["eval_beta", "least_effort", "target_effort", "nondominated_rank", "crowding_distance",
            "two_sided_rank", "pick"]
 
 
 def target_effort(beta) -> np.ndarray:
-    """The E_r that eq 16 aims at, β/(1-β) (dimensionless, like E_r)."""
+    """The excess over the least E_r that eq 16 aims at, β/(1-β) (dimensionless)."""
     beta = np.asarray(beta, dtype=np.float64)
     return beta / (1.0 - beta)
 
 
-def eval_beta(gamma, effort, beta) -> np.ndarray:
-    """Eq 16: eval = 1 - 1/(2(1+γ)) - 1/(2(1+E)), E = (β/(1-β) - E_r)², lower is better.
+def least_effort(effort) -> float:
+    """The least finite E_r of a set of points: the reference β aims above (eq 16, excess)."""
+    e = np.asarray(effort, dtype=np.float64)
+    e = e[np.isfinite(e)]
+    return float(e.min()) if e.size else 1.0
+
+
+def eval_beta(gamma, effort, beta, reference=None) -> np.ndarray:
+    """Eq 15 / 16 over a front, by :func:`runner_usd.fitness.eval_any` (the one definition).
 
     Parameters
     ----------
@@ -37,15 +44,20 @@ def eval_beta(gamma, effort, beta) -> np.ndarray:
     beta : float
         0 <= β < 1. At β = 0 this is eq 15 (E = E_r), the convention of
         :func:`runner_usd.fitness.score`, so that a pick at β = 0 agrees with evolving at β = 0.
+    reference : float, optional
+        The least E_r that β's excess is measured from; None: eq 16 as printed (the front's
+        mode, whose fitness functions may have a least effort of 0, where an excess is
+        undefined).
 
     Returns
     -------
     (K,) float64 in [0, 1)
     """
+    from ..fitness import eval_any
+
     gamma = np.asarray(gamma, dtype=np.float64)
     effort = np.asarray(effort, dtype=np.float64)
-    e = effort if float(beta) == 0.0 else (target_effort(beta) - effort) ** 2
-    return 1.0 - 0.5 / (1.0 + gamma) - 0.5 / (1.0 + e)
+    return eval_any(gamma, effort, beta, reference)[0]
 
 
 def nondominated_rank(f: np.ndarray) -> np.ndarray:

@@ -134,6 +134,11 @@ class Simulation:
         P stance and flight phases, rad/s² (the quadrature of E_r, eq 14).
     node_dt : (B, P·M) float64
         Quadrature weight of each node, s (they sum to the cycle's duration).
+    node_height : (B, P·M) float64
+        Hip height over the ankle plane at the nodes, m (the hopper's y, eq 2–3).
+    node_vacc : (B, P·M) float64
+        Hip vertical acceleration at the nodes, m/s² (in-phase second differences, as θ̈):
+        in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
     inertia : (B, K) float64
         Moment of inertia of each scored angle, kg·m².
     switch_rates : dict of (B, W, 4) float64
@@ -159,6 +164,8 @@ class Simulation:
     angles: np.ndarray
     node_acc: np.ndarray
     node_dt: np.ndarray
+    node_height: np.ndarray
+    node_vacc: np.ndarray
     inertia: np.ndarray
     switch_rates: dict
     distance: np.ndarray
@@ -398,6 +405,8 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
         "node_acc": np.zeros((B, K, 2 * steps.num_steps * EFFORT_NODES)),
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_height": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
     }
     # Chunks bound memory; results do not depend on them.
     for c in range(0, len(live), CHUNK):
@@ -407,7 +416,8 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
                                 out, idx)
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
-    for arr in (out["angles"], out["node_acc"], *out["rates"].values()):
+    for arr in (out["angles"], out["node_acc"], out["node_height"], out["node_vacc"],
+                *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
     for k in ("Z", "X", "cm"):
@@ -417,6 +427,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
+        node_height=out["node_height"], node_vacc=out["node_vacc"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -482,6 +493,9 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         gn = _leg_grid(st_sl, geo_sl, character, t_nodes)
         for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
             out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
+        hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
+        out["node_height"][rows] = hip_y
+        out["node_vacc"][rows], _ = _phase_acc(hip_y, length)
         reach[sl], low[sl] = g["reach"], g["low"]
 
     # The lifted foot must stay within reach (eq 5) and above the ground.
