@@ -19,7 +19,6 @@ import pytest
 from runner_usd import genes as gt
 from runner_usd.character import default_character
 from runner_usd.errors import InputError, OutputExistsError, ParameterError
-from runner_usd.fitness import eval_any
 from runner_usd.evolve import (
     NONFINITE,
     Encoding,
@@ -40,6 +39,7 @@ from runner_usd.evolve.operators import (
     sbx,
     tournament,
 )
+from runner_usd.fitness import eval_any
 
 # -- stand-in fitness functions -------------------------------------------------------------------
 
@@ -417,7 +417,8 @@ def test_eval_beta_is_eq16_on_the_excess_and_agrees_with_the_fitness_module():
                                1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - x) ** 2))
     assert eval_beta(0.0, 0.25, 0.2, 0.2) == 0.0  # γ = 0 and 25 % above the least effort
     # without a reference, eq 16 as printed (the front's mode)
-    np.testing.assert_allclose(eval_beta(g, e, 0.2), 1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
+    np.testing.assert_allclose(eval_beta(g, e, 0.2),
+                               1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
     fitness = pytest.importorskip("runner_usd.fitness")
     for beta in (0.0, 0.2, 0.7):
         ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta, 0.25)[0]

@@ -228,6 +228,7 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     from .. import genes as gt
     from ..errors import InputError
     from ..evolve import EvolveSpec, evolve
+    from ..evolve.result import delivered_effort_parts
     from ..model import REASONS, simulate
     from ..usd import delivery as dlv
     from ..usd import schema
@@ -262,6 +263,7 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     prov = schema.provenance(seed=run["seed"], generation=result.generations,
                              spec=f"batch run {name}")
     scores = {k: result.scores[k] for k in ("gamma", "effort", "eval", "feasible")}
+    scores.update(delivered_effort_parts(result))
     # force: an unfinished run's files are the batch's own (a complete one is never redone
     # without force; another spec's run was refused above)
     written = dlv.write_delivery(d, name, motion, beta=run["beta"], scores=scores,

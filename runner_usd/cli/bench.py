@@ -7,8 +7,10 @@ import importlib
 import json
 import sys
 
-HELP = "run a benchmark (model, optimizers, usd-write, render, farm) and print what it measured"
+HELP = ("run a benchmark (model, optimizers, realism, usd-write, render, farm) and print what it "
+        "measured")
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
+  runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
   runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5
   runner-usd bench farm --runs 8 --json
@@ -16,6 +18,7 @@ EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256,
 
 # name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
 BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write",
+           "realism": "realism",
            "render": "render", "farm": "farm"}
 
 

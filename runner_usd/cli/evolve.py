@@ -133,6 +133,7 @@ def _delivery_plan(args, spec):
 
 
 def _deliver(args, result, delivery):
+    from ..evolve.result import delivered_effort_parts
     from ..model import simulate
     from ..usd import delivery as dl
     from ..usd import schema
@@ -141,6 +142,7 @@ def _deliver(args, result, delivery):
     motion = simulate(result.gene).motion(0, fps=delivery.fps, cycles=delivery.cycles)
     prov = schema.provenance(seed=result.seed, generation=result.generations, spec="evolve")
     scores = {k: result.scores[k] for k in ("gamma", "effort", "eval", "feasible")}
+    scores.update(delivered_effort_parts(result))
     return dl.write_delivery(args.usd, args.name, motion, beta=result.spec.beta, scores=scores,
                              provenance=prov, metrics=result.extra.get("metrics"),
                              delivery=delivery, force=args.force)

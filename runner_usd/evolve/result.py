@@ -173,6 +173,11 @@ class EvolveResult:
             "speed_m_s": float(clip.stride_length / clip.period), "cycles": int(clip.cycles),
             "looped": bool(clip.looped)}
         self.extra["metrics"] = {k: float(v) for k, v in metrics(sim.motion(0, fps=240)).items()}
+        from ..fitness import angular_effort, metabolic
+
+        parts = {k: float(v[0]) for k, v in metabolic(sim).items()}
+        self.extra["effort_parts"] = {"angular": float(angular_effort(sim)[0]),
+                                      "metabolic": parts.pop("total"), **parts}
         self.extra["metric_units"] = dict(METRIC_UNITS)
         return self.extra
 
@@ -236,3 +241,9 @@ class EvolveResult:
             return cls.from_json(text)
         except InputError as e:
             raise InputError(f"{path}: {e}") from None
+
+
+def delivered_effort_parts(result: EvolveResult) -> dict[str, float]:
+    """E_r's two parts (``angular``, ``metabolic``) of a described result, for its USD scores."""
+    parts = (result.extra or {}).get("effort_parts") or {}
+    return {k: float(parts[k]) for k in ("angular", "metabolic") if k in parts}

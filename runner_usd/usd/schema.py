@@ -85,8 +85,14 @@ SCORE_ATTRS: tuple[Attr, ...] = (
          "Smoothness disconnect gamma of eq 14 (lower is smoother). Unit: 1 (dimensionless).",
          "score"),
     Attr("effort", "runner:score:effort", "double",
-         "Normalised effort E_r of eq 14 (angular-acceleration effort per metre travelled, "
-         "scaled to order one). Unit: 1 (dimensionless).", "score"),
+         "Energy consumption rate E_r of eq 14 per metre travelled, scaled to order one: the "
+         "angular part plus the metabolic part. Unit: 1 (dimensionless).", "score"),
+    Attr("angular", "runner:score:angular", "double",
+         "The angular-acceleration part of E_r, eq 14 as printed over the actuated joints. "
+         "Unit: 1 (dimensionless).", "score"),
+    Attr("metabolic", "runner:score:metabolic", "double",
+         "The metabolic part of E_r: bounce, leg swing, cubed muscle stress and support "
+         "(runner_usd.fitness.metabolic). Unit: 1 (dimensionless).", "score"),
     Attr("eval", "runner:score:eval", "double",
          "Fitness eval of eq 15 (or its beta form, eq 16); lower is better. Unit: 1 "
          "(dimensionless).", "score"),

@@ -1,0 +1,112 @@
+"""runner-usd bench realism: evolved β = 0 runs against published human running data.
+
+For each speed of :data:`runner_usd.realism.RANGES`, evolves the default adult at β = 0 for a few
+seeds and prints each metric: the human range and its source, ours (median and spread over the
+seeds), and whether the median is inside. Also how far each run's cadence is from the safety
+net of :data:`runner_usd.model.MIN_CYCLE_PERIOD` / ``MAX_CYCLE_PERIOD``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+__all__ = ["run", "report", "main"]
+
+
+def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 40) -> dict:
+    from ..evolve import EvolveSpec, evolve
+    from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
+    from ..realism import METRICS, RANGES, SPEEDS, gait_summary
+
+    speeds = SPEEDS if speeds is None else tuple(float(s) for s in speeds)
+    out = {"population": population, "generations": generations, "seeds": list(seeds),
+           "load_average_before": os.getloadavg()[0], "speeds": []}
+    lo_cad, hi_cad = 120.0 / MAX_CYCLE_PERIOD, 120.0 / MIN_CYCLE_PERIOD  # steps/min
+    for v in speeds:
+        t = time.perf_counter()
+        per_seed = []
+        for s in seeds:
+            r = evolve(EvolveSpec(speed=v, beta=0.0, population=population,
+                                  generations=generations), seed=s, progress=False)
+            if r.gene is None:
+                continue
+            per_seed.append(gait_summary(simulate(r.gene)))
+        rows = []
+        for k, (label, unit, src) in METRICS.items():
+            vals = np.array([p[k] for p in per_seed]) if per_seed else np.array([np.nan])
+            lo, hi = RANGES[v][k] if v in RANGES else (np.nan, np.nan)
+            med = float(np.median(vals))
+            rows.append({"metric": k, "label": label, "unit": unit, "source": src,
+                         "human": [lo, hi], "ours": med, "min": float(vals.min()),
+                         "max": float(vals.max()), "inside": bool(lo <= med <= hi)})
+        cad = [p["step_frequency"] for p in per_seed]
+        margin = min((min(c / lo_cad - 1, 1 - c / hi_cad) for c in cad), default=np.nan)
+        out["speeds"].append({"speed": v, "runs": len(per_seed), "rows": rows,
+                              "cadence_bound_margin": float(margin),
+                              "seconds": time.perf_counter() - t})
+    out["load_average_after"] = os.getloadavg()[0]
+    return out
+
+
+def _fmt(x, unit):
+    if not np.isfinite(x):
+        return "-"
+    if unit == "m":
+        return f"{100 * x:.1f} cm"
+    if unit in ("s", "1"):
+        return f"{x:.3f}"
+    return f"{x:.1f}" if abs(x) < 100 else f"{x:.0f}"
+
+
+def report(res: dict) -> str:
+    lines = [f"realism benchmark: beta = 0, default adult, {res['population']} x "
+             f"{res['generations']} per run, seeds {res['seeds']} (ours: median [min..max])"]
+    for sp in res["speeds"]:
+        inside = sum(r["inside"] for r in sp["rows"])
+        lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s): "
+                     f"{inside}/{len(sp['rows'])} inside; nearest cadence bound "
+                     f"{100 * sp['cadence_bound_margin']:.0f} % away")
+        for r in sp["rows"]:
+            u = r["unit"]
+            hum = f"{_fmt(r['human'][0], u)} - {_fmt(r['human'][1], u)}"
+            ours = f"{_fmt(r['ours'], u)} [{_fmt(r['min'], u)}..{_fmt(r['max'], u)}]"
+            unit = "" if u in ("m", "1") else f" {u}"
+            lines.append(f"    {r['label'] + unit:<34} {hum:<18} {ours:<24} "
+                         f"{'in ' if r['inside'] else 'OUT'}  ({r['source']})")
+    lines.append(f"  load average (1 min): {res['load_average_before']:.2f} before, "
+                 f"{res['load_average_after']:.2f} after")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="runner-usd bench realism", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="example: runner-usd bench realism --speeds 3,5 --seeds 2")
+    p.add_argument("--speeds", default=None, help="comma-separated m/s (default: 2,3,5,7,10)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per speed (default 3)")
+    p.add_argument("--population", type=int, default=128)
+    p.add_argument("--generations", type=int, default=40)
+    p.add_argument("--json", action="store_true")
+    a = p.parse_args(argv)
+    from ..realism import RANGES
+
+    speeds = None
+    if a.speeds:
+        try:
+            speeds = [float(s) for s in a.speeds.split(",")]
+        except ValueError:
+            p.error(f"--speeds {a.speeds!r}: comma-separated numbers, e.g. 3,5")
+        bad = [s for s in speeds if s not in RANGES]
+        if bad:
+            p.error(f"--speeds {bad[0]:g}: speeds with published data: "
+                    + ", ".join(f"{s:g}" for s in sorted(RANGES)))
+    if a.seeds < 1 or a.population < 4 or a.generations < 1:
+        p.error("--seeds >= 1, --population >= 4, --generations >= 1")
+    res = run(speeds, tuple(range(a.seeds)), a.population, a.generations)
+    print(json.dumps(res, indent=2) if a.json else report(res))
+    return 0

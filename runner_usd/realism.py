@@ -1,0 +1,85 @@
+"""Published human running data: the ranges every delivered gait is checked against.
+
+One home for the reference values (the realism benchmark and the tests import them). Each range
+is an approximate band of the published means for adult recreational to trained runners, with
+its source beside it; read the sources before relying on a digit. Rows are keyed by the speed
+they were measured at: this is reference data, not a model — nothing in the objective reads it.
+
+Sources:
+  [C88] Cavagna, Franzetti, Heglund & Willems 1988, J Physiol 399:81–92.
+  [D12] Dorn, Schache & Pandy 2012, J Exp Biol 215:1944–1956 (3.5–9 m/s).
+  [W00] Weyand, Sternlight, Bellizzi & Wright 2000, J Appl Physiol 89:1991–1999.
+  [K96] Keller et al. 1996, Clin Biomech 11:253–259 (vertical ground reaction force vs speed).
+  [FG96] Farley & González 1996, J Biomech 29:181–186; [MC90] McMahon & Cheng 1990, J Biomech
+  23 Suppl 1:65–78 (leg stiffness nearly constant with speed).
+  [N98] Novacheck 1998, Gait & Posture 7:77–95 (trunk and knee kinematics).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "gait_summary"]
+
+# metric -> (label, unit, source)
+METRICS = {
+    "contact_time": ("contact time", "s", "D12, W00"),
+    "step_frequency": ("cadence", "steps/min", "D12, C88"),
+    "peak_vertical_force": ("peak vertical force", "BW", "K96, W00"),
+    "duty_factor": ("duty factor", "1", "D12, C88"),
+    "cm_vertical_excursion": ("CoM vertical excursion", "m", "C88"),
+    "leg_stiffness": ("leg stiffness", "kN/m", "FG96, MC90"),
+    "trunk_lean": ("trunk lean (+ forward)", "deg", "N98"),
+    "knee_flexion_touchdown": ("knee flexion at touchdown", "deg", "N98"),
+}
+
+# speed (m/s) -> metric -> (low, high). 2 m/s, a slow jog, continues the 3 m/s trend of the same
+# sources (longer contacts, lower cadence and force); leg stiffness, trunk lean and knee flexion
+# at touchdown are bands for all speeds.
+_ALL = {"leg_stiffness": (7.0, 20.0), "trunk_lean": (2.0, 15.0),
+        "knee_flexion_touchdown": (10.0, 30.0)}
+RANGES = {
+    2.0: {"contact_time": (0.28, 0.36), "step_frequency": (150, 170),
+          "peak_vertical_force": (2.0, 2.6), "duty_factor": (0.35, 0.45),
+          "cm_vertical_excursion": (0.06, 0.10), **_ALL},
+    3.0: {"contact_time": (0.25, 0.30), "step_frequency": (160, 175),
+          "peak_vertical_force": (2.2, 2.7), "duty_factor": (0.35, 0.40),
+          "cm_vertical_excursion": (0.07, 0.10), **_ALL},
+    5.0: {"contact_time": (0.17, 0.21), "step_frequency": (175, 190),
+          "peak_vertical_force": (2.5, 2.9), "duty_factor": (0.27, 0.33),
+          "cm_vertical_excursion": (0.05, 0.08), **_ALL},
+    7.0: {"contact_time": (0.13, 0.16), "step_frequency": (190, 210),
+          "peak_vertical_force": (2.8, 3.5), "duty_factor": (0.22, 0.28),
+          "cm_vertical_excursion": (0.04, 0.06), **_ALL},
+    10.0: {"contact_time": (0.09, 0.12), "step_frequency": (230, 280),
+           "peak_vertical_force": (3.0, 4.5), "duty_factor": (0.17, 0.23),
+           "cm_vertical_excursion": (0.03, 0.05), **_ALL},
+}
+SPEEDS = tuple(sorted(RANGES))
+
+
+def human_range(speed: float, metric: str) -> tuple[float, float]:
+    """The published band of ``metric`` at ``speed`` (a row of :data:`RANGES`), (low, high)."""
+    return RANGES[float(speed)][metric]
+
+
+def gait_summary(sim, i: int = 0) -> dict[str, float]:
+    """The :data:`METRICS` of one individual of a Simulation, in their units.
+
+    The gait metrics come from its 240 fps Motion (:func:`runner_usd.gait.metrics`); leg
+    stiffness is the spring constant κ (the hopper's leg force is κ·Δl, eq 2); the knee flexion
+    at touchdown is read from the Motion's knee rotation at the first frame of a contact.
+    """
+    from . import genes as G
+    from .gait import metrics
+
+    m = sim.motion(i, fps=240)
+    out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
+    out["leg_stiffness"] = float(sim.genes[i, G.INDEX["stiffness"]]) / 1000.0
+    knee = m.joint_names.index("l_knee")
+    c = m.contact[:, 0]
+    first = int(np.argmax(c[1:] & ~c[:-1]) + 1) if (c[1:] & ~c[:-1]).any() else 0
+    q = m.joint_rotations[first, knee]  # x y z w, a rotation about z
+    out["knee_flexion_touchdown"] = float(np.degrees(2 * np.arctan2(np.linalg.norm(q[:3]),
+                                                                    abs(q[3]))))
+    return out

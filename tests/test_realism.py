@@ -1,0 +1,62 @@
+"""Evolved β = 0 runs against published human data (runner_usd.realism holds the ranges).
+
+What holds today is asserted here; `runner-usd bench realism` prints every metric at every speed,
+inside or out (see the README for the measured table).
+"""
+
+import numpy as np
+import pytest
+
+from runner_usd.evolve import EvolveSpec, evolve
+from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
+from runner_usd.realism import RANGES, gait_summary, human_range
+
+SEEDS = (0, 1, 2)
+
+
+def median(runs, speed, key):
+    return float(np.median([runs[speed, s][key] for s in SEEDS]))
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """β = 0 at the slowest and fastest published speeds, three seeds each (128 × 40, as the
+    realism benchmark)."""
+    out = {}
+    for v in (2.0, 10.0):
+        for seed in SEEDS:
+            r = evolve(EvolveSpec(speed=v, beta=0.0, population=128, generations=40), seed=seed,
+                       progress=False)
+            assert r.gene is not None
+            out[v, seed] = gait_summary(simulate(r.gene))
+    return out
+
+
+def test_no_economical_run_is_near_the_cadence_safety_net(runs):
+    lo, hi = 120.0 / MAX_CYCLE_PERIOD, 120.0 / MIN_CYCLE_PERIOD  # 100 and 300 steps/min
+    for key, m in runs.items():
+        c = m["step_frequency"]
+        assert c > 1.1 * lo and c < hi / 1.1, (key, c)
+
+
+def test_slow_jog_contact_and_cadence_are_human(runs):
+    # 2 m/s: contact 0.28-0.36 s, 150-170 steps/min (realism.RANGES, after Dorn et al. 2012 and
+    # Cavagna et al. 1988; the 2 m/s row continues their 3 m/s trend)
+    for k in ("contact_time", "step_frequency", "duty_factor", "leg_stiffness"):
+        lo, hi = human_range(2.0, k)
+        assert lo <= median(runs, 2.0, k) <= hi, (k, median(runs, 2.0, k))
+
+
+def test_sprint_force_and_stiffness_are_human_not_a_pogo_stick(runs):
+    # 10 m/s: peak vertical force 3-4.5 BW (Keller et al. 1996, Weyand et al. 2000); leg stiffness
+    # 7-20 kN/m (Farley & González 1996). The objective of eq 14 alone gave 9.7 BW at 124 kN/m.
+    for k in ("peak_vertical_force", "leg_stiffness"):
+        lo, hi = human_range(10.0, k)
+        assert lo <= median(runs, 10.0, k) <= hi, (k, median(runs, 10.0, k))
+
+
+def test_the_knee_is_flexed_at_touchdown(runs):
+    lo, hi = RANGES[5.0]["knee_flexion_touchdown"]  # 10-30° (Novacheck 1998)
+    for key, m in runs.items():
+        assert lo <= m["knee_flexion_touchdown"] <= hi, (key, m["knee_flexion_touchdown"])
+    assert np.isfinite([m["contact_time"] for m in runs.values()]).all()
