@@ -38,15 +38,16 @@ from .errors import ParameterError
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "excess", "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
-           "BOUNCE_WEIGHT", "SWING_WEIGHT", "FORCE_WEIGHT", "SUPPORT_WEIGHT"]
+           "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "KNEE_REFERENCE"]
 
 GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
 EFFORT_SCALE = 60.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
 # Weights of the metabolic terms (dimensionless; a fit, see the module docstring).
-BOUNCE_WEIGHT = 5.0  # 1
-SWING_WEIGHT = 2.3  # 1
-FORCE_WEIGHT = 0.02  # 1
-SUPPORT_WEIGHT = 0.1  # 1
+SWING_WEIGHT = 8.12  # 1
+FORCE_WEIGHT = 0.0513  # 1
+KNEE_WEIGHT = 0.0165  # 1
+SUPPORT_WEIGHT = 0.0049  # 1
+KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 _G = 9.81  # m/s²
 _DEFAULT_LEG = 0.846  # m, the default gene's l (γ's floor when no leg length is given)
 
@@ -176,19 +177,21 @@ def angular_effort(sim) -> np.ndarray:
 def metabolic(sim) -> dict[str, np.ndarray]:
     """The costs eq 14 lacks, per metre and body weight (dimensionless), each (B,).
 
-    ``bounce``: Σ over steps of the hip's rise from its lowest point in stance to the flight's
-    apex, per metre — the vertical work of Cavagna's external work (Cavagna, Franzetti,
-    Heglund & Willems 1988, J Physiol 399:81–92), which long, high flights cost.
     ``swing``: (f·√(l/g))⁴ · √(g·l) / ẋ, f the stride frequency — swinging the leg faster
     costs roughly the fourth power of its frequency (Doke, Donelan & Kuo 2005, J Exp Biol
     208:439–445); per metre, so short, quick steps cost.
     ``force``: √(g·l) · ∫ (F/mg)³ dt per metre over stance, F the vertical ground force of eq 2
     — the cubed muscle stress of Crowninshield & Brand (1981, J Biomech 14:793–801), which
     short, hard contacts cost.
-    ``support``: l / (ẋ·t_c) summed over the steps' contacts per stride — Kram & Taylor's
-    (1990, Nature 346:265–267) cost of supporting body weight, ∝ 1/t_c, per metre.
-    ``total``: their sum with the weights :data:`BOUNCE_WEIGHT`, :data:`SWING_WEIGHT`,
-    :data:`FORCE_WEIGHT`.
+    ``knee``: the same with the knee extensors' force, F·sin(θ_k/2) / sin(θ_ref/2): the ground
+    force's moment arm about the knee grows with its flexion θ_k, so a crouched stance needs
+    more muscle force for the same support (effective mechanical advantage, Biewener et al.
+    2004, J Appl Physiol 97:2266–2274; crouched running costs more, McMahon, Valiant &
+    Frederick 1987, J Appl Physiol 62:2326–2337). θ_ref = :data:`KNEE_REFERENCE`.
+    ``support``: l / (ẋ·t_c) — Kram & Taylor's (1990, Nature 346:265–267) cost of supporting
+    body weight, ∝ 1/t_c, per metre.
+    ``total``: Σ weight · term with :data:`SWING_WEIGHT`, :data:`FORCE_WEIGHT`,
+    :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT`.
     Lengths are in units of l and times of √(l/g), so one set of weights serves every body
     and speed (Froude scaling).
     """
@@ -199,21 +202,19 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     g = sim.genes
     l, xdot = g[:, G.INDEX["leg_length"]], g[:, G.INDEX["speed"]]
     st = sim.steps
-    y = sim.node_height.reshape(B, P, M)[:, stance]  # (B, S, M) stance heights
-    apex = st.y_to + np.maximum(st.v_to, 0.0) ** 2 / (2 * _G)  # (B, S), m
-    rise = np.sum(apex - np.min(y, axis=2), axis=1)
     dist = sim.distance
-    bounce = rise / dist
     f = st.num_steps / (2.0 * st.duration)  # strides per second
     swing = (f * np.sqrt(l / _G)) ** 4 * np.sqrt(_G * l) / xdot
     F = np.maximum(1.0 + sim.node_vacc.reshape(B, P, M)[:, stance] / _G, 0.0)  # (B, S, M), BW
     dt = sim.node_dt.reshape(B, P, M)[:, stance]
-    force = np.sqrt(_G * l) * np.sum((F ** 3 * dt).reshape(B, -1), axis=1) / dist
+    unit = np.sqrt(_G * l) / dist
+    force = unit * np.sum((F ** 3 * dt).reshape(B, -1), axis=1)
+    arm = np.sin(0.5 * sim.node_knee.reshape(B, P, M)[:, stance]) / np.sin(0.5 * KNEE_REFERENCE)
+    knee = unit * np.sum(((F * arm) ** 3 * dt).reshape(B, -1), axis=1)
     support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
-    total = (BOUNCE_WEIGHT * bounce + SWING_WEIGHT * swing + FORCE_WEIGHT * force
+    total = (SWING_WEIGHT * swing + FORCE_WEIGHT * force + KNEE_WEIGHT * knee
              + SUPPORT_WEIGHT * support)
-    return {"bounce": bounce, "swing": swing, "force": force, "support": support,
-            "total": total}
+    return {"swing": swing, "force": force, "knee": knee, "support": support, "total": total}
 
 
 def eval_eq15(gamma_, effort_):

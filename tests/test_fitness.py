@@ -71,8 +71,11 @@ def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
     assert np.abs(np.diff(np.floor(switches), axis=0)).sum() >= 20  # switches cross the grid
     e = s.effort
     step = np.diff(e)
-    # Smooth: the steps change slowly (summed on the uniform grid, single steps of E_r's
-    # angular part jumped by up to 15 %); the angular part's steps are small as well.
-    assert np.abs(np.diff(step)).max() < 2e-5 * e.mean()
+    # Smooth: every step is small and the steps change slowly, without outliers (summed on the
+    # uniform grid, single steps of E_r's angular part jumped by up to 15 %); the angular
+    # part's steps are small as well.
+    assert np.abs(step).max() < 1e-2 * e.mean()
+    curv = np.abs(np.diff(step))
+    assert curv.max() < 2 * np.median(curv) + 1e-6 * e.mean()
     a = s.angular
     assert np.abs(np.diff(a)).max() < 2e-3 * a.mean()

@@ -71,6 +71,12 @@ _INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
 # aliasing. On nodes placed per phase the sum is a smooth function of the genes.
 EFFORT_NODES = 96
 
+# Eq 9's supporting foot is its mean centre of pressure: for a heel-toe runner it travels from
+# heel to toe and averages near 45 % of the foot's length from the heel (Cavanagh & Lafortune
+# 1980, J Biomech 13:397–406). The character's ankle is 25 % of the foot from the heel and the
+# toe 75 % ahead of it, so the support lies (45 − 25)/75 of the ankle–toe offset ahead of FOOT.
+SUPPORT_SHARE = (0.45 - 0.25) / 0.75  # 1
+
 CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
 KIN_CHUNK = 128  # individuals per slice of the grid kinematics (temporaries stay in cache)
 _FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
@@ -91,7 +97,8 @@ class Geometry:
     seg_mass: dict  # name -> (B,) kg
 
     def as_dict(self):
-        return {"thigh": self.thigh, "shank": self.shank, "half_width": self.half_width}
+        return {"thigh": self.thigh, "shank": self.shank, "half_width": self.half_width,
+                "support_x": self.toe[:, 0] * SUPPORT_SHARE}
 
 
 def _geometry(character: Character, genes: np.ndarray) -> Geometry:
@@ -139,6 +146,8 @@ class Simulation:
     node_vacc : (B, P·M) float64
         Hip vertical acceleration at the nodes, m/s² (in-phase second differences, as θ̈):
         in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
+    node_knee : (B, P·M) float64
+        Knee flexion of the supporting leg at the stance nodes, rad (0 at flight nodes).
     inertia : (B, K) float64
         Moment of inertia of each scored angle, kg·m².
     switch_rates : dict of (B, W, 4) float64
@@ -166,6 +175,7 @@ class Simulation:
     node_dt: np.ndarray
     node_height: np.ndarray
     node_vacc: np.ndarray
+    node_knee: np.ndarray
     inertia: np.ndarray
     switch_rates: dict
     distance: np.ndarray
@@ -407,6 +417,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_height": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_knee": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
     }
     # Chunks bound memory; results do not depend on them.
     for c in range(0, len(live), CHUNK):
@@ -417,6 +428,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
     for arr in (out["angles"], out["node_acc"], out["node_height"], out["node_vacc"],
+                out["node_knee"],
                 *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
@@ -427,7 +439,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
-        node_height=out["node_height"], node_vacc=out["node_vacc"],
+        node_height=out["node_height"], node_vacc=out["node_vacc"], node_knee=out["node_knee"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -496,6 +508,11 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
         out["node_height"][rows] = hip_y
         out["node_vacc"][rows], _ = _phase_acc(hip_y, length)
+        phase = np.arange(t_nodes.shape[1]) // EFFORT_NODES  # stance, flight of each step
+        on_left = (phase % 2 == 0) & ((phase // 2) % 2 == 0)
+        on_right = (phase % 2 == 0) & ((phase // 2) % 2 == 1)
+        out["node_knee"][rows] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"],
+                                                                          0.0))
         reach[sl], low[sl] = g["reach"], g["low"]
 
     # The lifted foot must stay within reach (eq 5) and above the ground.
@@ -634,8 +651,12 @@ def _periodic_balance(rule: balance.Rule, iterations, tol):
         for ax in (slice(0, 3), slice(3, 6)):
             num = np.sum(d1[:, ax] * d2[:, ax], axis=1)
             den = np.sum(d1[:, ax] * d1[:, ax], axis=1)
+            # λ is capped at 0.97 (an extrapolation of at most 32 cycles): an estimate nearer 1,
+            # from a first round whose fast mode has not died out, threw the trunk past the
+            # range where the CM responds linearly to it, and the orbit was lost; slower
+            # modes converge over the rounds instead.
             lam = np.clip(np.where(den > 1e-300, num / np.where(den > 0, den, 1), 0.0),
-                          -0.9, 0.999)
+                          -0.9, 0.97)
             star[:, ax] = s2[:, ax] + d2[:, ax] * (lam / (1 - lam))[:, None]
         s_end = rule.run(star, sub, keep=True)
         res = np.max(np.abs(s_end - star), axis=1)

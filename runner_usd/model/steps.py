@@ -32,6 +32,8 @@ class Steps:
     ----------
     l, xdot, theta0, alpha, Sx, Sy, Lx, Ly, thigh, shank, half_width : (B,) float64
         Gene values and leg geometry (m, m/s, rad).
+    support_x : (B,) float64
+        How far ahead of the ankle (FOOT) the foot's mean centre of pressure lies, m (eq 9).
     h : float
         Integration step of eq 2, s.
     t0, ts, T : (B, S) float64
@@ -63,6 +65,7 @@ class Steps:
     thigh: np.ndarray
     shank: np.ndarray
     half_width: np.ndarray
+    support_x: np.ndarray
     h: float
     t0: np.ndarray
     ts: np.ndarray
@@ -256,13 +259,15 @@ class Steps:
         # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
         # read as the lifted foot's landing point (where it supports next). Its current position
         # would drag the target behind the body for most of the flight (the swinging foot trails
-        # until late) and lean the trunk backwards.
+        # until late) and lean the trunk backwards. "The foot placed on the ground" is read as
+        # the foot's mean centre of pressure, support_x ahead of the ankle (FOOT), not the ankle
+        # joint: with the ankle the CM sat behind the foot's support and the trunk leaned back.
         w = self.half_width[col]
         z_sup = np.where(is_left_sup, -w, w)
         z_lift = -z_sup
         landing_x = foot_sup_x + p["xdot"] * (ts + T)
         frac = np.where(in_stance, 0.0, s / T)
-        target_x = foot_sup_x + (landing_x - foot_sup_x) * frac
+        target_x = foot_sup_x + (landing_x - foot_sup_x) * frac + self.support_x[col]
         target_z = z_sup + (z_lift - z_sup) * frac
 
         mode = 2 * support + ~in_stance
@@ -318,7 +323,8 @@ def _params(genes: np.ndarray, geometry: dict):
     base = dict(l=c["leg_length"], xdot=c["speed"], theta0=c["landing_angle"],
                 alpha=c["alpha"], Sx=c["swing_scale_x"], Sy=c["swing_scale_y"],
                 Lx=c["swing_start_x"], Ly=c["swing_start_y"], thigh=geometry["thigh"],
-                shank=geometry["shank"], half_width=geometry["half_width"])
+                shank=geometry["shank"], half_width=geometry["half_width"],
+                support_x=geometry["support_x"])
     return c, base
 
 
@@ -358,7 +364,7 @@ def steady_steps(genes: np.ndarray, geometry: dict, h: float) -> Steps:
     ----------
     genes : (B, G) float64
     geometry : dict
-        ``thigh``, ``shank``, ``half_width`` (B,) m.
+        ``thigh``, ``shank``, ``half_width``, ``support_x`` (B,) m.
     h : float
         Integration step of eq 2, s.
     """
