@@ -37,7 +37,7 @@ import numpy as np
 from .errors import ParameterError
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
-           "excess", "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
+           "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
            "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "KNEE_REFERENCE"]
 
 GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
@@ -222,40 +222,54 @@ def eval_eq15(gamma_, effort_):
     return 1.0 - 0.5 / (1.0 + gamma_) - 0.5 / (1.0 + effort_)
 
 
-def excess(effort_, reference):
-    """E_r's excess over a speed's own least effort, E_r / E_ref − 1 (what β aims at)."""
-    return np.asarray(effort_) / reference - 1.0
+def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=None):
+    """eval(γ, E) of eq 16 for β > 0.
 
+    Without ``reference``, eq 16 as printed: E = (β/(1−β) − E_r)². With ``reference``, the
+    β = 0 run of the same speed and body (a mapping: its ``effort`` E_r,0 and ``angular``
+    E_θ,0), β aims at the extra joint-acceleration effort, in units of the most economical
+    run's whole effort, while the metabolic part stays as small as it can:
 
-def eval_beta(gamma_, effort_, beta, reference=None):
-    """eval(γ, E) with E = (β/(1−β) − x)² (eq 16).
+        x = (E_θ − E_θ,0) / E_r,0,   E = (β/(1−β) − x)² + E_m / E_r,0
 
-    x is E_r itself as printed, or with ``reference`` E_ref (the least E_r of the speed, from a
-    β = 0 evolution) the excess E_r / E_ref − 1: β = 0.2 then asks for a run that spends 25 %
-    more per metre than the most economical one, β = 0.7 for 233 % more (departure, see the
-    module docstring).
+    (departure, see the module docstring): β = 0.2 asks for 25 % of E_r,0 more effort of the
+    limbs and trunk, β = 0.7 for 233 %, at every speed; E_m ranks the genes that reach it.
+
+    Parameters
+    ----------
+    gamma_, effort_ : arrays
+        γ and E_r (= E_θ + E_m).
+    beta : float, 0 ≤ β < 1
+    reference : mapping with ``effort`` and ``angular`` (floats), optional
+    angular, metabolic_ : arrays, optional
+        E_θ and E_m (needed with ``reference``).
 
     Returns
     -------
     eval, E : arrays
     """
     beta = check_beta(beta)
-    x = effort_ if reference is None else excess(effort_, reference)
-    E = (beta / (1.0 - beta) - x) ** 2
+    t = beta / (1.0 - beta)
+    if reference is None:
+        E = (t - np.asarray(effort_)) ** 2
+    else:
+        e0, a0 = float(reference["effort"]), float(reference["angular"])
+        x = (np.asarray(angular) - a0) / e0
+        E = (t - x) ** 2 + np.asarray(metabolic_) / e0
     return eval_eq15(gamma_, E), E
 
 
-def eval_any(gamma_, effort_, beta, reference=None):
+def eval_any(gamma_, effort_, beta, reference=None, angular=None, metabolic_=None):
     """Eq 15 at β = 0, eq 16 otherwise: the one place eval is computed. Returns eval, E."""
     if float(beta) == 0.0:
         return eval_eq15(gamma_, effort_), np.asarray(effort_, dtype=np.float64)
-    return eval_beta(gamma_, effort_, beta, reference)
+    return eval_beta(gamma_, effort_, beta, reference, angular, metabolic_)
 
 
-def score(sim, beta: float = 0.0, reference: float | None = None) -> Scores:
+def score(sim, beta: float = 0.0, reference=None) -> Scores:
     """Scores of a :class:`runner_usd.model.Simulation` (eq 14–16 with the metabolic terms).
 
-    ``reference``: the speed's least E_r (β > 0 aims at the excess over it, see
+    ``reference``: the β = 0 run's ``effort`` and ``angular`` (β > 0 aims above it, see
     :func:`eval_beta`); None scores eq 16 as printed.
     """
     from . import genes as G
@@ -265,7 +279,7 @@ def score(sim, beta: float = 0.0, reference: float | None = None) -> Scores:
     a = angular_effort(sim)
     m = metabolic(sim)["total"]
     e = a + m
-    ev, E = eval_any(g, e, beta, reference)
+    ev, E = eval_any(g, e, beta, reference, a, m)
     ok = sim.feasible & np.isfinite(ev)
     inf = np.full(len(ok), np.inf)
     return Scores(eval=np.where(ok, ev, 1.0), gamma=np.where(ok, g, inf),
@@ -275,7 +289,7 @@ def score(sim, beta: float = 0.0, reference: float | None = None) -> Scores:
 
 
 def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None,
-             reference: float | None = None) -> Scores:
+             reference=None) -> Scores:
     """Simulate and score a population: the function the genetic algorithm calls.
 
     Parameters
@@ -285,8 +299,9 @@ def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None,
     character : Character, optional
     h : float, optional
         Integration step of eq 2, s.
-    reference : float, optional
-        The speed's least E_r; β > 0 then aims at the excess over it (:func:`eval_beta`).
+    reference : mapping, optional
+        The β = 0 run's ``effort`` and ``angular``; β > 0 then aims above it
+        (:func:`eval_beta`).
 
     Returns
     -------

@@ -409,20 +409,23 @@ def test_nondominated_rank_and_crowding_on_a_known_set():
     assert two_sided_rank(g, e, 9.0).tolist() == [0, 1, 0]
 
 
-def test_eval_beta_is_eq16_on_the_excess_and_agrees_with_the_fitness_module():
+def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference():
     g, e = np.array([0.0, 0.3, 2.0]), np.array([0.25, 1.0, 4.0])
-    # reference 0.2: excess x = E_r / 0.2 − 1, and β = 0.2 aims at x = 0.25
-    x = e / 0.2 - 1
-    np.testing.assert_allclose(eval_beta(g, e, 0.2, 0.2),
-                               1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - x) ** 2))
-    assert eval_beta(0.0, 0.25, 0.2, 0.2) == 0.0  # γ = 0 and 25 % above the least effort
-    # without a reference, eq 16 as printed (the front's mode)
+    # as printed: E = (β/(1−β) − E_r)²
     np.testing.assert_allclose(eval_beta(g, e, 0.2),
                                1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
+    assert eval_beta(0.0, 0.25, 0.2) == 0.0  # γ = 0 and E_r on target
     fitness = pytest.importorskip("runner_usd.fitness")
     for beta in (0.0, 0.2, 0.7):
-        ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta, 0.25)[0]
-        np.testing.assert_allclose(eval_beta(g, e, beta, 0.25), ref)
+        ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta)[0]
+        np.testing.assert_allclose(eval_beta(g, e, beta), ref)
+    # with the β = 0 run's effort 0.5 and angular 0.1: x = (E_θ − 0.1)/0.5, E = (t − x)² + E_m/0.5
+    angular, metab = np.array([0.1, 0.225, 1.0]), np.array([0.4, 0.4, 0.4])
+    ev, E = fitness.eval_beta(g, angular + metab, 0.2, {"effort": 0.5, "angular": 0.1}, angular,
+                              metab)
+    x = (angular - 0.1) / 0.5
+    np.testing.assert_allclose(E, (0.25 - x) ** 2 + 0.8)
+    assert np.argmin(E) == 1  # 25 % of the economical effort more, in the limbs
 
 
 def test_pareto_front_serves_every_beta_without_evolving_again():

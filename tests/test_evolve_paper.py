@@ -26,21 +26,24 @@ def test_optimized_runs_are_feasible_steady_and_smooth(speed):
 
 
 @pytest.mark.parametrize("speed", [5.0, 10.0])
-def test_beta_raises_effort_strictly_above_the_speeds_least_at_three_seeds(speed):
-    """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7}; β aims at the excess over β = 0's E_r."""
+def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed):
+    """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7} for three seeds; β aims at the extra
+    joint-acceleration effort in units of the β = 0 run's E_r (fitness.eval_beta)."""
+    from runner_usd.fitness import score
+
     betas = (0.0, 0.2, 0.45, 0.7)
-    for seed in (1, 2, 3):
-        e, ref = [], None
+    for seed in (0, 1, 2):
+        e, x = [], []
         for beta in betas:
-            r = evolve(EvolveSpec(speed=speed, beta=beta, population=64, generations=16),
+            r = evolve(EvolveSpec(speed=speed, beta=beta, population=128, generations=40),
                        seed=seed, progress=False)
             assert r.gene is not None
             e.append(r.scores["effort"])
             if beta > 0:
-                ref = r.extra["effort_reference"]
-                assert ref == e[0]  # the same evolution at β = 0
+                ref = r.extra["beta_reference"]
+                assert ref["effort"] == e[0]  # the same evolution at β = 0
+                x.append((score(simulate(r.gene)).angular[0] - ref["angular"]) / ref["effort"])
         assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
-        excess = np.array(e[1:]) / ref - 1
         target = np.array(betas[1:]) / (1 - np.array(betas[1:]))
-        # near the aim (64 × 16 is a small budget; γ trades against E in eq 16)
-        assert np.all((excess > 0.4 * target) & (excess < 1.6 * target)), (seed, excess)
+        # on the aim (γ and E_m trade against it in eq 16; measured within 0.15 of it)
+        assert np.all(np.abs(np.array(x) - target) < 0.1 + 0.1 * target), (seed, x)

@@ -3,13 +3,18 @@
 Side by side in one run, each at ``population x generations`` evaluations and for several seeds
 (medians reported):
 
+Every method starts from the same initial population, our GA's first generation for the seed
+(a Latin hypercube with the default gene and a cloud around it), and pays for evaluating it:
+
 - **deap**: ``algorithms.eaMuPlusLambda`` on the same unit-box gene encoding, with DEAP's bounded
   SBX and polynomial mutation and the evaluation wired one gene at a time through
-  ``toolbox.map`` — the way a DEAP user plugs in a per-individual fitness function.
+  ``toolbox.map`` — the way a DEAP user plugs in a per-individual fitness function; its first
+  population is the initial population.
 - **cma**: pycma's CMA-ES, ask/tell, population = our population, the batched evaluation,
-  started from the default gene (σ₀ = 0.25 of the unit box); infeasible genes get eval 1.0
-  (worse than any feasible one, eq 16 < 1; CMA-ES uses ranks only); restarted with a new seed
-  when it stops early (a flat all-infeasible generation) until the budget is spent.
+  started at the initial population's best gene (σ₀ = 0.25 of the unit box); infeasible genes
+  get eval 1.0 (worse than any feasible one, eq 16 < 1; CMA-ES uses ranks only); restarted
+  with a new seed when it stops early (a flat all-infeasible generation) until the budget is
+  spent.
 - **ours**: :func:`runner_usd.evolve.evolve`, in-process batched map.
 
 Prints the best eval and the wall time of each, and the ratios. deap and cma are the optional
@@ -53,24 +58,35 @@ def _ours(evaluate, spec: EvolveSpec, seed: int) -> dict:
     return {"best_eval": r.scores["eval"], "wall_s": wall, "evaluations": r.evaluations}
 
 
+def initial_population(spec: EvolveSpec, seed: int) -> np.ndarray:
+    """Our GA's first generation for ``seed``, (population, G) genes: every method's start."""
+    from ..evolve import GeneticAlgorithm
+
+    return GeneticAlgorithm(spec, seed).ask()
+
+
 def _cma(evaluate, spec: EvolveSpec, seed: int) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "could not import matplotlib" at import time
         import cma
 
     enc = Encoding(spec.fixed_values())
-    x0 = enc.encode(gt.as_batch(enc.template))[0]
+    t0 = time.perf_counter()
+    first = initial_population(spec, seed)
+    s0 = as_scores(evaluate(first, spec.beta), len(first))
+    evals = len(first)
+    best = float(s0["eval"].min())
+    start = first[int(np.argmin(s0["eval"]))] if s0["feasible"].any() else enc.template
+    x0 = enc.encode(gt.as_batch(start))[0]
     opts = {"bounds": [0.0, 1.0], "popsize": spec.population, "seed": seed + 1,
-            "maxfevals": spec.population * spec.generations, "verbose": -9,
+            "maxfevals": spec.population * (spec.generations - 1), "verbose": -9,
             # all-infeasible generations are flat; keep going rather than stop
             "tolflatfitness": spec.generations}
-    t0 = time.perf_counter()
-    best, evals = np.inf, 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # flat-fitness notices while everything is infeasible
         restarts = 0
         es = cma.CMAEvolutionStrategy(x0, 0.25, opts)
-        for _ in range(spec.generations):
+        for _ in range(spec.generations - 1):
             if es.stop():
                 # e.g. a first generation with no feasible gene is flat (tolfun): restart with
                 # another seed, as CMA-ES users do, until the budget is spent
@@ -103,9 +119,6 @@ def _deap(evaluate, spec: EvolveSpec, seed: int) -> dict:
         return (float(s["eval"][0]),)
 
     tb = base.Toolbox()
-    tb.register("attr", random.random)
-    tb.register("individual", tools.initRepeat, creator.RunnerIndividual, tb.attr, n)
-    tb.register("population", tools.initRepeat, list, tb.individual)
     tb.register("evaluate", one)
     tb.register("mate", tools.cxSimulatedBinaryBounded, eta=15.0, low=0.0, up=1.0)
     tb.register("mutate", tools.mutPolynomialBounded, eta=20.0, low=0.0, up=1.0, indpb=1.0 / n)
@@ -113,7 +126,8 @@ def _deap(evaluate, spec: EvolveSpec, seed: int) -> dict:
     tb.register("map", map)
     random.seed(seed)
     t0 = time.perf_counter()
-    pop = tb.population(n=spec.population)
+    pop = [creator.RunnerIndividual(map(float, u))
+           for u in enc.encode(initial_population(spec, seed))]
     hof = tools.HallOfFame(1)
     algorithms.eaMuPlusLambda(pop, tb, mu=spec.population, lambda_=spec.population, cxpb=0.7,
                               mutpb=0.3, ngen=spec.generations - 1, halloffame=hof,

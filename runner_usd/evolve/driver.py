@@ -10,6 +10,8 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import OutputExistsError
 from .algorithm import GeneticAlgorithm
 from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate
@@ -113,7 +115,11 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
         bar.close()
     result = ga.result()
     if reference is not None:
-        result.extra["effort_reference"] = float(reference)
+        result.extra["beta_reference"] = dict(reference)
+    if spec.beta == 0 and not spec.pareto and _takes_reference(evaluate):
+        # what least_effort would evolve again for a β > 0 run of the same spec and seed
+        _LEAST.setdefault(_least_key(spec, seed, evaluate, character),
+                          _reference_of(result, evaluate))
     return result
 
 
@@ -129,19 +135,36 @@ _LEAST: dict = {}  # (spec at β = 0, seed, evaluate) -> least E_r, for this pro
 
 
 def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, chunks: int = 1,
-                 character=None) -> float | None:
-    """The speed's own least E_r: the best E_r of the same evolution at β = 0.
+                 character=None) -> dict | None:
+    """The speed's most economical run: ``effort`` E_r and ``angular`` E_θ of the best gene of
+    the same evolution at β = 0.
 
-    β > 0 aims at the excess over it (eq 16, see :func:`runner_usd.fitness.eval_beta`), so that
-    every β above 0 asks for a run brisker than the most economical one, at every speed. The
-    same spec and seed give the same reference (it is an evolution like any other), so results
-    stay bit-identical whatever the map; within a process it is computed once.
+    β > 0 aims above it (eq 16, see :func:`runner_usd.fitness.eval_beta`), so that every β
+    above 0 asks for a run brisker than the most economical one, at every speed. The same spec
+    and seed give the same reference (it is an evolution like any other), so results stay
+    bit-identical whatever the map; within a process it is computed once. None when the
+    evolution found no feasible gene or the fitness function reports no ``angular``.
     """
-    base = dataclasses.replace(spec, beta=0.0)
-    key = (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, id(character))
+    key = _least_key(spec, seed, evaluate, character)
     if key not in _LEAST:
-        r = evolve(base, seed, evaluate, map=map, chunks=chunks, progress=False,
-                   character=character)
-        # no feasible gene at β = 0: eq 16 as printed (the β run will most likely fail too)
-        _LEAST[key] = None if r.gene is None else float(r.scores["effort"])
+        r = evolve(dataclasses.replace(spec, beta=0.0), seed, evaluate, map=map, chunks=chunks,
+                   progress=False, character=character)
+        _LEAST[key] = _reference_of(r, evaluate)
     return _LEAST[key]
+
+
+def _least_key(spec: EvolveSpec, seed: int, evaluate: Callable, character) -> tuple:
+    base = dataclasses.replace(spec, beta=0.0)
+    return (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, id(character))
+
+
+def _reference_of(result: EvolveResult, evaluate: Callable) -> dict | None:
+    """``effort`` and ``angular`` of a β = 0 result's best gene; None without them (no feasible
+    gene: eq 16 as printed, and the β run will most likely fail too)."""
+    if result.gene is None:
+        return None
+    s = evaluate(np.asarray(result.gene)[None, :], 0.0)
+    angular = getattr(s, "angular", None)
+    if angular is None:
+        return None
+    return {"effort": float(result.scores["effort"]), "angular": float(angular[0])}
