@@ -146,3 +146,22 @@ def test_reads_the_gene_of_an_animation_file(tmp_path, motion):
     a = read_gene_asset(p)
     assert a.prim == "/Runner/Skel/Anim" and a.beta == 0.3
     np.testing.assert_array_equal(a.gene, motion.gene)
+
+
+def test_an_asset_from_before_the_metabolic_terms_reads_with_one_line(tmp_path, caplog, cli_run,
+                                                                      capsys):
+    """tests/data/usd_gene_before_parts.gene.usda scores gamma, effort and eval only (no
+    angular, metabolic), as assets were written before E_r had parts."""
+    import logging
+
+    src = Path(__file__).parent / "data" / "usd_gene_before_parts.gene.usda"
+    with caplog.at_level(logging.WARNING):
+        a = read_gene_asset(src)
+    assert "angular" not in a.scores and "effort" in a.scores
+    lines = [r.getMessage() for r in caplog.records]
+    assert len(lines) == 1 and "runner:score:angular" in lines[0] and str(src) in lines[0]
+    # replay still rebuilds it, byte for byte the same on a second run
+    out1, out2 = tmp_path / "a.usda", tmp_path / "b.usda"
+    assert cli_run("replay", [str(src), "--out", str(out1)]) == 0
+    assert cli_run("replay", [str(src), "--out", str(out2)]) == 0
+    assert out1.read_bytes() == out2.read_bytes()

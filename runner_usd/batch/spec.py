@@ -68,7 +68,7 @@ RENDER_KEYS = ("size", "camera", "follow", "formats", "frames", "burn_in", "shee
 RUN_DEFAULTS: dict[str, object] = {
     "speed": 5.0, "beta": 0.0, "eta": gt.DEFAULT[gt.INDEX["eta"]],
     "population": 64, "generations": 20,
-    "character": None, "fixed": None, "free": None, "emotion": None,
+    "character": None, "fixed": None, "free": None, "emotion": None, "fitness": None,
     "fps": 24.0, "cycles": 1, "loop_cycles": 4, "format": "usda", "up_axis": "Y",
     "meters_per_unit": 1.0,
     "size": "320x180", "camera": "side", "follow": True, "formats": "png", "frames": None,
@@ -364,6 +364,16 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
             raise ParameterError(key("emotion"), emotion, "a variant name: a letter or '_' "
                                  "then letters, digits, '_' (at most 64)", path)
 
+    fitness = get("fitness")
+    if fitness is not None:
+        from ..evolve.evaluation import load_evaluate
+
+        if not isinstance(fitness, str):
+            raise ParameterError(key("fitness"), fitness, "a string MODULE:FUNCTION", path)
+        try:
+            load_evaluate(fitness)
+        except ParameterError as e:
+            raise ParameterError(key("fitness"), fitness, e.allowed, path) from None
     fps = _real(path, key("fps"), get("fps"), 1.0, 1000.0, "frames per second")
     cycles = _int(path, key("cycles"), get("cycles"), 1, 1000)
     loop_cycles = _int(path, key("loop_cycles"), get("loop_cycles"), 0, 10000)
@@ -380,6 +390,7 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
         "evolve": {"speed": speed, "beta": beta, "population": population,
                    "generations": generations, "fixed": dict(sorted(evolve_fixed.items())),
                    "free": list(free)},
+        "fitness": fitness,
         "delivery": {"fps": fps, "cycles": cycles, "loop_cycles": loop_cycles, "format": fmt,
                      "up_axis": up, "meters_per_unit": mpu},
         "render": render,

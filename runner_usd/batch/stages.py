@@ -227,7 +227,7 @@ def _no_gene_reason(result) -> str:
 def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     from .. import genes as gt
     from ..errors import InputError
-    from ..evolve import EvolveSpec, evolve
+    from ..evolve import EvolveSpec, evolve, load_evaluate
     from ..evolve.result import delivered_effort_parts
     from ..model import REASONS, simulate
     from ..usd import delivery as dlv
@@ -239,12 +239,14 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
                       generations=ev["generations"], fixed=ev["fixed"], free=tuple(ev["free"]))
     delivery = _delivery(run)
     ckpt = d / f"{name}.checkpoint.npz"
+    evaluate = load_evaluate(run.get("fitness"))  # the run's fitness = "MODULE:FUNCTION"
     try:
-        result = evolve(spec, seed=run["seed"], checkpoint=ckpt, resume=not force, force=force,
-                        progress=progress)
+        result = evolve(spec, seed=run["seed"], evaluate=evaluate, checkpoint=ckpt,
+                        resume=not force, force=force, progress=progress)
     except InputError as e:  # a checkpoint of another spec: ours to replace (no run.json yet)
         log.warning("run %s: %s; starting over", name, e)
-        result = evolve(spec, seed=run["seed"], checkpoint=ckpt, force=True, progress=progress)
+        result = evolve(spec, seed=run["seed"], evaluate=evaluate, checkpoint=ckpt, force=True,
+                        progress=progress)
     result.describe(fps=delivery.fps)
     files = {"evolve": d / f"{name}.evolve.json"}
     result.save(files["evolve"], force=True)

@@ -45,6 +45,9 @@ def add_arguments(p) -> None:
                    help="times a task may lose its worker before it fails (default 3)")
     p.add_argument("--render-chunks", type=int, metavar="N",
                    help="frame chunks per run (default: 2 on Dask, 1 serial)")
+    p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
+                   help="evaluation function of runs whose spec names none (default "
+                        "runner_usd.fitness:evaluate; a spec sets it with fitness = \"...\")")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--check", action="store_true", help="only validate the spec, then exit")
 
@@ -138,6 +141,13 @@ def run(args) -> int:
 
     _check_options(args)
     batch = load(args.spec)
+    if args.fitness:
+        from ..evolve import load_evaluate
+
+        load_evaluate(args.fitness)  # one line (exit 2) when it cannot be imported
+        for r in batch.runs:
+            if r.get("fitness") is None:
+                r["fitness"] = args.fitness
     if args.check:
         if args.json:
             json.dump({"spec": args.spec, "seed": batch.seed, "out": batch.out,

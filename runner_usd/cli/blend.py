@@ -34,6 +34,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("-w", "--weight", type=float, required=True, help="0 = A, 1 = B")
     parser.add_argument("--out", required=True, metavar="FILE.usda", help="the new gene asset")
     parser.add_argument("--force", action="store_true", help="overwrite an existing file")
+    parser.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
+                        help="evaluation function (default runner_usd.fitness:evaluate)")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
@@ -56,17 +58,17 @@ def run(args) -> int:
               file=sys.stderr)
         return EXIT_FAILURE
 
-    from ..fitness import evaluate
+    from ..evolve.evaluation import score_gene
 
-    sc = evaluate(gene[None, :], beta=beta)
-    if not bool(sc.feasible[0]):
+    sc = score_gene(gene, beta, args.fitness)
+    if not sc["feasible"]:
         from ..model import REASONS
 
-        print(f"runner-usd blend: the blend at weight {w:g} is infeasible "
-              f"({REASONS[int(sc.reason[0])]}); nothing written", file=sys.stderr)
+        why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
+        print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
+              "nothing written", file=sys.stderr)
         return EXIT_FAILURE
-    scores = {"gamma": float(sc.gamma[0]), "effort": float(sc.effort[0]),
-              "eval": float(sc.eval[0]), "feasible": True}
+    scores = {k: v for k, v in sc.items() if k != "reason"}
     dl, _ = delivery.read_delivery_options(args.a)
     spec = f"blend {a.path} {b.path} weight {w:g}"
     path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,

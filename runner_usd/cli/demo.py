@@ -32,6 +32,8 @@ def add_arguments(p):
     p.add_argument("--size", default="640x360", help="render resolution WxH")
     p.add_argument("--no-render", action="store_true", help="stop after writing USD")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
+                   help="evaluation function (default runner_usd.fitness:evaluate)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
 
 
@@ -58,6 +60,8 @@ def demo_run(args) -> dict:
            "population": args.population, "generations": args.generations,
            "loop_cycles": LOOP_CYCLES, "size": [w, h], "formats": "png" if render else "none",
            "sheet": render, "strobe": render}
+    if args.fitness:
+        run["fitness"] = args.fitness
     return resolve({"batch": {}, "run": [run]}, "runner-usd demo options").runs[0]
 
 

@@ -21,6 +21,8 @@ def add_arguments(p):
                    help="set a gene (repeatable): " + ", ".join(G.NAMES))
     p.add_argument("--beta", type=float, default=0.0, help="emotion dial for eval (eq 16)")
     p.add_argument("--fps", type=float, default=240.0, help="frame rate for the metrics")
+    p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
+                   help="evaluation function for the scores (default runner_usd.fitness:evaluate)")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -40,7 +42,7 @@ def parse_sets(items) -> dict[str, float]:
 
 def run(args) -> int:
     from .. import spec as specmod
-    from ..fitness import score
+    from ..evolve.evaluation import score_gene
     from ..gait import METRIC_UNITS, metrics
 
     if args.spec:
@@ -56,12 +58,13 @@ def run(args) -> int:
     from ..model import REASONS, simulate
 
     sim = simulate(gene, **model)
-    sc = score(sim, args.beta)
     out = {"name": name, "gene": G.to_dict(gene), "feasible": bool(sim.feasible[0]),
            "reason": REASONS[sim.reason[0]], "steady": sim.steps.steady}
+    if sim.feasible[0] and sim.steps.steady:  # the fitness scores steady cycles
+        sc = score_gene(gene, args.beta, args.fitness)
+        out["scores"] = {k: v for k, v in sc.items() if k not in ("feasible", "reason")}
+        out["scores"]["beta"] = args.beta
     if sim.feasible[0]:
-        out["scores"] = {"gamma": float(sc.gamma[0]), "effort": float(sc.effort[0]),
-                         "eval": float(sc.eval[0]), "beta": args.beta}
         out["metrics"] = metrics(sim.motion(0, fps=args.fps))
         out["period_s"] = float(sim.steps.duration[0])
     if args.json:
@@ -71,9 +74,10 @@ def run(args) -> int:
         print(f"{name}: {'feasible' if out['feasible'] else 'infeasible: ' + out['reason']}")
         for k, v in out["gene"].items():
             print(f"  {k:<16} {v:>12.6g} {G.GENES[G.INDEX[k]].unit}")
-        if sim.feasible[0]:
+        if "scores" in out:
             s = out["scores"]
             print(f"  gamma {s['gamma']:.4g}   E_r {s['effort']:.4g}   eval {s['eval']:.6f}")
+        if sim.feasible[0]:
             for k, v in out["metrics"].items():
                 print(f"  {k:<22} {v:>10.4g} {METRIC_UNITS[k]}")
     return 0 if out["feasible"] else 1

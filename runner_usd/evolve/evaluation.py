@@ -17,7 +17,8 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 __all__ = ["SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
-           "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate"]
+           "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate",
+           "score_gene"]
 
 # The project's fitness function, as "module:function".
 DEFAULT_EVALUATE = "runner_usd.fitness:evaluate"
@@ -149,3 +150,28 @@ def load_evaluate(name: str | None = None) -> Callable:
     if not callable(fn):
         raise ParameterError("fitness", name, f"a function in module {modname}")
     return fn
+
+
+def score_gene(gene, beta: float = 0.0, fitness: str | None = None) -> dict:
+    """One gene's scores by the fitness function named ``fitness`` (None: the project's).
+
+    The path every command that scores a single gene takes (simulate, blend), so that
+    ``--fitness MODULE:FUNCTION`` means the same everywhere.
+
+    Returns
+    -------
+    dict
+        ``eval``, ``gamma``, ``effort`` (float; inf when infeasible), ``feasible`` (bool),
+        ``reason`` (int), and ``angular`` and ``metabolic`` when the function reports them.
+    """
+    evaluate = load_evaluate(fitness)
+    raw = evaluate(np.asarray(gene, dtype=np.float64).reshape(1, -1), beta)
+    s = as_scores(raw, 1)
+    out = {k: (bool(v[0]) if k == "feasible" else int(v[0]) if k == "reason" else float(v[0]))
+           for k, v in s.items()}
+    get = raw.get if isinstance(raw, Mapping) else functools.partial(getattr, raw)
+    for k in ("angular", "metabolic"):
+        v = get(k, None)
+        if v is not None and out["feasible"]:
+            out[k] = float(np.asarray(v).reshape(-1)[0])
+    return out

@@ -15,6 +15,7 @@ line naming the file, the prim, the attribute, the value and what is allowed.
 from __future__ import annotations
 
 import difflib
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +34,11 @@ _DOC = ("runner_usd gene asset (RunnerGeneAPI). Regenerate the animation with "
         "`runner-usd replay FILE`; schema: PXR_PLUGINPATH_NAME=$(runner-usd schema-path)")
 
 
+# Score keys that assets written before the metabolic terms do not have.
+PART_KEYS = ("angular", "metabolic")
+log = logging.getLogger(__name__)
+
+
 @dataclass
 class GeneAsset:
     """The contents of a gene asset.
@@ -44,7 +50,8 @@ class GeneAsset:
     beta : float
         eq 16 β, in [0, 1).
     scores : dict
-        Any of ``gamma``, ``effort``, ``eval`` (float) and ``feasible`` (bool).
+        Any of ``gamma``, ``effort``, ``angular``, ``metabolic``, ``eval`` (float) and
+        ``feasible`` (bool).
     provenance : dict
         Any of ``seed``, ``generation`` (int), ``toolkitVersion``, ``usdVersion``,
         ``numpyVersion``, ``spec`` (str).
@@ -248,5 +255,12 @@ def read_gene_asset(path, composed: bool = False) -> GeneAsset:
                       f"{spec.path.pathString}.{schema.BETA_ATTR.name}")
     scores = {a.key: values[a.name] for a in schema.SCORE_ATTRS if a.name in values}
     prov = {a.key: values[a.name] for a in schema.PROVENANCE_ATTRS if a.name in values}
+    if "effort" in scores:
+        # E_r gained two parts (angular, metabolic); an asset written before has E_r alone
+        gone = [a.name for a in schema.SCORE_ATTRS if a.key in PART_KEYS and a.key not in scores]
+        if gone:
+            log.warning("%s: %s.%s missing (written before E_r had its angular and metabolic "
+                        "parts); its scores read as they are", p, spec.path.pathString,
+                        " and ".join(gone))
     return GeneAsset(gene=gene, beta=beta, scores=scores, provenance=prov, path=str(p),
                      prim=spec.path.pathString)
