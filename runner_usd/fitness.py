@@ -1,31 +1,60 @@
 """Scoring a run (§4.1–4.2): smoothness γ and effort E_r (eq 14), eval (eq 15) and β (eq 16).
 
-All batched over a population. Lower eval is better; infeasible genes score eval = 1 (the
-supremum of eq 15), with γ = E_r = inf and ``feasible`` False.
+The one place eval is computed (:func:`eval_any`; the Pareto mode calls it too). All batched
+over a population. Lower eval is better; infeasible genes score eval = 1 (the supremum of eq 15),
+with γ = E_r = inf and ``feasible`` False.
 
-Choices the paper leaves open (errata), made here:
+Eq 14's E_r, "the integration of energy ... divided by translation distance", is computed as
+E_r = E_θ + E_m:
 
-* **γ, robust form.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined when the
-  two rates have opposite signs or one is zero. We read θ̈_s·h (units), compare magnitudes with
-  a floor ε = :data:`GAMMA_EPS` (so that near-zero rates do not explode), and count a sign flip
-  as (|a| + |b| + ε)/ε — a large disconnect that is continuous with the same-sign branch at 0.
-  We score both phase switches of each step (takeoff, as printed, and touchdown, because a
-  looping clip shows both) and average over the steps.
-* **E_r, where and how scaled.** θ̈ is taken on quadrature nodes placed per phase (stance and
-  flight of each step, :data:`runner_usd.model.simulate.EFFORT_NODES` midpoints each) by second
-  differences that stay within the phase, and integrated by the midpoint rule (Σ … ·dt, so it
-  does not depend on the step). At a switch θ̇ jumps and θ̈ is a delta whose square would grow
-  as 1/h; that jump is what γ measures. Why per phase: just after touchdown and before takeoff
-  the knee, near full extension, has a steep θ̈ transient, and a sum over the uniform grid
-  depended on where the grid fell against the switch — E_r jumped by 15 % between genes 1e-6
-  apart, and the GA optimised that aliasing. On the phase nodes E_r is a smooth function of the
-  genes (within 2 % of the converged integral at 96 nodes). E_r is made dimensionless by m·ẋ·g/l
-  (kg·m/s³, the units of ∫Iθ̈²dt per metre) times :data:`EFFORT_SCALE`. The constant puts the
-  most economical runs (β = 0) at E_r ≈ 0.05 at 2 m/s, 0.15 at 5 m/s and 0.23 at 10 m/s
-  (measured, 128 × 40 evolutions), below the target of every β ≥ 0.2, so β sweeps from the
-  minimum-effort gait (β = 0) through brisk ones (β/(1−β) = 0.25 at β = 0.2, 2.33 at β = 0.7)
-  at 2–10 m/s.
-* **β = 0.** Eq 15 (E_r itself); β > 0 uses eq 16 (E = (β/(1−β) − E_r)²).
+* **E_θ, the angular part (eq 14 as printed).** Σ I θ̈² dt per metre over the actuated joints.
+  θ̈ is taken on quadrature nodes placed per phase (stance and flight of each step,
+  :data:`runner_usd.model.simulate.EFFORT_NODES` midpoints each) by second differences that stay
+  within the phase, integrated by the midpoint rule; summed over the uniform grid it jumped by
+  15 % between genes 1e-6 apart (the touchdown sliding past a grid point), on the phase nodes it
+  is smooth in the genes. Made dimensionless by m·ẋ·g/l (kg·m/s³, the units of ∫Iθ̈²dt per
+  metre) times :data:`EFFORT_SCALE`. *Departure:* the supporting leg's hip and knee during its
+  stance are left out: they are the hopper's spring (eq 2), whose cost is the support force's
+  below. Scored on their θ̈ (the knee near full extension just after touchdown), the cheapest run
+  was a pogo stick: 300 steps/min, 0.07 s contacts, 5 body weights at 5 m/s.
+* **E_m, the metabolic part (departure: what eq 14 lacks).** Joint accelerations alone are
+  minimised by impulsive running (contact time → 0; Srinivasan & Ruina 2006, Nature
+  439:72–75). Humans pay for fast leg swing and for hard, short contacts, and their cadence sits
+  between the two. :func:`metabolic` adds, per metre and body weight: the leg swing
+  (Doke, Donelan & Kuo 2005: ∝ f⁴), the cubed stress of the ground force and of the knee
+  extensors (Crowninshield & Brand 1981; the knee's moment arm after Biewener et al. 2004), and
+  Kram & Taylor's (1990) support cost ∝ 1/t_c. Lengths are in units of l and times of √(l/g),
+  so one set of weights serves every speed and body (Froude scaling); no weight depends on the
+  speed.
+* **The weights are a fit.** Data: every feasible gene scored by 128 × 40 evolutions at 2, 3,
+  5, 7 and 10 m/s under six trial weightings (seeds 0 and 1; about 62,000 genes), with their
+  gait metrics; weights chosen by random search with local refinement so that each speed's
+  least-E_r gene lies inside the published human ranges of :mod:`runner_usd.realism` (contact
+  time, cadence, peak force, duty factor, CoM excursion, leg stiffness) at **3, 5 and 7 m/s
+  only**; 2 and 10 m/s were held
+  out and land inside too; adding the chosen weights' own evolutions (87,000 genes) left the
+  picks inside (``runner-usd bench realism`` measures it with fresh evolutions).
+  Among the terms tried, a bounce term (Cavagna's vertical work per metre) took weight 0.
+* **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
+  when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
+  rate of its own, so the knee's rate flips sign at takeoff for every gene and a
+  sign-counting form gave γ ≈ 10⁴ whatever the gene (ranking nothing). Here |max/min − 1| =
+  |a − b|/min(|a|, |b|) is read symmetrically and bounded: r = (a − b)/(|a| + |b| + ω₀) per
+  leg angle and switch (a = θ̇_j, b = θ̇_s + θ̈_s·h, ω₀ = :data:`GAMMA_RATE_FLOOR`·√(g/l)),
+  γ = mean of r² over the four leg angles and both switches of each step (takeoff as printed,
+  and touchdown, which a looping clip shows too). γ ∈ [0, 1], smooth in the genes; over the
+  genes an evolution scores it spreads about 0.44–0.60 (5–95 %) and is about 38 % of eval,
+  and it reorders about 40 % of the pairs whose E_r differ by under 1 % (measured by
+  ``runner-usd bench realism``).
+* **β.** β = 0 is eq 15 with E_r. For β > 0, eq 16 as printed aims E_r itself at β/(1−β), and
+  the least E_r of a speed (0.6–0.9 with the metabolic part) lies above the targets of β = 0.2
+  and 0.45, which would then all mean "most economical". *Departure:* β aims at the extra
+  joint-acceleration effort in units of the most economical run's E_r (the β = 0 run of the
+  same spec and seed, :func:`runner_usd.evolve.driver.least_effort`), while the metabolic part
+  stays as small as it can (:func:`eval_beta`). Aimed at E_r as a whole, the extra effort went
+  into hard, short contacts (6–13 body weights at 10 m/s); aimed at E_θ it goes into the limbs:
+  higher knee lift, a faster leg swing, more bounce and trunk lean, contacts and cadence still
+  human. The Pareto mode (a front over (γ, E_r)) keeps eq 16 as printed.
 """
 
 from __future__ import annotations

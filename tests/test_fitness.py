@@ -79,3 +79,25 @@ def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
     assert curv.max() < 2 * np.median(curv) + 1e-6 * e.mean()
     a = s.angular
     assert np.abs(np.diff(a)).max() < 2e-3 * a.mean()
+
+
+def test_gamma_is_bounded_smooth_and_ranks_near_ties():
+    """γ (eq 14, the bounded reading of fitness.gamma) is in [0, 1], smooth along a gene, and
+    differs between genes of near-equal E_r, so eq 15 orders them by smoothness."""
+    from runner_usd import genes as G
+    from runner_usd.fitness import eval_eq15, evaluate
+
+    n = 81
+    X = np.repeat(G.default_gene()[None], n, 0)
+    X[:, G.INDEX["swing_scale_y"]] = np.linspace(0.6, 1.4, n)  # a swing gene: E_r barely moves
+    s = evaluate(X, 0.0)
+    assert s.feasible.all()
+    g = s.gamma
+    assert np.all((g >= 0) & (g <= 1))
+    assert np.abs(np.diff(g)).max() < 0.02 * g.mean()  # no jumps (the ratio form gave 1e4)
+    assert np.ptp(g) > 0.01  # it varies
+    # near-equal E_r, different γ: eq 15 follows γ
+    e_span = np.ptp(s.effort) / s.effort.mean()
+    ev = eval_eq15(g, s.effort)
+    assert e_span < 0.05
+    assert np.corrcoef(ev, g)[0, 1] > 0.9

@@ -60,3 +60,41 @@ def test_the_knee_is_flexed_at_touchdown(runs):
     for key, m in runs.items():
         assert lo <= m["knee_flexion_touchdown"] <= hi, (key, m["knee_flexion_touchdown"])
     assert np.isfinite([m["contact_time"] for m in runs.values()]).all()
+
+
+@pytest.fixture(scope="module")
+def run5():
+    """The 5 m/s β = 0 run of seed 0 (128 × 40) as a 240 fps Motion and its summary."""
+    r = evolve(EvolveSpec(speed=5.0, beta=0.0, population=128, generations=40), seed=0,
+               progress=False)
+    sim = simulate(r.gene)
+    return sim.motion(0, fps=240), gait_summary(sim)
+
+
+def _z_angle(q):
+    """Angle of (..., 4) x y z w quaternions that rotate about z, rad."""
+    return 2 * np.arctan2(q[..., 2], q[..., 3])
+
+
+def test_the_trunk_leans_forward_at_every_speed(runs, run5):
+    # 2-15° forward (Novacheck 1998); the CM target at the foot's centre of pressure (eq 9)
+    lo, hi = RANGES[5.0]["trunk_lean"]
+    leans = [m["trunk_lean"] for m in runs.values()] + [run5[1]["trunk_lean"]]
+    assert all(lo <= v <= hi for v in leans), leans
+
+
+def test_head_steady_and_arms_counter_swing_with_flexed_elbows(run5):
+    m, _ = run5
+    J = list(m.joint_names)
+    P = m.joint_positions()
+    head = P[:, J.index("head")] - P[:, J.index("neck")]
+    pitch = np.degrees(np.arctan2(head[:, 0], head[:, 1]))
+    assert np.ptp(pitch) < 5.0  # the neck keeps the head's pitch within a few degrees
+    for side in ("l", "r"):
+        shoulder = _z_angle(m.joint_rotations[:, J.index(f"{side}_shoulder")])
+        hip = _z_angle(m.joint_rotations[:, J.index(f"{side}_hip")])
+        assert np.corrcoef(shoulder, hip)[0, 1] < -0.9  # the arm swings against its leg
+        assert np.radians(30) < np.ptp(shoulder) < np.ptp(hip)
+        elbow = np.degrees(_z_angle(m.joint_rotations[:, J.index(f"{side}_elbow")]))
+        # flexed near a right angle (Hinrichs 1987, Int J Sport Biomech 3:242-263)
+        assert np.all((elbow > 60) & (elbow < 110))

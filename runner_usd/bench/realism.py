@@ -30,9 +30,11 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
     for v in speeds:
         t = time.perf_counter()
         per_seed = []
+        seen = []  # (γ, E_r) of every feasible gene the evolutions scored
         for s in seeds:
             r = evolve(EvolveSpec(speed=v, beta=0.0, population=population,
-                                  generations=generations), seed=s, progress=False)
+                                  generations=generations), seed=s, progress=False,
+                       evaluate=_recording(seen))
             if r.gene is None:
                 continue
             per_seed.append(gait_summary(simulate(r.gene)))
@@ -48,9 +50,48 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         margin = min((min(c / lo_cad - 1, 1 - c / hi_cad) for c in cad), default=np.nan)
         out["speeds"].append({"speed": v, "runs": len(per_seed), "rows": rows,
                               "cadence_bound_margin": float(margin),
+                              "gamma": gamma_ranking(np.concatenate(seen) if seen else
+                                                     np.empty((0, 2))),
                               "seconds": time.perf_counter() - t})
     out["load_average_after"] = os.getloadavg()[0]
     return out
+
+
+def _recording(seen: list):
+    from ..fitness import evaluate
+
+    def scored(genes, beta=0.0, reference=None):
+        sc = evaluate(genes, beta, reference=reference)
+        f = sc.feasible
+        seen.append(np.stack([sc.gamma[f], sc.effort[f]], axis=1))
+        return sc
+
+    return scored
+
+
+def gamma_ranking(ge: np.ndarray) -> dict:
+    """What γ does to eq 15 over a set of feasible genes' (γ, E_r), (K, 2).
+
+    Returns γ's 5/50/95 percentiles, its median share of eval (the γ term 1/2 − 1/(2(1+γ)) over
+    eval), and among pairs of genes whose E_r differ by under 1 %, the share that eval orders
+    differently from E_r alone (γ breaking near-ties).
+    """
+    from ..fitness import eval_eq15
+
+    if len(ge) < 2:
+        return {"genes": int(len(ge))}
+    g, e = ge[:, 0], ge[:, 1]
+    ev = eval_eq15(g, e)
+    share = (0.5 - 0.5 / (1 + g)) / ev
+    rng = np.random.default_rng(0)  # a fixed sample of pairs
+    i, j = rng.integers(0, len(ge), (2, 200_000))
+    near = (i != j) & (np.abs(e[i] - e[j]) < 0.01 * np.minimum(e[i], e[j]))
+    flips = np.sign(e[i] - e[j]) != np.sign(ev[i] - ev[j])
+    return {"genes": int(len(ge)), "p5": float(np.percentile(g, 5)),
+            "p50": float(np.median(g)), "p95": float(np.percentile(g, 95)),
+            "share_of_eval": float(np.median(share)),
+            "near_tie_pairs": int(near.sum()),
+            "reordered": float(flips[near].mean()) if near.any() else 0.0}
 
 
 def _fmt(x, unit):
@@ -71,6 +112,13 @@ def report(res: dict) -> str:
         lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s): "
                      f"{inside}/{len(sp['rows'])} inside; nearest cadence bound "
                      f"{100 * sp['cadence_bound_margin']:.0f} % away")
+        gm = sp.get("gamma", {})
+        if "p50" in gm:
+            lines.append(f"    gamma over {gm['genes']} feasible genes scored: {gm['p5']:.3f} / "
+                         f"{gm['p50']:.3f} / {gm['p95']:.3f} (5/50/95 %), median share of eval "
+                         f"{100 * gm['share_of_eval']:.0f} %; eval reorders "
+                         f"{100 * gm['reordered']:.0f} % of {gm['near_tie_pairs']} pairs whose "
+                         "E_r differ by < 1 %")
         for r in sp["rows"]:
             u = r["unit"]
             hum = f"{_fmt(r['human'][0], u)} - {_fmt(r['human'][1], u)}"
