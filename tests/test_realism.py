@@ -98,3 +98,17 @@ def test_head_steady_and_arms_counter_swing_with_flexed_elbows(run5):
         elbow = np.degrees(_z_angle(m.joint_rotations[:, J.index(f"{side}_elbow")]))
         # flexed near a right angle (Hinrichs 1987, Int J Sport Biomech 3:242-263)
         assert np.all((elbow > 60) & (elbow < 110))
+
+
+def test_the_realism_benchmark_reports_every_metric_with_its_range_and_source():
+    from runner_usd.bench.realism import report, run
+    from runner_usd.realism import METRICS
+
+    res = run(speeds=[5.0], seeds=(0,), population=16, generations=2)
+    sp = res["speeds"][0]
+    assert [r["metric"] for r in sp["rows"]] == list(METRICS)
+    for r in sp["rows"]:
+        assert r["human"] == list(RANGES[5.0][r["metric"]]) and r["source"]
+        assert r["inside"] == (r["human"][0] <= r["ours"] <= r["human"][1])
+    text = report(res)
+    assert "contact time" in text and "D12" in text and "gamma over" in text

@@ -31,6 +31,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         t = time.perf_counter()
         per_seed = []
         seen = []  # (γ, E_r) of every feasible gene the evolutions scored
+        at_bound: dict[str, int] = {}  # free gene -> runs whose best sits within 1 % of a bound
         for s in seeds:
             r = evolve(EvolveSpec(speed=v, beta=0.0, population=population,
                                   generations=generations), seed=s, progress=False,
@@ -38,6 +39,8 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
             if r.gene is None:
                 continue
             per_seed.append(gait_summary(simulate(r.gene)))
+            for name in near_bounds(r.gene, r.spec):
+                at_bound[name] = at_bound.get(name, 0) + 1
         rows = []
         for k, (label, unit, src) in METRICS.items():
             vals = np.array([p[k] for p in per_seed]) if per_seed else np.array([np.nan])
@@ -50,11 +53,22 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         margin = min((min(c / lo_cad - 1, 1 - c / hi_cad) for c in cad), default=np.nan)
         out["speeds"].append({"speed": v, "runs": len(per_seed), "rows": rows,
                               "cadence_bound_margin": float(margin),
+                              "genes_at_a_bound": at_bound,
                               "gamma": gamma_ranking(np.concatenate(seen) if seen else
                                                      np.empty((0, 2))),
                               "seconds": time.perf_counter() - t})
     out["load_average_after"] = os.getloadavg()[0]
     return out
+
+
+def near_bounds(gene, spec, within: float = 0.01) -> list[str]:
+    """Free genes of ``spec`` whose value lies within ``within`` of its range from a bound."""
+    from .. import genes as gt
+
+    fixed = spec.fixed_values()
+    u = (np.asarray(gene) - gt.LOW) / (gt.HIGH - gt.LOW)
+    return [n for i, n in enumerate(gt.NAMES)
+            if n not in fixed and (u[i] < within or u[i] > 1 - within)]
 
 
 def _recording(seen: list):
@@ -111,7 +125,9 @@ def report(res: dict) -> str:
         inside = sum(r["inside"] for r in sp["rows"])
         lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s): "
                      f"{inside}/{len(sp['rows'])} inside; nearest cadence bound "
-                     f"{100 * sp['cadence_bound_margin']:.0f} % away")
+                     f"{100 * sp['cadence_bound_margin']:.0f} % away; genes within 1 % of a "
+                     "bound: " + (", ".join(f"{k} ({v} runs)" for k, v in
+                                            sorted(sp["genes_at_a_bound"].items())) or "none"))
         gm = sp.get("gamma", {})
         if "p50" in gm:
             lines.append(f"    gamma over {gm['genes']} feasible genes scored: {gm['p5']:.3f} / "
