@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from runner_usd.cli import COMMANDS
@@ -130,3 +131,23 @@ def test_evolve_delivers_usd_and_describes_the_motion(tmp_path, cli_run, capsys)
     capsys.readouterr()
     assert cli_run("evolve", argv) == 2  # the outputs exist: refused before evolving
     assert "exists" in capsys.readouterr().err
+
+
+def test_every_optimizer_starts_from_the_same_initial_population():
+    """Each method evaluates our GA's first generation first, so none ends worse than its best."""
+    from test_evolve import standin_evaluate
+
+    from runner_usd.bench import optimizers
+    from runner_usd.evolve import EvolveSpec, GeneticAlgorithm
+    from runner_usd.evolve.evaluation import as_scores
+
+    spec = EvolveSpec(speed=5.0, population=64, generations=3)
+    first = optimizers.initial_population(spec, 0)
+    np.testing.assert_array_equal(first, GeneticAlgorithm(spec, 0).ask())
+    start = float(as_scores(standin_evaluate(first, 0.0), len(first))["eval"].min())
+    assert np.isfinite(start)  # the first generation holds feasible genes
+    methods = ["ours"] + [m for m in ("cma", "deap") if _installed(m)]
+    res = optimizers.run(standin_evaluate, population=64, generations=3, seeds=1,
+                         methods=methods)
+    for m in methods:
+        assert res["methods"][m]["runs"][0]["best_eval"] <= start, m
