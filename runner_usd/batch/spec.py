@@ -63,7 +63,7 @@ _SEED_MAX = 2**31 - 1  # provenance seeds are USD ints (32-bit signed)
 _POP_MAX, _GEN_MAX = 1_000_000, 100_000
 
 RENDER_KEYS = ("size", "camera", "follow", "formats", "frames", "burn_in", "sheet", "strobe",
-               "plots")
+               "plots", "movie", "movie_cycles")
 # Keys of a [[run]] that [batch] may also give as defaults, with their defaults.
 RUN_DEFAULTS: dict[str, object] = {
     "speed": 5.0, "beta": 0.0, "eta": gt.DEFAULT[gt.INDEX["eta"]],
@@ -72,7 +72,8 @@ RUN_DEFAULTS: dict[str, object] = {
     "fps": 24.0, "cycles": 1, "loop_cycles": 4, "format": "usda", "up_axis": "Y",
     "meters_per_unit": 1.0,
     "size": "320x180", "camera": "side", "follow": True, "formats": "png", "frames": None,
-    "burn_in": False, "sheet": True, "strobe": True, "plots": False,
+    "burn_in": False, "sheet": True, "strobe": True, "plots": False, "movie": False,
+    "movie_cycles": 4,
 }
 RUN_KEYS = ("name", "seed", *RUN_DEFAULTS)
 BATCH_KEYS = ("seed", "out", "description", *RUN_DEFAULTS)
@@ -447,6 +448,7 @@ def _render(path, key, get) -> dict:
             f"{'' if a is None else f'{a:g}'}:{'' if b is None else f'{b:g}'}"
     out = {"size": [int(w), int(h)], "camera": camera, "follow": follow, "formats": formats,
            "frames": frames}
-    for k in ("burn_in", "sheet", "strobe", "plots"):
+    for k in ("burn_in", "sheet", "strobe", "plots", "movie"):
         out[k] = _bool(path, key(k), get(k))
+    out["movie_cycles"] = _int(path, key("movie_cycles"), get("movie_cycles"), 1, 1000)
     return out

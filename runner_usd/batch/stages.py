@@ -458,15 +458,17 @@ def _finish(evolved: dict, renders: list[dict], d: Path, files: dict, progress: 
             _sheet_from_frames(anim, d / FRAMES_DIR, rng, fmt, sheet)
             files["sheet"] = _rel(sheet, d)
     need_sheet = r["sheet"] and not r["formats"]
-    if need_sheet or r["strobe"] or r["plots"]:
+    movie = bool(r.get("movie"))
+    if need_sheet or r["strobe"] or r["plots"] or movie:
         from ..review.render import render_clip
 
+        # the movie needs every frame in order: rendered here, in one pass, not in chunks
         s = render_clip(anim, str(d), frames=r["frames"], size=tuple(r["size"]),
                         camera=r["camera"], follow=r["follow"], formats=(), sheet=need_sheet,
                         strobe=r["strobe"], plots=r["plots"],
                         history=str(d / files["evolve"]) if r["plots"] else None, force=True,
-                        progress=progress)
-        for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot"):
+                        progress=progress, movie=movie, cycles=int(r.get("movie_cycles", 4)))
+        for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot", "movie"):
             if s["files"].get(k):
                 files[k] = _rel(s["files"][k], d)
         if s.get("strobe_info"):

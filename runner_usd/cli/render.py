@@ -15,12 +15,15 @@ EXAMPLES = """  runner-usd render run.usda --out review
   runner-usd render run.usda --out review --format exr,png --burn-in --sheet --strobe
   runner-usd render run.usda --out review --frames 0:47 --size 1920x1080 --camera three-quarter
   runner-usd render run.usda --out review --format none --plots --history evolve.json
+  runner-usd render run.loop.usda --out review --format none --movie --cycles 4
+  runner-usd render run.usda --out review --movie --codec prores   # ProRes 422 .mov
   runner-usd render run.usda --out review --gl osmesa --json
   runner-usd render --check        # which GL platforms work here (as `runner-usd doctor`)
 
 frames: DIR/NAME.NNNN.{exr,png,jpg} (EXR linear half float, PNG/JPEG 8-bit sRGB), metadata in
 every header (source, gene hash, speed, beta, eta, E_r, frame); DIR/NAME.sheet.png,
-NAME.strobe.png, NAME.cm.png (paper Fig. 13), NAME.angles.png, NAME.fitness.png"""
+NAME.strobe.png, NAME.cm.png (paper Fig. 13), NAME.angles.png, NAME.fitness.png;
+NAME.mp4 (H.264, yuv420p, the clip's frame rate, burn-in, gene hash in the metadata) or NAME.mov"""
 
 
 def add_arguments(parser) -> None:
@@ -47,6 +50,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plots", action="store_true",
                         help="CM target vs current (Fig. 13) and joint-angle plots")
     parser.add_argument("--history", metavar="JSON", help="plot a fitness history from JSON")
+    parser.add_argument("--movie", action="store_true",
+                        help="also a review movie with burn-in (NAME.mp4, or .mov for ProRes)")
+    parser.add_argument("--cycles", type=int, default=1, metavar="N",
+                        help="plays of a looping clip in the movie (default 1)")
+    parser.add_argument("--codec", default="h264", choices=("h264", "prores"),
+                        help="movie codec: H.264 MP4 (default) or ProRes 422 .mov")
     parser.add_argument("--gl", choices=("auto", "egl", "osmesa"), default=None,
                         help="GL platform (default: $RUNNER_USD_GL or auto: EGL, then OSMesa)")
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
@@ -77,7 +86,7 @@ def run(args) -> int:
         camera=args.camera, follow=not args.fixed_camera, formats=formats,
         burn_in=args.burn_in, sheet=args.sheet, strobe=args.strobe, plots=args.plots,
         history=args.history, force=args.force, progress=not (args.quiet or args.json),
-        gl_platform=args.gl)
+        gl_platform=args.gl, movie=args.movie, cycles=args.cycles, codec=args.codec)
     if args.json:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:
@@ -90,7 +99,7 @@ def run(args) -> int:
                  if "gl" in summary else ""))
         if "frames" in files:
             print(f"  frames  {files['frame_pattern']}  ({', '.join(summary['formats'])})")
-        for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot"):
+        for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot", "movie"):
             if k in files:
                 print(f"  {k.replace('_plot', ' plot'):<7} {files[k]}")
     return EXIT_OK

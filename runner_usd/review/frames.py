@@ -98,8 +98,21 @@ def burn_in_lines(meta: dict) -> list[str]:
         + (f"   t {t:g}" if isinstance(t, float) else ""),
         # ASCII names: OpenImageIO's bundled fonts have no Greek glyphs.
         f"speed {_fmt(meta.get('runner:speed'), ' m/s')}   beta {_fmt(meta.get('runner:beta'))}"
-        f"   eta {_fmt(meta.get('runner:eta'))}   E_r {_fmt(meta.get('runner:effort'))}",
+        f"   eta {_fmt(meta.get('runner:eta'))}   E_r {_fmt(meta.get('runner:effort'))}"
+        + (f"   gene {meta['runner:geneHash']}" if meta.get("runner:geneHash") else ""),
     ]
+
+
+def burned(pixels: np.ndarray, lines: list[str]) -> np.ndarray:
+    """A copy of (H, W, 3) uint8 display pixels with burn-in text drawn (:func:`burn_in`)."""
+    import OpenImageIO as oiio
+    from OpenImageIO import ROI, ImageBuf
+
+    h, w = pixels.shape[:2]
+    buf = ImageBuf(oiio.ImageSpec(w, h, 3, oiio.UINT8))
+    buf.set_pixels(ROI(), np.ascontiguousarray(pixels))
+    burn_in(buf, lines)
+    return np.asarray(buf.get_pixels(oiio.UINT8)).reshape(h, w, 3)
 
 
 def burn_in(buf, lines: list[str], white: float = 1.0) -> None:
@@ -206,12 +219,19 @@ class FrameWriter:
     burn_in : bool
     thumbnails : int
         Also keep a downscaled copy (this width, px) of each frame for a contact sheet.
+    movie : runner_usd.review.movie.MovieWriter, optional
+        Also encode each frame, with its burn-in, into this movie.
+    keep_movie_frames : bool
+        Keep the movie's frames (to play a looping clip again).
     max_queue : int
         Frames waiting at most; :meth:`put` blocks when full (rendering waits for writing).
     """
 
-    def __init__(self, formats, burn_in: bool = False, thumbnails: int = 0, max_queue: int = 6):
+    def __init__(self, formats, burn_in: bool = False, thumbnails: int = 0, max_queue: int = 6,
+                 movie=None, keep_movie_frames: bool = False):
         self.formats, self.burn_in, self.thumb_w = tuple(formats), burn_in, thumbnails
+        self.movie, self.keep = movie, keep_movie_frames
+        self.movie_frames: list[np.ndarray] = []
         self.thumbs: dict[int, np.ndarray] = {}
         self.written: list[str] = []
         self._q: queue.Queue = queue.Queue(max_queue)
@@ -247,6 +267,11 @@ class FrameWriter:
             self.written.append(paths[fmt])
         if self.thumb_w:
             self.thumbs[key] = thumbnail(pixels, self.thumb_w)
+        if self.movie is not None:  # movies always carry the burn-in
+            frame = burned(pixels, text or burn_in_lines(meta))
+            self.movie.add(frame)
+            if self.keep:
+                self.movie_frames.append(frame)
 
     def close(self) -> None:
         """Wait for the queue to drain; re-raise a write error."""

@@ -121,7 +121,8 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
                 burn_in: bool = False,
                 sheet: bool = False, strobe: bool = False, plots: bool = False,
                 history: str | None = None, force: bool = False, progress: bool = True,
-                gl_platform: str | None = None) -> dict:
+                gl_platform: str | None = None, movie: bool = False, cycles: int = 1,
+                codec: str = "h264") -> dict:
     """Render a USD clip to review files.
 
     Parameters
@@ -150,6 +151,12 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     progress : bool
         A tqdm progress bar on stderr.
     gl_platform : {"auto", "egl", "osmesa"}, optional
+    movie : bool
+        Also encode the frames, with their burn-in, into ``NAME.mp4`` (``.mov`` for ProRes)
+        at the clip's frame rate (:mod:`runner_usd.review.movie`).
+    cycles : int
+        How many times the movie plays a looping clip (its seam frame is shown once per cycle).
+    codec : {"h264", "prores"}
 
     Returns
     -------
@@ -163,9 +170,15 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
 
     width, height = parse_size(size)
     fmts = frames_mod.parse_formats(formats) if formats else ()
+    if movie:
+        from .movie import check_codec
+
+        check_codec(codec)
+        if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
+            raise ParameterError("--cycles", cycles, "an integer in [1, 1000]")
     if fps is not None and not (np.isfinite(fps) and fps > 0):
         raise ParameterError("--fps", fps, "a number > 0 (frames per second)")
-    needs_gl = bool(fmts or sheet or strobe)
+    needs_gl = bool(fmts or sheet or strobe or movie)
     if needs_gl:
         gl.select(gl_platform)  # before anything imports OpenGL
     clip = read_clip(source, frames, fps)
@@ -182,6 +195,10 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         extra["angles_plot"] = os.path.join(out_dir, f"{name}.angles.png")
     if history:
         extra["fitness_plot"] = os.path.join(out_dir, f"{name}.fitness.png")
+    if movie:
+        from .movie import movie_path
+
+        extra["movie"] = movie_path(out_dir, name, codec)
     if not force:
         for p in [*(q for d in paths for q in d.values()), *extra.values()]:
             if os.path.exists(p):
@@ -198,26 +215,53 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
                "beta": clip.meta.get("beta"), "eta": clip.meta.get("eta"),
                "effort": clip.meta.get("effort"), "cm_source": clip.cm_source, "files": {}}
     render_s = 0.0
-    if fmts or sheet:
+    if fmts or sheet or movie:
         from .scene import ReviewScene
         from .sheet import SHEET_TILE_W
 
         view, first = _whole_view(source, clip, frames, fps)
         scene = ReviewScene(view, camera, width / height, follow=follow)
+        mw = None
+        looped = bool(clip.meta.get("custom", {}).get("looped")) and clip.num_frames > 1
+        if movie:
+            from .. import __version__
+            from .movie import MovieWriter
+
+            m = clip.meta
+            tags = {"title": name, "description": os.path.basename(clip.source),
+                    "comment": f"gene {m.get('gene_hash')} speed {m.get('speed')} m/s "
+                               f"beta {m.get('beta')} eta {m.get('eta')} E_r {m.get('effort')}",
+                    "encoder_software": f"runner_usd {__version__}"}
+            mw = MovieWriter(extra["movie"], float(fps or clip.fps), width, height, codec,
+                             metadata=tags, force=force)
         writer = frames_mod.FrameWriter(fmts, burn_in=burn_in,
-                                        thumbnails=SHEET_TILE_W if sheet else 0)
+                                        thumbnails=SHEET_TILE_W if sheet else 0, movie=mw,
+                                        keep_movie_frames=movie and cycles > 1)
         bar = _bar(clip.num_frames, progress, name)
         tr = time.perf_counter()
         try:
-            for i in range(clip.num_frames):
-                pix = render_frame(scene, first + i, width, height)
-                meta = frames_mod.header(clip.meta, clip.source, name, int(numbers[i]),
-                                         float(clip.times[i]))
-                writer.put(pix, paths[i], meta, i)
-                bar.update(1)
-        finally:
-            bar.close()
-            writer.close()
+            try:
+                for i in range(clip.num_frames):
+                    pix = render_frame(scene, first + i, width, height)
+                    meta = frames_mod.header(clip.meta, clip.source, name, int(numbers[i]),
+                                             float(clip.times[i]))
+                    writer.put(pix, paths[i], meta, i)
+                    bar.update(1)
+            finally:
+                bar.close()
+                writer.close()
+            if mw is not None:
+                # a looping clip plays again from its second frame (the seam shows once)
+                again = writer.movie_frames[1:] if looped else writer.movie_frames
+                for _ in range(cycles - 1):
+                    for f in again:
+                        mw.add(f)
+                summary["files"]["movie"] = summary["movie"] = mw.close()
+                summary["movie_frames"] = mw.frames
+        except BaseException:
+            if mw is not None:
+                mw.abort()
+            raise
         render_s = time.perf_counter() - tr
         if fmts:
             summary["files"]["frames"] = [paths[0][fmts[0]], paths[-1][fmts[0]]]
