@@ -116,3 +116,20 @@ def test_a_batch_run_gets_its_movie(tmp_path, cli_run):
     run = json.loads((tmp_path / "b" / "mv" / "run.json").read_text())
     path = tmp_path / "b" / "mv" / run["files"]["movie"]
     assert path.suffix == ".mp4" and len(list(av.open(str(path)).decode(video=0))) > 2
+
+
+def test_compare_plays_two_clips_side_by_side_in_sync(looped, tmp_path, cli_run):
+    from runner_usd.review.compare import compare_movie
+
+    src, _ = looped
+    out = str(tmp_path / "ab.mp4")
+    s = compare_movie(RUN, src, out, size=(64, 36), progress=False)
+    a, b = read_clip(RUN), read_clip(src)
+    assert s["frames"] == max(a.num_frames, b.num_frames) and s["size"] == [128, 36]
+    c = av.open(out)
+    frames = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+    assert len(frames) == s["frames"] and frames[0].shape == (36, 128, 3)
+    assert a.meta["gene_hash"] in c.metadata["comment"]
+    # the halves are two renders (different clips), each with its own burn-in
+    assert np.abs(frames[3][:, :64].astype(int) - frames[3][:, 64:]).mean() > 1.0
+    assert cli_run("compare", [RUN, src, "--movie", "--out", out, "--size", "64x36"]) == 2

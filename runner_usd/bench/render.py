@@ -6,9 +6,12 @@ Side by side in one process, on the same scene (one clip, the same renderer) at 
   the cost of the GL work alone;
 - *animated, render only*: a new pose every frame (figure, camera, shadow light, ground);
 - *animated pipeline*: a new pose every frame and each frame written as PNG by the writer thread
-  (what ``runner-usd render`` does), timed until the last file is on disk.
+  (what ``runner-usd render`` does), timed until the last file is on disk;
+- *pipeline + movie*: the same, each frame also encoded (with its burn-in) into an H.264 MP4 on
+  the writer thread (``runner-usd render --movie``), timed until the movie is closed.
 
-The issue's goal: pipeline / static ≤ 1.5 (pose updates and frame writing must not dominate).
+Goals: pipeline / static ≤ 1.5 (pose updates and frame writing must not dominate); the movie
+adds at most 20 % to rendering the same frames to PNG (movie / pipeline ≤ 1.2).
 Rounds alternate the modes and the median is reported, so a busy machine hurts all alike.
 
 Run: ``python -m runner_usd.bench.render [--sizes 640x360,1920x1080] [--frames 24] [--json]``
@@ -26,7 +29,7 @@ import numpy as np
 
 __all__ = ["run", "main", "report"]
 
-SIZES = ((640, 360), (1920, 1080))
+SIZES = ((640, 360), (1280, 720), (1920, 1080))
 
 
 def _clip_file(tmp: str, frames: int) -> str:
@@ -49,13 +52,18 @@ def _time_static(scene, size, n):
     return (time.perf_counter() - t0) / n
 
 
-def _time_animated(scene, size, n, writer_dir=None, fmt="png"):
+def _time_animated(scene, size, n, writer_dir=None, fmt="png", movie=False):
     from ..review import frames as fr
     from ..review.render import render_frame
 
     w, h = size
     F = scene.num_frames
-    writer = fr.FrameWriter((fmt,)) if writer_dir else None
+    mw = None
+    if movie:
+        from ..review.movie import MovieWriter
+
+        mw = MovieWriter(os.path.join(writer_dir, "bench.mp4"), 24.0, w, h)
+    writer = fr.FrameWriter((fmt,), movie=mw) if writer_dir else None
     meta = fr.header(scene.clip.meta, scene.clip.source, "bench", 0, 0.0)
     t0 = time.perf_counter()
     for k in range(n):
@@ -66,6 +74,8 @@ def _time_animated(scene, size, n, writer_dir=None, fmt="png"):
             writer.put(pix, {fmt: fr.frame_path(writer_dir, "bench", k, fmt)}, m, k)
     if writer is not None:
         writer.close()
+    if mw is not None:
+        mw.close()
     return (time.perf_counter() - t0) / n
 
 
@@ -105,13 +115,16 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
             scene = ReviewScene(clip, "side", w / h)
             renderer(w, h)
             _time_static(scene, (w, h), 2)  # warm-up: shaders, shadow map, framebuffers
-            res = {"static": [], "render": [], "pipeline": []}
+            res = {"static": [], "render": [], "pipeline": [], "movie": []}
             for r in range(rounds):
                 d = os.path.join(tmp, f"{w}x{h}_{r}")
+                dm = d + "_movie"
                 os.makedirs(d)
+                os.makedirs(dm)
                 res["static"].append(_time_static(scene, (w, h), n))
                 res["render"].append(_time_animated(scene, (w, h), n))
                 res["pipeline"].append(_time_animated(scene, (w, h), n, d, fmt))
+                res["movie"].append(_time_animated(scene, (w, h), n, dm, fmt, movie=True))
             med = {k: float(np.median(v)) for k, v in res.items()}
             out["sizes"][f"{w}x{h}"] = {
                 "frames": n, "static_s": med["static"], "render_s": med["render"],
@@ -119,6 +132,7 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
                 "static_fps": 1.0 / med["static"],
                 "render_ratio": med["render"] / med["static"],
                 "ratio": med["pipeline"] / med["static"],
+                "movie_s": med["movie"], "movie_ratio": med["movie"] / med["pipeline"],
             }
         out["gl"] = gl_info()
     return out
@@ -129,12 +143,12 @@ def report(r: dict) -> str:
              f"writer thread; {r['gl']['platform']} {r['gl']['renderer']}, {r['cpus']} CPUs, "
              f"median of {r['rounds']} rounds",
              f"  {'size':>10s}{'static':>12s}{'animated':>12s}{'pipeline':>12s}{'fps':>8s}"
-             f"{'anim/static':>13s}{'pipe/static':>13s}"]
+             f"{'anim/static':>13s}{'pipe/static':>13s}{'+movie':>12s}{'movie/pipe':>12s}"]
     for k, v in r["sizes"].items():
         lines.append(f"  {k:>10s}{v['static_s'] * 1e3:10.1f}ms{v['render_s'] * 1e3:10.1f}ms"
                      f"{v['pipeline_s'] * 1e3:10.1f}ms{v['fps']:8.1f}{v['render_ratio']:12.2f}x"
-                     f"{v['ratio']:12.2f}x")
-    lines.append("  goal: pipeline / static <= 1.5x")
+                     f"{v['ratio']:12.2f}x{v['movie_s'] * 1e3:10.1f}ms{v['movie_ratio']:11.2f}x")
+    lines.append("  goals: pipeline / static <= 1.5x; movie / pipeline <= 1.2x")
     return "\n".join(lines)
 
 
@@ -145,7 +159,8 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(prog="python -m runner_usd.bench.render",
                                 description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", default="640x360,1920x1080", help="comma-separated WxH list")
+    p.add_argument("--sizes", default="640x360,1280x720,1920x1080",
+                   help="comma-separated WxH list")
     p.add_argument("--frames", type=int, default=24, help="frames per mode and round")
     p.add_argument("--rounds", type=int, default=3, help="alternating rounds (median)")
     p.add_argument("--format", default="png", choices=("png", "exr", "jpg"))

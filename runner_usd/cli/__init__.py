@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "blend": "blend",
     "ramp": "ramp",
     "render": "render",
+    "compare": "compare",
     "doctor": "doctor",
     "batch": "batch",
 }
