@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "gait_summary"]
+__all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "human_range_at", "gait_summary"]
 
 # metric -> (label, unit, source)
 METRICS = {
@@ -61,6 +61,21 @@ SPEEDS = tuple(sorted(RANGES))
 def human_range(speed: float, metric: str) -> tuple[float, float]:
     """The published band of ``metric`` at ``speed`` (a row of :data:`RANGES`), (low, high)."""
     return RANGES[float(speed)][metric]
+
+
+def human_range_at(speed: float, metric: str) -> tuple[float, float] | None:
+    """The band at any speed within the published ones: linear between the two nearest rows
+    (an interpolation, not a measurement); None outside [2, 10] m/s."""
+    v = float(speed)
+    if not SPEEDS[0] <= v <= SPEEDS[-1]:
+        return None
+    hi = next(s for s in SPEEDS if s >= v)
+    lo = max(s for s in SPEEDS if s <= v)
+    if hi == lo:
+        return RANGES[lo][metric]
+    f = (v - lo) / (hi - lo)
+    a, b = RANGES[lo][metric], RANGES[hi][metric]
+    return (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
 
 
 def gait_summary(sim, i: int = 0) -> dict[str, float]:

@@ -471,6 +471,8 @@ def _finish(evolved: dict, renders: list[dict], d: Path, files: dict, progress: 
         for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot", "movie"):
             if s["files"].get(k):
                 files[k] = _rel(s["files"][k], d)
+        if s.get("movie_frames"):
+            info["movie_frames"] = int(s["movie_frames"])
         if s.get("strobe_info"):
             info["strobe"] = s["strobe_info"]
     return info

@@ -36,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "compare": "compare",
     "doctor": "doctor",
     "batch": "batch",
+    "review": "review",
 }
 
 _EPILOG = """exit codes: 0 ok, 1 failure, 2 bad input, 130 interrupted"""

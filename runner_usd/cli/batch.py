@@ -180,6 +180,9 @@ def run(args) -> int:
     summary = summarize(results, spec=args.spec, out_dir=str(out), library=str(lib))
     summary["seconds"] = round(time.perf_counter() - t0, 3)
     write_summary(out / "summary.json", summary)
+    from ..review.page import build_page
+
+    page = build_page(out, summary)
     if args.json:
         json.dump(summary, sys.stdout, indent=2, sort_keys=True, allow_nan=False, default=str)
         print()
@@ -187,7 +190,8 @@ def run(args) -> int:
         print(format_table(results))
         c = summary["counts"]
         print(f"{c['ok']} ok, {c['failed']} failed ({c['skipped']} already complete) in "
-              f"{summary['seconds']:.1f} s\n  summary  {out / 'summary.json'}\n  library  {lib}")
+              f"{summary['seconds']:.1f} s\n  summary  {out / 'summary.json'}\n  library  {lib}"
+              f"\n  review   {page}")
     return EXIT_OK if summary["counts"]["failed"] == 0 else EXIT_FAILURE
 
 
