@@ -46,7 +46,8 @@ def _metric_rows(speed, metrics: dict) -> list[dict]:
         rng = human_range_at(speed, key) if speed is not None else None
         if rng is not None and unit == "m":
             rng = (100 * rng[0], 100 * rng[1])
-        rows.append({"key": key, "label": label, "unit": "cm" if unit == "m" else unit,
+        shown_unit = {"m": "cm", "1": ""}.get(unit, unit)
+        rows.append({"key": key, "label": label, "unit": shown_unit,
                      "value": shown, "range": rng, "source": source,
                      "out": rng is not None and not (rng[0] <= shown <= rng[1])})
     return rows
