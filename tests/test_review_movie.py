@@ -2,7 +2,8 @@
 
 Fixtures: tests/data/review_run.usda (a two-cycle synthetic run at 4 m/s, 33 frames, written
 without the loop flag) and the looped synthetic cycle of tests/usd_fixtures.py written by our
-animation writer. Renders are small (65x37: odd on purpose) so the module takes a few seconds.
+animation writer. Renders are small (66x38: not a multiple of 16 on purpose) so the module takes
+a few seconds.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ RUN = os.path.join(DATA, "review_run.usda")
 
 
 def _movie(out, src=RUN, **kw):
-    return render_clip(src, str(out), size=(65, 37), formats=(), movie=True, progress=False,
+    return render_clip(src, str(out), size=(66, 38), formats=(), movie=True, progress=False,
                        **kw)
 
 
@@ -51,7 +52,7 @@ def test_a_looping_clip_plays_n_times_at_its_rate_in_yuv420p(looped):
     assert len(frames) == movie["movie_frames"] == clip.num_frames + 2 * (clip.num_frames - 1)
     assert float(v.average_rate) == pytest.approx(clip.fps)
     assert v.codec_context.name == "h264" and frames[0].format.name == "yuv420p"
-    assert (frames[0].width, frames[0].height) == (66, 38)  # padded to even
+    assert (frames[0].width, frames[0].height) == (66, 38)
     assert clip.meta["gene_hash"] in c.metadata["comment"]
     assert c.metadata["title"] == clip.name
     # fast start: the index (moov) comes before the media (mdat)
@@ -94,10 +95,12 @@ def test_bad_movie_settings_are_one_line_and_nothing_is_left(tmp_path, cli_run, 
         _movie(tmp_path, codec="vp9")
     with pytest.raises(ParameterError):
         _movie(tmp_path, cycles=0)
-    assert cli_run("render", [RUN, "--out", str(tmp_path), "--movie", "--cycles", "0",
-                              "--format", "none"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--cycles" in err[0]
+    for bad, word in ((["--cycles", "0"], "--cycles"), (["--size", "65x37"], "even"),
+                      (["--out", "/proc/no_such/x"], "cannot create")):
+        argv = [RUN, "--out", str(tmp_path), "--movie", "--format", "none", *bad]
+        assert cli_run("render", argv) == 2, bad
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and word in err[0], err
     path = str(tmp_path / "x.mp4")
     w = MovieWriter(path, 24.0, 64, 36)
     w.add(np.zeros((36, 64, 3), np.uint8))

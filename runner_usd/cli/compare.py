@@ -19,8 +19,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--movie", action="store_true", required=True,
                         help="write the side-by-side movie (the one output so far)")
     parser.add_argument("--out", required=True, metavar="FILE.mp4", help="the movie")
-    parser.add_argument("--size", default="640x360", metavar="WxH",
-                        help="size of each half in px (default 640x360)")
+    parser.add_argument("--size", default="1280x720", metavar="WxH",
+                        help="size of each half in px, even (default 1280x720)")
     parser.add_argument("--camera", default="side", choices=("side", "three-quarter"))
     parser.add_argument("--cycles", type=int, default=1, metavar="N",
                         help="plays of the longer clip (default 1)")

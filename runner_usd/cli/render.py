@@ -31,8 +31,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", metavar="DIR", help="output folder (created if missing)")
     parser.add_argument("--frames", metavar="A:B", help="time-code range, inclusive "
                         "(A:, :B or N also work; default: the stage's range)")
-    parser.add_argument("--size", default="640x360", metavar="WxH",
-                        help="frame size in px (default 640x360)")
+    parser.add_argument("--size", default=None, metavar="WxH",
+                        help="frame size in px (default 640x360; 1280x720 with --movie)")
     parser.add_argument("--fps", type=float, metavar="N",
                         help="output frames per second (default: the stage's time codes)")
     parser.add_argument("--camera", default="side", choices=("side", "three-quarter"),
@@ -82,7 +82,8 @@ def run(args) -> int:
     from ..review.render import render_clip
 
     summary = render_clip(
-        args.file, args.out, frames=args.frames, size=args.size, fps=args.fps,
+        args.file, args.out, frames=args.frames,
+        size=args.size or ("1280x720" if args.movie else "640x360"), fps=args.fps,
         camera=args.camera, follow=not args.fixed_camera, formats=formats,
         burn_in=args.burn_in, sheet=args.sheet, strobe=args.strobe, plots=args.plots,
         history=args.history, force=args.force, progress=not (args.quiet or args.json),

@@ -26,7 +26,7 @@ def _frame_index(clip, k: int) -> int:
     return F - 1
 
 
-def compare_movie(a: str, b: str, out: str, *, size=(640, 360), camera: str = "side",
+def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "side",
                   codec: str = "h264", cycles: int = 1, force: bool = False,
                   progress: bool = True, gl_platform: str | None = None) -> dict:
     """Render clips ``a`` and ``b`` side by side into the movie ``out``.
@@ -38,7 +38,7 @@ def compare_movie(a: str, b: str, out: str, *, size=(640, 360), camera: str = "s
     out : str
         The movie (``.mp4``; ``.mov`` with ``codec="prores"``).
     size : (int, int) or str
-        Size of each half, px (the movie is twice as wide).
+        Size of each half, px (the movie is twice as wide); even.
     cycles : int
         Plays of the longer clip.
 
@@ -56,6 +56,8 @@ def compare_movie(a: str, b: str, out: str, *, size=(640, 360), camera: str = "s
 
     w, h = parse_size(size)
     check_codec(codec)
+    if w % 2 or h % 2:
+        raise ParameterError("--size", f"{w}x{h}", "an even width and height (4:2:0 video)")
     if not str(out).endswith(CODECS[codec][4]):
         raise ParameterError("--out", out, f"a {CODECS[codec][4]} file for codec {codec}")
     if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
@@ -74,7 +76,12 @@ def compare_movie(a: str, b: str, out: str, *, size=(640, 360), camera: str = "s
             "comment": " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} "
                                   f"m/s beta {c.meta.get('beta')}" for c in clips),
             "description": f"{os.path.basename(a)} | {os.path.basename(b)}"}
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    except OSError as e:
+        from ..errors import InputError
+
+        raise InputError(f"{out}: cannot create its folder ({e.strerror or e})") from None
     mw = MovieWriter(str(out), clips[0].fps, 2 * w, h, codec, metadata=tags, force=force)
     bar = _bar(n, progress, "compare")
     try:

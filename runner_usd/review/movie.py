@@ -15,7 +15,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..errors import OutputExistsError, ParameterError
+from ..errors import InputError, OutputExistsError, ParameterError
 
 __all__ = ["CODECS", "MovieWriter", "movie_path", "check_codec"]
 
@@ -61,7 +61,7 @@ class MovieWriter:
     fps : float
         Frames per second (the clip's rate).
     width, height : int
-        Frame size, px; odd sizes are padded by one pixel (4:2:0 needs even dimensions).
+        Frame size, px; even (4:2:0 video); the callers refuse odd sizes with one line.
     codec : {"h264", "prores"}
     metadata : dict of str, optional
         Container tags (title, comment, ...).
@@ -78,15 +78,20 @@ class MovieWriter:
             raise OutputExistsError(path)
         if not (np.isfinite(fps) and 0 < fps <= 1000):
             raise ParameterError("fps", fps, "(0, 1000] frames per second")
+        if int(width) % 2 or int(height) % 2:
+            raise ParameterError("movie size", f"{width}x{height}",
+                                 "an even width and height (4:2:0 video)")
         self.path, self.width, self.height = path, int(width), int(height)
         self.frames = 0
         self._tmp = f"{path}.part-{os.getpid()}"
-        self._pad = (self.height % 2, self.width % 2)
-        self._c = av.open(self._tmp, "w", format=fmt, options={"movflags": "+faststart"})
+        try:
+            self._c = av.open(self._tmp, "w", format=fmt, options={"movflags": "+faststart"})
+        except OSError as e:
+            raise InputError(f"{path}: cannot write ({e.strerror or e})") from None
         for k, v in sorted((metadata or {}).items()):
             self._c.metadata[k] = str(v)
         s = self._c.add_stream(enc, rate=Fraction(fps).limit_denominator(1001))
-        s.width, s.height = self.width + self._pad[1], self.height + self._pad[0]
+        s.width, s.height = self.width, self.height
         s.pix_fmt = pix
         s.codec_context.thread_count = 1  # x264's bytes depend on its thread count
         s.codec_context.options = dict(opts)
@@ -103,8 +108,6 @@ class MovieWriter:
         if rgb.shape != (self.height, self.width, 3) or rgb.dtype != np.uint8:
             raise ParameterError("movie frame", f"{rgb.shape} {rgb.dtype}",
                                  f"({self.height}, {self.width}, 3) uint8")
-        if any(self._pad):
-            rgb = np.pad(rgb, ((0, self._pad[0]), (0, self._pad[1]), (0, 0)), mode="edge")
         h, w = rgb.shape[:2]
         frame = av.VideoFrame(w, h, "rgb24")
         _fill(frame.planes[0], rgb.reshape(h, 3 * w))

@@ -174,6 +174,9 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         from .movie import check_codec
 
         check_codec(codec)
+        if width % 2 or height % 2:
+            raise ParameterError("--size", f"{width}x{height}",
+                                 "an even width and height for a movie (4:2:0 video)")
         if isinstance(cycles, bool) or not isinstance(cycles, int) or not 1 <= cycles <= 1000:
             raise ParameterError("--cycles", cycles, "an integer in [1, 1000]")
     if fps is not None and not (np.isfinite(fps) and fps > 0):
@@ -203,7 +206,13 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         for p in [*(q for d in paths for q in d.values()), *extra.values()]:
             if os.path.exists(p):
                 raise OutputExistsError(p)
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        from ..errors import InputError
+
+        raise InputError(f"{out_dir}: cannot create the output folder "
+                         f"({e.strerror or type(e).__name__})") from None
 
     t0 = time.perf_counter()
     summary = {"source": clip.source, "out_dir": os.path.abspath(out_dir), "clip": name,
