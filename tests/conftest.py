@@ -5,7 +5,6 @@ Importing runner_usd first registers the RunnerGeneAPI schema plugin before any 
 
 from __future__ import annotations
 
-import argparse
 import importlib
 from pathlib import Path
 
@@ -40,7 +39,7 @@ def run_cli(name: str, argv: list[str]) -> int:
     from runner_usd import cli
 
     mod = importlib.import_module(f"runner_usd.cli.{cli.COMMANDS[name]}")
-    p = argparse.ArgumentParser(prog=f"runner-usd {name}")
+    p = cli.Parser(prog=f"runner-usd {name}")
     cli.add_common(p)
     mod.add_arguments(p)
     p.set_defaults(_run=mod.run, command=name)

@@ -54,7 +54,8 @@ def test_a_looping_clip_plays_n_times_at_its_rate_in_yuv420p(looped):
     assert v.codec_context.name == "h264" and frames[0].format.name == "yuv420p"
     assert (frames[0].width, frames[0].height) == (66, 38)
     assert clip.meta["gene_hash"] in c.metadata["comment"]
-    assert c.metadata["title"] == clip.name
+    assert "runner_usd " in c.metadata["comment"]  # the toolkit's version
+    assert c.metadata["title"] == clip.name and c.metadata["description"] == "loop.usda"
     # fast start: the index (moov) comes before the media (mdat)
     head = open(movie["movie"], "rb").read()
     assert head.find(b"moov") < head.find(b"mdat")
@@ -136,3 +137,11 @@ def test_compare_plays_two_clips_side_by_side_in_sync(looped, tmp_path, cli_run)
     # the halves are two renders (different clips), each with its own burn-in
     assert np.abs(frames[3][:, :64].astype(int) - frames[3][:, 64:]).mean() > 1.0
     assert cli_run("compare", [RUN, src, "--movie", "--out", out, "--size", "64x36"]) == 2
+
+
+def test_an_unknown_codec_is_one_line(cli_run, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli_run("render", [RUN, "--out", str(tmp_path), "--movie", "--codec", "vp9"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--codec" in err[0] and "h264" in err[0]

@@ -46,17 +46,24 @@ def _formatter(prog):
     return argparse.RawDescriptionHelpFormatter(prog, max_help_position=32)
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with bad input as one line (``PROG: error: ...; see PROG --help``), exit 2."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; see {self.prog} --help\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="runner-usd", formatter_class=_formatter,
         description="Human running animation from a spring hopper and a genetic algorithm, "
                     "delivered as UsdSkel.",
         epilog="examples:\n  runner-usd demo\n  runner-usd simulate --speed 5\n"
                "  runner-usd <command> --help\n\n" + _EPILOG)
     parser.add_argument("--version", action="version", version=f"runner-usd {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for name, modname in COMMANDS.items():
         mod = importlib.import_module(f".{modname}", __name__)
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP, formatter_class=_formatter,

@@ -72,8 +72,10 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     scenes = [ReviewScene(c, camera, w / h) for c in clips]
     longest = max(clips, key=lambda c: c.num_frames)
     n = longest.num_frames + (cycles - 1) * max(1, longest.num_frames - 1)
+    from .. import __version__
+
     tags = {"title": f"{clips[0].name} | {clips[1].name}",
-            "comment": " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} "
+            "comment": f"runner_usd {__version__}; " + " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} "
                                   f"m/s beta {c.meta.get('beta')}" for c in clips),
             "description": f"{os.path.basename(a)} | {os.path.basename(b)}"}
     try:

@@ -238,9 +238,9 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
 
             m = clip.meta
             tags = {"title": name, "description": os.path.basename(clip.source),
-                    "comment": f"gene {m.get('gene_hash')} speed {m.get('speed')} m/s "
-                               f"beta {m.get('beta')} eta {m.get('eta')} E_r {m.get('effort')}",
-                    "encoder_software": f"runner_usd {__version__}"}
+                    "comment": f"runner_usd {__version__}; gene {m.get('gene_hash')} speed "
+                               f"{m.get('speed')} m/s beta {m.get('beta')} eta {m.get('eta')} "
+                               f"E_r {m.get('effort')}"}
             mw = MovieWriter(extra["movie"], float(fps or clip.fps), width, height, codec,
                              metadata=tags, force=force)
         writer = frames_mod.FrameWriter(fmts, burn_in=burn_in,
