@@ -74,9 +74,10 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     n = longest.num_frames + (cycles - 1) * max(1, longest.num_frames - 1)
     from .. import __version__
 
+    each = " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} m/s "
+                      f"beta {c.meta.get('beta')}" for c in clips)
     tags = {"title": f"{clips[0].name} | {clips[1].name}",
-            "comment": f"runner_usd {__version__}; " + " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} "
-                                  f"m/s beta {c.meta.get('beta')}" for c in clips),
+            "comment": f"runner_usd {__version__}; {each}",
             "description": f"{os.path.basename(a)} | {os.path.basename(b)}"}
     try:
         os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
