@@ -114,7 +114,8 @@ def test_a_batch_run_gets_its_movie(tmp_path, cli_run):
     spec = tmp_path / "m.toml"
     spec.write_text('[batch]\nseed = 2\npopulation = 12\ngenerations = 2\nformats = "none"\n'
                     'sheet = false\nstrobe = false\nloop_cycles = 0\nsize = "64x36"\n'
-                    'movie = true\nmovie_cycles = 2\n[[run]]\nname = "mv"\nspeed = 5.0\n',
+                    'movie = true\nmovie_cycles = 2\nmovie_size = "64x36"\n'
+                    '[[run]]\nname = "mv"\nspeed = 5.0\n',
                     encoding="utf-8")
     assert cli_run("batch", [str(spec), "--out", str(tmp_path / "b"), "--serial"]) == 0
     run = json.loads((tmp_path / "b" / "mv" / "run.json").read_text())

@@ -63,7 +63,7 @@ _SEED_MAX = 2**31 - 1  # provenance seeds are USD ints (32-bit signed)
 _POP_MAX, _GEN_MAX = 1_000_000, 100_000
 
 RENDER_KEYS = ("size", "camera", "follow", "formats", "frames", "burn_in", "sheet", "strobe",
-               "plots", "movie", "movie_cycles")
+               "plots", "movie", "movie_cycles", "movie_size")
 # Keys of a [[run]] that [batch] may also give as defaults, with their defaults.
 RUN_DEFAULTS: dict[str, object] = {
     "speed": 5.0, "beta": 0.0, "eta": gt.DEFAULT[gt.INDEX["eta"]],
@@ -73,7 +73,7 @@ RUN_DEFAULTS: dict[str, object] = {
     "meters_per_unit": 1.0,
     "size": "320x180", "camera": "side", "follow": True, "formats": "png", "frames": None,
     "burn_in": False, "sheet": True, "strobe": True, "plots": False, "movie": False,
-    "movie_cycles": 4,
+    "movie_cycles": 4, "movie_size": "1280x720",
 }
 RUN_KEYS = ("name", "seed", *RUN_DEFAULTS)
 BATCH_KEYS = ("seed", "out", "description", *RUN_DEFAULTS)
@@ -451,4 +451,13 @@ def _render(path, key, get) -> dict:
     for k in ("burn_in", "sheet", "strobe", "plots", "movie"):
         out[k] = _bool(path, key(k), get(k))
     out["movie_cycles"] = _int(path, key("movie_cycles"), get("movie_cycles"), 1, 1000)
+    ms = get("movie_size")
+    try:
+        mw, mh = parse_size(tuple(ms) if isinstance(ms, list) else ms)
+        if mw % 2 or mh % 2:
+            raise ParameterError("movie_size", ms, "")
+    except (ParameterError, TypeError):
+        raise ParameterError(key("movie_size"), ms, "\"WIDTHxHEIGHT\" or [W, H], even, each "
+                             "16..8192 px, e.g. \"1280x720\"", path) from None
+    out["movie_size"] = [int(mw), int(mh)]
     return out

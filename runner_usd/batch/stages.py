@@ -462,17 +462,24 @@ def _finish(evolved: dict, renders: list[dict], d: Path, files: dict, progress: 
     if need_sheet or r["strobe"] or r["plots"] or movie:
         from ..review.render import render_clip
 
-        # the movie needs every frame in order: rendered here, in one pass, not in chunks
-        s = render_clip(anim, str(d), frames=r["frames"], size=tuple(r["size"]),
-                        camera=r["camera"], follow=r["follow"], formats=(), sheet=need_sheet,
-                        strobe=r["strobe"], plots=r["plots"],
-                        history=str(d / files["evolve"]) if r["plots"] else None, force=True,
-                        progress=progress, movie=movie, cycles=int(r.get("movie_cycles", 4)))
+        s = {"files": {}}
+        if need_sheet or r["strobe"] or r["plots"]:
+            s = render_clip(anim, str(d), frames=r["frames"], size=tuple(r["size"]),
+                            camera=r["camera"], follow=r["follow"], formats=(),
+                            sheet=need_sheet, strobe=r["strobe"], plots=r["plots"],
+                            history=str(d / files["evolve"]) if r["plots"] else None,
+                            force=True, progress=progress)
+        if movie:
+            # every frame in order at the movie's own size: one pass here, not in chunks
+            mv = render_clip(anim, str(d), frames=r["frames"],
+                             size=tuple(r.get("movie_size", (1280, 720))), camera=r["camera"],
+                             follow=r["follow"], formats=(), force=True, progress=progress,
+                             movie=True, cycles=int(r.get("movie_cycles", 4)))
+            s["files"]["movie"] = mv["files"]["movie"]
+            info["movie_frames"] = int(mv["movie_frames"])
         for k in ("sheet", "strobe", "cm_plot", "angles_plot", "fitness_plot", "movie"):
             if s["files"].get(k):
                 files[k] = _rel(s["files"][k], d)
-        if s.get("movie_frames"):
-            info["movie_frames"] = int(s["movie_frames"])
         if s.get("strobe_info"):
             info["strobe"] = s["strobe_info"]
     return info
