@@ -85,3 +85,11 @@ def test_review_of_a_folder_without_a_batch_is_one_line(tmp_path, cli_run, capsy
     assert cli_run("review", [str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "summary.json" in err[0]
+
+
+def test_a_batch_folder_with_no_runs_is_one_line(tmp_path, cli_run, capsys):
+    (tmp_path / "summary.json").write_text('{"format": "runner_usd.batch.summary", "runs": []}')
+    assert cli_run("review", [str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no runs" in err[0]
+    assert not (tmp_path / "review").exists()  # nothing written

@@ -259,3 +259,26 @@ def test_gl_in_a_spawned_process_and_a_clear_error_after_fork():
     msg = q.get(timeout=60)
     p.join(30)
     assert "does not survive fork" in msg
+
+
+def test_soft_shadows_have_a_penumbra_hard_ones_do_not():
+    """Where the figure frame is darker than its clean plate (shadow, and the figure itself in
+    both), the four soft-shadow lights leave a wide band of slight darkening: the penumbra."""
+    clip = read_clip(RUN)
+    w, h = 320, 180
+
+    def shadow_profile(soft):
+        scene = ReviewScene(clip, "side", w / h, soft_shadows=soft)
+        scene.set_figure_visible(False)
+        plate = render_frame(scene, 5, w, h).astype(float).mean(-1)
+        scene.set_figure_visible(True)
+        img = render_frame(scene, 5, w, h).astype(float).mean(-1)
+        dark = np.clip((plate - img) / np.maximum(plate, 1), 0, 1)
+        return np.sum((dark > 0.03) & (dark < 0.1)), np.sum(dark >= 0.03)
+
+    soft_partial, soft_all = shadow_profile(True)
+    hard_partial, hard_all = shadow_profile(False)
+    assert soft_all > 0 and hard_all > 0
+    # measured 0.16 against 0.06
+    assert soft_partial / soft_all > 2 * hard_partial / hard_all, (soft_partial, soft_all,
+                                                                   hard_partial, hard_all)

@@ -56,6 +56,8 @@ def add_arguments(parser) -> None:
                         help="plays of a looping clip in the movie (default 1)")
     parser.add_argument("--codec", default="h264", choices=("h264", "prores"),
                         help="movie codec: H.264 MP4 (default) or ProRes 422 .mov")
+    parser.add_argument("--hard-shadows", action="store_true",
+                        help="one shadow light instead of four (about 2.5x faster on llvmpipe)")
     parser.add_argument("--gl", choices=("auto", "egl", "osmesa"), default=None,
                         help="GL platform (default: $RUNNER_USD_GL or auto: EGL, then OSMesa)")
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
@@ -87,7 +89,8 @@ def run(args) -> int:
         camera=args.camera, follow=not args.fixed_camera, formats=formats,
         burn_in=args.burn_in, sheet=args.sheet, strobe=args.strobe, plots=args.plots,
         history=args.history, force=args.force, progress=not (args.quiet or args.json),
-        gl_platform=args.gl, movie=args.movie, cycles=args.cycles, codec=args.codec)
+        gl_platform=args.gl, movie=args.movie, cycles=args.cycles, codec=args.codec,
+        soft_shadows=not args.hard_shadows)
     if args.json:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:

@@ -122,7 +122,7 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
                 sheet: bool = False, strobe: bool = False, plots: bool = False,
                 history: str | None = None, force: bool = False, progress: bool = True,
                 gl_platform: str | None = None, movie: bool = False, cycles: int = 1,
-                codec: str = "h264") -> dict:
+                codec: str = "h264", soft_shadows: bool = True) -> dict:
     """Render a USD clip to review files.
 
     Parameters
@@ -157,6 +157,8 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     cycles : int
         How many times the movie plays a looping clip (its seam frame is shown once per cycle).
     codec : {"h264", "prores"}
+    soft_shadows : bool
+        Soft shadows (default) or hard ones, about 2.5× faster on a software renderer.
 
     Returns
     -------
@@ -229,7 +231,8 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         from .sheet import SHEET_TILE_W
 
         view, first = _whole_view(source, clip, frames, fps)
-        scene = ReviewScene(view, camera, width / height, follow=follow)
+        scene = ReviewScene(view, camera, width / height, follow=follow,
+                            soft_shadows=soft_shadows)
         mw = None
         looped = bool(clip.meta.get("custom", {}).get("looped")) and clip.num_frames > 1
         if movie:
