@@ -22,7 +22,7 @@ __all__ = ["CODECS", "MovieWriter", "movie_path", "check_codec"]
 # name -> (FFmpeg encoder, container, pixel format, encoder options, file suffix)
 CODECS = {
     # mbtree off: with it, x264's bytes differed now and then between runs of the same frames
-    "h264": ("libx264", "mp4", "yuv420p", {"crf": "18", "preset": "medium",
+    "h264": ("libx264", "mp4", "yuv420p", {"crf": "18", "preset": "fast",
                                            "x264-params": "mbtree=0"}, ".mp4"),
     "prores": ("prores_ks", "mov", "yuv422p10le", {"profile": "2"}, ".mov"),  # 422 standard
 }
