@@ -9,4 +9,6 @@ See README.md for the commands.
 """
 
 __version__ = "0.1.0"
-from . import usd as _usd  # noqa: E402,F401  registers RunnerGeneAPI before any stage is opened
+# Nothing is imported here: ``import runner_usd.model`` loads numpy only. ``runner_usd.usd``
+# registers the RunnerGeneAPI schema when it is imported, before it opens any stage; the review
+# code imports it before it opens one.

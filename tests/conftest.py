@@ -1,6 +1,6 @@
 """Shared test fixtures (owned by the USD delivery work; others may add fixtures here).
 
-Importing runner_usd first registers the RunnerGeneAPI schema plugin before any stage exists.
+Importing runner_usd.usd first registers the RunnerGeneAPI schema plugin before any stage exists.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-import runner_usd  # noqa: F401  registers the schema plugin before pxr builds its registry
+import runner_usd.usd  # noqa: F401  registers the schema plugin before pxr builds its registry
 
 DATA = Path(__file__).parent / "data"
 

@@ -270,3 +270,16 @@ def test_balance_rule_matches_eq10_to_13_as_printed_in_any_order():
     assert np.abs(Z).max() > 1e-3 and np.abs(X).max() > 1e-3  # the trunk does move
     for a, r in ((Z, Zr), (X, Xr), (cm, cmr), (state, stater)):
         assert np.allclose(a, r, rtol=0, atol=1e-12)
+
+
+def test_the_model_imports_none_of_usd_rendering_dask_or_the_command_line():
+    """The one-way flow: ``import runner_usd.model`` loads numpy, not pxr, pyrender, Dask, ..."""
+    import subprocess
+    import sys
+
+    code = ("import sys, runner_usd.model, runner_usd.fitness, runner_usd.evolve; "
+            "bad = sorted({m.split('.')[0] for m in sys.modules} & {'pxr', 'pyrender', "
+            "'OpenGL', 'dask', 'distributed', 'OpenImageIO', 'av', 'tqdm'}); print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out

@@ -104,14 +104,14 @@ def test_readable_without_plugin_and_visible_with_plugin_path(tmp_path, motion):
 
 
 def test_late_registration_is_reported_not_silent():
-    # a stage opened before runner_usd is imported freezes the schema registry without us
+    # a stage opened before runner_usd.usd is imported freezes the schema registry without us
     r = _python("""
         import warnings
         from pxr import Usd, UsdGeom
         UsdGeom.Xform.Define(Usd.Stage.CreateInMemory(), '/A')  # builds the schema registry
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter('always')
-            import runner_usd
+            import runner_usd.usd
         from runner_usd.usd import schema
         print(schema.is_registered(), any('before opening any USD stage' in str(x.message)
                                            for x in w))

@@ -139,6 +139,8 @@ def parse_frames(text: str | None) -> tuple[float | None, float | None]:
 def _open(source):
     from pxr import Tf, Usd
 
+    from .. import usd as _usd  # noqa: F401  registers RunnerGeneAPI before the stage opens
+
     if not isinstance(source, str | os.PathLike):
         return source, str(source.GetRootLayer().identifier)
     path = os.fspath(source)

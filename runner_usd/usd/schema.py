@@ -159,7 +159,7 @@ def register(strict: bool = False) -> bool:
                "(unreadable plugInfo.json?)")
     elif Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SCHEMA_NAME) is None:
         err = (f"{path}: the RunnerGeneAPI schema has no definition in this process "
-               f"({len(new)} plugin(s) newly registered); import runner_usd before opening any "
+               f"({len(new)} plugin(s) newly registered); import runner_usd.usd before opening any "
                "USD stage, or set PXR_PLUGINPATH_NAME to this folder")
     else:
         err = None
