@@ -223,8 +223,11 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=1,
                    help="interleaved rounds, best time of each (default 1; more on a busy "
                         "machine)")
+    p.add_argument("--quick", action="store_true", help="2 runs of 16 x 3")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
+    if args.quick:
+        args.runs, args.population, args.generations = 2, 16, 3
     r = run(args.runs, args.population, args.generations, stages=args.stages,
             repeat=args.repeat)
     print(json.dumps(r, indent=2) if args.json else report(r))

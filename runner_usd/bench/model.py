@@ -91,5 +91,22 @@ def report(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    print(report(run()))
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(prog="runner-usd bench model", description=__doc__.splitlines()[0],
+                                epilog="example: runner-usd bench model --quick")
+    p.add_argument("--sizes", default="1,256,4096", help="batch sizes (default 1,256,4096)")
+    p.add_argument("--repeats", type=int, default=2, help="best of N runs (default 2)")
+    p.add_argument("--quick", action="store_true", help="a minute's check: batches 1 and 256")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    a = p.parse_args(argv)
+    try:
+        sizes = tuple(int(v) for v in ("1,256" if a.quick else a.sizes).split(","))
+    except ValueError:
+        p.error(f"--sizes {a.sizes!r}: comma-separated integers, e.g. 1,256,4096")
+    if min(sizes) < 1 or a.repeats < 1:
+        p.error("--sizes and --repeats must be >= 1")
+    r = run(sizes, single_reps=8 if a.quick else 32, repeats=1 if a.quick else a.repeats)
+    print(json.dumps(r, indent=2, default=float) if a.json else report(r))
     return 0

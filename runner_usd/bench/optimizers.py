@@ -246,6 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of " + ",".join(METHODS))
     p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
                    help="evaluation function (default runner_usd.fitness:evaluate)")
+    p.add_argument("--quick", action="store_true", help="32 x 5, one seed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     return p
 
@@ -256,6 +257,8 @@ def main(argv=None) -> int:
     from ..errors import RunnerError
 
     args = build_parser().parse_args(argv)
+    if args.quick:
+        args.population, args.generations, args.seeds = 32, 5, 1
     try:
         res = run(load_evaluate(args.fitness), speed=args.speed, beta=args.beta,
                   population=args.population, generations=args.generations, seeds=args.seeds,

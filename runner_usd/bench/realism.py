@@ -155,8 +155,11 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per speed (default 3)")
     p.add_argument("--population", type=int, default=128)
     p.add_argument("--generations", type=int, default=40)
+    p.add_argument("--quick", action="store_true", help="5 m/s, one seed, 32 x 8")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
+    if a.quick:
+        a.speeds, a.seeds, a.population, a.generations = "5", 1, 32, 8
     from ..realism import RANGES
 
     speeds = None

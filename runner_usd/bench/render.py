@@ -165,8 +165,11 @@ def main(argv=None) -> int:
     p.add_argument("--rounds", type=int, default=3, help="alternating rounds (median)")
     p.add_argument("--format", default="png", choices=("png", "exr", "jpg"))
     p.add_argument("--file", help="a USD clip to render (default: a synthetic run)")
+    p.add_argument("--quick", action="store_true", help="320x180, 4 frames, one round")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
+    if args.quick:
+        args.sizes, args.frames, args.rounds = "320x180", 4, 1
     sizes = [parse_size(s) for s in args.sizes.split(",")]
     r = run(sizes, args.frames, args.rounds, args.format, args.file)
     print(json.dumps(r, indent=2) if args.json else report(r))

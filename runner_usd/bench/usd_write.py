@@ -138,8 +138,11 @@ def main(argv=None) -> int:
                                 description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=10000, help="animation length (default 10000)")
     p.add_argument("--repeat", type=int, default=3, help="best of N runs (default 3)")
+    p.add_argument("--quick", action="store_true", help="1,000 frames, one run")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
+    if args.quick:
+        args.frames, args.repeat = 1000, 1
     r = run(args.frames, args.repeat)
     print(json.dumps(r, indent=2) if args.json else report(r))
     return 0
