@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError, ParameterError
 
-__all__ = ["Clip", "read_clip", "derive_cm", "parse_frames", "CM_CURRENT", "CM_TARGET"]
+__all__ = ["Clip", "read_clip", "derive_cm", "parse_frames", "CM_CURRENT", "CM_TARGET", "side_of"]
 
 CM_CURRENT = "runner:cm:current"
 CM_TARGET = "runner:cm:target"
@@ -99,7 +99,7 @@ class Clip:
 
     def side(self, j: int) -> int:
         """-1 for a left limb joint, +1 for a right one, 0 for the mid-line (by name)."""
-        return _side(self.joint_names[j])
+        return side_of(self.joint_names[j])
 
     def index(self, name: str) -> int | None:
         try:
@@ -108,7 +108,7 @@ class Clip:
             return None
 
 
-def _side(name: str) -> int:
+def side_of(name: str) -> int:
     n = name.rsplit(":", 1)[-1].lower()  # "mixamorig:LeftArm" -> "leftarm"
     if n.startswith(("l_", "l.", "left")) or n.endswith(("_l", ".l")):
         return -1

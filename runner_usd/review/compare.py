@@ -51,7 +51,7 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     from . import gl
     from .clip import read_clip
     from .movie import CODECS, MovieWriter, check_codec
-    from .render import _bar, parse_size, render_frame
+    from .render import parse_size, progress_bar, render_frame
     from .scene import ReviewScene
 
     w, h = parse_size(size)
@@ -86,7 +86,7 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
 
         raise InputError(f"{out}: cannot create its folder ({e.strerror or e})") from None
     mw = MovieWriter(str(out), clips[0].fps, 2 * w, h, codec, metadata=tags, force=force)
-    bar = _bar(n, progress, "compare")
+    bar = progress_bar(n, progress, "compare")
     try:
         for k in range(n):
             halves = []

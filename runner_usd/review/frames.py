@@ -24,7 +24,7 @@ from .. import __version__
 from ..errors import ParameterError
 
 __all__ = ["FORMATS", "parse_formats", "header", "to_linear", "burn_in", "write_image",
-           "FrameWriter", "frame_path", "read_header"]
+           "FrameWriter", "frame_path", "read_header", "format_value", "burned"]
 
 FORMATS = ("exr", "png", "jpg")
 _ALIASES = {"jpeg": "jpg", "openexr": "exr"}
@@ -51,7 +51,7 @@ def frame_path(out_dir: str, name: str, number: int, fmt: str) -> str:
     return os.path.join(out_dir, f"{name}.{number:04d}.{fmt}")
 
 
-def _fmt(v, unit: str = "", digits: int = 3) -> str:
+def format_value(v, unit: str = "", digits: int = 3) -> str:
     if v is None:
         return "n/a"
     if isinstance(v, float):
@@ -97,8 +97,10 @@ def burn_in_lines(meta: dict) -> list[str]:
         f"{meta.get('runner:clip')}   frame {meta.get('runner:frame')}"
         + (f"   t {t:g}" if isinstance(t, float) else ""),
         # ASCII names: OpenImageIO's bundled fonts have no Greek glyphs.
-        f"speed {_fmt(meta.get('runner:speed'), ' m/s')}   beta {_fmt(meta.get('runner:beta'))}"
-        f"   eta {_fmt(meta.get('runner:eta'))}   E_r {_fmt(meta.get('runner:effort'))}"
+        f"speed {format_value(meta.get('runner:speed'), ' m/s')}   "
+        f"beta {format_value(meta.get('runner:beta'))}   "
+        f"eta {format_value(meta.get('runner:eta'))}   "
+        f"E_r {format_value(meta.get('runner:effort'))}"
         + (f"   gene {meta['runner:geneHash']}" if meta.get("runner:geneHash") else ""),
     ]
 

@@ -296,11 +296,11 @@ def joint_angles(clip: Clip) -> dict[str, np.ndarray]:
 
 def _pairs(names):
     """Group keys into (panel title, left key or None, right key or None)."""
-    from .clip import _side
+    from .clip import side_of
 
     groups: dict[str, list] = {}
     for n in names:
-        s = _side(n)
+        s = side_of(n)
         base = n.lower()
         for pre in ("l_", "r_", "left", "right", "l.", "r."):
             if base.startswith(pre):

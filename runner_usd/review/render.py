@@ -19,7 +19,8 @@ import numpy as np
 from ..errors import OutputExistsError, ParameterError
 from . import gl
 
-__all__ = ["renderer", "render_frame", "render_clip", "parse_size", "gl_info", "SHADOW_FLAGS"]
+__all__ = ["renderer", "render_frame", "render_clip", "parse_size", "gl_info", "SHADOW_FLAGS",
+           "progress_bar"]
 
 SHADOW_FLAGS = 128  # pyrender.RenderFlags.SHADOWS_SPOT (the constant, so pyrender loads late)
 _STATE: dict = {"pid": None, "renderer": None}
@@ -249,7 +250,7 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         writer = frames_mod.FrameWriter(fmts, burn_in=burn_in,
                                         thumbnails=SHEET_TILE_W if sheet else 0, movie=mw,
                                         keep_movie_frames=movie and cycles > 1)
-        bar = _bar(clip.num_frames, progress, name)
+        bar = progress_bar(clip.num_frames, progress, name)
         tr = time.perf_counter()
         try:
             try:
@@ -327,7 +328,7 @@ def _whole_view(source, clip, frames, fps):
     return clip, 0  # a range off the whole clip's sample grid: frame it on its own
 
 
-def _bar(total, enabled, name):
+def progress_bar(total, enabled, name):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=f"render {name}", unit="frame", disable=not enabled,

@@ -34,11 +34,12 @@ def _meta(clip: Clip, extra: dict) -> dict:
 
 
 def _title(clip: Clip, what: str) -> str:
-    from .frames import _fmt
+    from .frames import format_value
 
     m = clip.meta
-    return (f"{clip.name}  {what}   speed {_fmt(m.get('speed'), ' m/s')}   "
-            f"beta {_fmt(m.get('beta'))}   eta {_fmt(m.get('eta'))}   E_r {_fmt(m.get('effort'))}"
+    return (f"{clip.name}  {what}   speed {format_value(m.get('speed'), ' m/s')}   "
+            f"beta {format_value(m.get('beta'))}   eta {format_value(m.get('eta'))}   "
+            f"E_r {format_value(m.get('effort'))}"
             f"   gene {m.get('gene_hash') or 'n/a'}")
 
 

@@ -56,7 +56,7 @@ from . import stage as _stage
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation",
-           "hemisphere_align_time", "in_place"]
+           "hemisphere_align_time", "in_place", "custom_value"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
@@ -314,10 +314,10 @@ def _author_cm(layer, prim, F: int, series: dict, naive: bool) -> None:
                 layer.SetTimeSample(path, float(f), arr[f])
 
 
-def _plain(v):
+def custom_value(v):
     """customData wants Python scalars, strings and (nested) dicts."""
     if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in sorted(v.items())}
+        return {str(k): custom_value(x) for k, x in sorted(v.items())}
     a = np.asarray(v)
     if a.dtype == bool and a.ndim == 0:
         return bool(a)
@@ -418,12 +418,12 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     if motion.looped and motion.cycles > 0 and (F - 1) % motion.cycles == 0:
         info["framesPerCycle"] = (F - 1) // motion.cycles
     if metrics:
-        info["metrics"] = _plain(dict(metrics))
+        info["metrics"] = custom_value(dict(metrics))
     for k, v in sorted(dict(custom or {}).items()):
         if k in info:
             raise ParameterError(f"custom[{k!r}]", "a key the writer sets",
                                  "a new key (not " + ", ".join(sorted(info)) + ")")
-        info[str(k)] = _plain(v)
+        info[str(k)] = custom_value(v)
     anim.GetPrim().SetCustomDataByKey("runner", info)
 
     pts, counts, idx, jidx = _capsules(arr["rest_world"], motion.joint_names, motion.parents,
@@ -447,8 +447,8 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     _stage.set_metadata(stage, fps=float(motion.fps), up_axis=up_axis,
                         meters_per_unit=meters_per_unit, start=0.0, end=float(F - 1),
                         default_prim=ROOT)
-    layer.customLayerData = {"runner": _plain({**prov, "geneHash": _genes.gene_hash(motion.gene),
-                                               "kind": "animation"})}
+    layer.customLayerData = {"runner": custom_value(
+        {**prov, "geneHash": _genes.gene_hash(motion.gene), "kind": "animation"})}
     return layer
 
 

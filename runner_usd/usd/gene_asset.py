@@ -120,9 +120,9 @@ def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=N
     schema.apply(prim, vals)  # values() is sorted by name: a stable, diffable order
     _stage.set_metadata(st, fps=24.0, default_prim=PRIM)
     if extra:
-        from .animation import _plain
+        from .animation import custom_value
 
-        data = _plain(dict(extra))
+        data = custom_value(dict(extra))
         _check_finite(data, str(p))
         layer.customLayerData = {"runner": data}
     return _stage.export(layer, p, force=force)
