@@ -63,6 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
@@ -77,7 +78,7 @@ FORCE_WEIGHT = 0.0513  # 1
 KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
-_G = 9.81  # m/s²
+_G = STANDARD_GRAVITY  # m/s²
 _DEFAULT_LEG = 0.846  # m, the default gene's l (γ's floor when no leg length is given)
 
 
@@ -118,14 +119,15 @@ class Scores:
                         for f in Scores.__dataclass_fields__))
 
 
-def check_beta(beta) -> float:
-    """β must satisfy 0 ≤ β < 1 (eq 16)."""
+def check_beta(beta, where: str = "", name: str = "beta") -> float:
+    """β must be a finite number with 0 ≤ β < 1 (eq 16 divides by 1 − β): the one home of the
+    rule. ``where`` (a file) and ``name`` (a key or attribute) go into the error line."""
     try:
         b = float(beta)
     except (TypeError, ValueError):
-        raise ParameterError("beta", beta, "a number in [0, 1)") from None
+        raise ParameterError(name, beta, "a number in [0, 1)", where) from None
     if not (np.isfinite(b) and 0.0 <= b < 1.0):
-        raise ParameterError("beta", beta, "[0, 1) (eq 16 divides by 1 − β)")
+        raise ParameterError(name, beta, "[0, 1) (eq 16 divides by 1 - beta)", where)
     return b
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .constants import STANDARD_GRAVITY
 from .motion import Motion
 
 __all__ = ["metrics", "METRIC_UNITS"]
@@ -19,7 +20,7 @@ METRIC_UNITS = {
     "cm_vertical_excursion": "m", "peak_vertical_force": "body weights",
     "trunk_lean": "deg", "foot_slide": "m", "average_velocity": "m/s",
 }
-_G = 9.81  # m/s²
+_G = STANDARD_GRAVITY  # m/s²
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

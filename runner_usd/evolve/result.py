@@ -51,11 +51,9 @@ class Front:
 
     def pick(self, beta: float) -> int:
         """Index of the gene eq 16 prefers for ``beta`` (0 <= β < 1)."""
-        from ..errors import ParameterError
+        from ..fitness import check_beta
 
-        if not 0.0 <= float(beta) < 1.0:
-            raise ParameterError("beta", beta, "0 <= beta < 1 (eq 16)")
-        return pick(self.gamma, self.effort, float(beta))
+        return pick(self.gamma, self.effort, check_beta(beta))
 
     def to_dict(self) -> dict:
         return {"genes": [gt.to_dict(g) for g in self.genes],

@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import genes as gt
 from ..errors import ParameterError
+from ..fitness import check_beta
 
 __all__ = ["EvolveSpec", "Encoding", "DEFAULT_FIXED", "LOG_SCALED"]
 
@@ -119,8 +120,7 @@ class EvolveSpec:
         lo, hi = gt.LOW[gt.INDEX["speed"]], gt.HIGH[gt.INDEX["speed"]]
         if not lo <= self.speed <= hi:
             raise ParameterError("speed", self.speed, f"[{lo:g}, {hi:g}] m/s")
-        if not 0.0 <= self.beta < 1.0:
-            raise ParameterError("beta", self.beta, "0 <= beta < 1 (eq 16)")
+        check_beta(self.beta)
         _int_at_least("population", self.population, 4)
         _int_at_least("generations", self.generations, 1)
         _int_at_least("tournament", self.tournament, 1)

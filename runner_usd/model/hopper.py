@@ -17,10 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
+
 __all__ = ["GRAVITY", "Stance", "stance", "jump_time", "step_map", "steady_touchdown_velocity",
            "REASON_OK", "REASON_HIP_GROUND", "REASON_NO_FLIGHT", "REASON_NO_CYCLE"]
 
-GRAVITY = -9.81  # m/s², signed along +y (errata: eq 2–4 need g < 0)
+GRAVITY = -STANDARD_GRAVITY  # m/s², signed along +y (errata: eq 2–4 need g < 0)
 
 # Infeasibility codes shared with the rest of the model (see runner_usd.model.REASONS).
 REASON_OK = 0

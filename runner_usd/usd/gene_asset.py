@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import genes as _genes
 from ..errors import InputError, ParameterError
+from ..fitness import check_beta
 from . import schema
 from . import stage as _stage
 
@@ -66,17 +67,6 @@ class GeneAsset:
     provenance: dict = field(default_factory=dict)
     path: str = ""
     prim: str = "/" + PRIM
-
-
-def check_beta(beta, where: str = "", name: str = "beta") -> float:
-    """β of eq 16 must be finite and in [0, 1) (β/(1 − β) diverges at 1)."""
-    try:
-        b = float(beta)
-    except (TypeError, ValueError):
-        raise ParameterError(name, beta, "a number in [0, 1)", where) from None
-    if not (math.isfinite(b) and 0.0 <= b < 1.0):
-        raise ParameterError(name, b, "[0, 1) (eq 16 divides by 1 - beta)", where)
-    return b
 
 
 def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=None,
