@@ -119,7 +119,7 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     if spec.beta == 0 and not spec.pareto and _takes_reference(evaluate):
         # what least_effort would evolve again for a β > 0 run of the same spec and seed
         _LEAST.setdefault(_least_key(spec, seed, evaluate, character),
-                          _reference_of(result, evaluate))
+                          (character, _reference_of(result, evaluate)))
     return result
 
 
@@ -131,7 +131,9 @@ def _takes_reference(evaluate: Callable) -> bool:
         return False
 
 
-_LEAST: dict = {}  # (spec at β = 0, seed, evaluate) -> least E_r, for this process
+# (spec at β = 0, seed, evaluate, id(character)) -> (character, reference), for this process;
+# the character is kept so that its id cannot be reused by another body
+_LEAST: dict = {}
 
 
 def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, chunks: int = 1,
@@ -146,11 +148,11 @@ def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, c
     evolution found no feasible gene or the fitness function reports no ``angular``.
     """
     key = _least_key(spec, seed, evaluate, character)
-    if key not in _LEAST:
+    if key not in _LEAST or _LEAST[key][0] is not character:
         r = evolve(dataclasses.replace(spec, beta=0.0), seed, evaluate, map=map, chunks=chunks,
                    progress=False, character=character)
-        _LEAST[key] = _reference_of(r, evaluate)
-    return _LEAST[key]
+        _LEAST[key] = (character, _reference_of(r, evaluate))
+    return _LEAST[key][1]
 
 
 def _least_key(spec: EvolveSpec, seed: int, evaluate: Callable, character) -> tuple:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["eval_beta", "least_effort", "target_effort", "nondominated_rank", "crowding_distance",
+__all__ = ["eval_beta", "target_effort", "nondominated_rank", "crowding_distance",
            "two_sided_rank", "pick"]
 
 
@@ -25,13 +25,6 @@ def target_effort(beta) -> np.ndarray:
     """The excess over the least E_r that eq 16 aims at, β/(1-β) (dimensionless)."""
     beta = np.asarray(beta, dtype=np.float64)
     return beta / (1.0 - beta)
-
-
-def least_effort(effort) -> float:
-    """The least finite E_r of a set of points: the reference β aims above (eq 16, excess)."""
-    e = np.asarray(effort, dtype=np.float64)
-    e = e[np.isfinite(e)]
-    return float(e.min()) if e.size else 1.0
 
 
 def eval_beta(gamma, effort, beta, reference=None) -> np.ndarray:

@@ -141,8 +141,6 @@ class Simulation:
         P stance and flight phases, rad/s² (the quadrature of E_r, eq 14).
     node_dt : (B, P·M) float64
         Quadrature weight of each node, s (they sum to the cycle's duration).
-    node_height : (B, P·M) float64
-        Hip height over the ankle plane at the nodes, m (the hopper's y, eq 2–3).
     node_vacc : (B, P·M) float64
         Hip vertical acceleration at the nodes, m/s² (in-phase second differences, as θ̈):
         in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
@@ -173,7 +171,6 @@ class Simulation:
     angles: np.ndarray
     node_acc: np.ndarray
     node_dt: np.ndarray
-    node_height: np.ndarray
     node_vacc: np.ndarray
     node_knee: np.ndarray
     inertia: np.ndarray
@@ -415,7 +412,6 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
         "node_acc": np.zeros((B, K, 2 * steps.num_steps * EFFORT_NODES)),
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
-        "node_height": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_knee": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
     }
@@ -427,7 +423,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
                                 out, idx)
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
-    for arr in (out["angles"], out["node_acc"], out["node_height"], out["node_vacc"],
+    for arr in (out["angles"], out["node_acc"], out["node_vacc"],
                 out["node_knee"],
                 *out["rates"].values()):
         _finite(arr)
@@ -439,7 +435,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
-        node_height=out["node_height"], node_vacc=out["node_vacc"], node_knee=out["node_knee"],
+        node_vacc=out["node_vacc"], node_knee=out["node_knee"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -506,7 +502,6 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
             out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
-        out["node_height"][rows] = hip_y
         out["node_vacc"][rows], _ = _phase_acc(hip_y, length)
         phase = np.arange(t_nodes.shape[1]) // EFFORT_NODES  # stance, flight of each step
         on_left = (phase % 2 == 0) & ((phase // 2) % 2 == 0)
