@@ -24,18 +24,24 @@ after Dempster 1955). Where the table lumps segments (forearm and hand) we use i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+import json
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 __all__ = ["Segment", "Character", "human", "default_character", "JOINTS", "PARENTS",
-           "SPRING_RATIO"]
+           "SPRING_RATIO", "ANKLE_SHARE", "HIP_HEIGHT"]
 
 # Hopper spring rest length l / anatomical leg (thigh + shank). With l equal to the leg, eq 5
 # makes the knee straighten completely at every touchdown and takeoff, where its angular
 # velocity is infinite (dθ/dt ∝ 1/√(l − d)). At 0.985 the knee keeps about 20° of flexion at
 # contact, as runners' knees do (Novacheck, Gait & Posture 7, 1998).
 SPRING_RATIO = 0.985
+# The hip joints' height as a share of stature (Winter Fig. 4.1).
+HIP_HEIGHT = 0.530  # 1
+# The ankle's place along the foot, heel to toe tip, as a share of its length (Winter Fig. 4.1).
+ANKLE_SHARE = 0.25  # 1
 
 JOINTS: tuple[str, ...] = (
     "pelvis", "spine", "neck", "head",
@@ -105,14 +111,28 @@ SEGMENTS: tuple[Segment, ...] = (
 )
 
 
-def _rest_positions(height: float) -> np.ndarray:
-    """World rest pose (standing, arms down), (J, 3) float64 metres, from Winter Fig. 4.1."""
-    H = height
-    hip_y, knee_y, ankle_y = 0.530 * H, 0.285 * H, 0.039 * H
+def _rest_positions(height: float, leg_scale: float = 1.0) -> np.ndarray:
+    """World rest pose (standing, arms down), (J, 3) float64 metres, from Winter Fig. 4.1.
+
+    ``leg_scale`` lengthens (> 1) or shortens the legs (feet included) against the rest of the
+    body, keeping the head's top at ``height``.
+    """
+    k = float(leg_scale)
+    H = height / (1.0 + HIP_HEIGHT * (k - 1.0))  # the Winter body whose legs are then scaled
+    p = _winter_positions(H)
+    legs = np.array([n.split("_", 1)[-1] in ("hip", "knee", "ankle", "toe") for n in JOINTS])
+    lift = (k - 1.0) * HIP_HEIGHT * H
+    p[~legs, 1] += lift
+    p[legs, :2] *= k  # lengths and heights; the hips' lateral spacing is the pelvis's
+    return p
+
+
+def _winter_positions(H: float) -> np.ndarray:
+    hip_y, knee_y, ankle_y = HIP_HEIGHT * H, 0.285 * H, 0.039 * H
     shoulder_y, elbow_y, wrist_y = 0.818 * H, 0.632 * H, 0.486 * H  # upper arm .186H, forearm .146H
     half_shoulder = 0.259 * H / 2  # shoulder width 0.259H
     half_hip = 0.05 * H  # hip joint centres (narrower than the 0.191H trochanter width)
-    toe_x = 0.152 * H * 0.75  # foot length 0.152H, ankle a quarter of it ahead of the heel
+    toe_x = 0.152 * H * (1 - ANKLE_SHARE)  # foot length 0.152H
     side = {"l": -1.0, "r": 1.0}  # +z is the runner's right
     pos = {
         "pelvis": (0, hip_y, 0),
@@ -151,14 +171,60 @@ class Character:
     height: float
     mass: float
     rest_positions: np.ndarray
+    segments: tuple = SEGMENTS
 
     joint_names = JOINTS
     parents = PARENTS
-    segments = SEGMENTS
 
     @property
     def num_joints(self) -> int:
         return len(JOINTS)
+
+    def to_dict(self) -> dict:
+        """The body as plain JSON data: name, height (m), mass (kg), rest joint positions (m)
+        by joint name, and the segment table (mass fraction, centre of mass and radius of
+        gyration as fractions of segment length). :meth:`from_dict` inverts it exactly."""
+        return {
+            "name": self.name, "height": float(self.height), "mass": float(self.mass),
+            "joints": {n: [float(v) for v in self.rest_positions[i]]
+                       for i, n in enumerate(JOINTS)},
+            "segments": [{"name": g.name, "proximal": JOINTS[g.proximal],
+                          "distal": JOINTS[g.distal], "mass_fraction": float(g.mass_fraction),
+                          "com": float(g.com_fraction), "gyration": float(g.gyration)}
+                         for g in self.segments],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Character:
+        """The body of :meth:`to_dict` (no checks: :func:`runner_usd.bodies.from_data` checks)."""
+        pos = np.array([d["joints"][n] for n in JOINTS], dtype=np.float64)
+        segs = tuple(Segment(g["name"], _P[g["proximal"]], _P[g["distal"]],
+                             float(g["mass_fraction"]), float(g["com"]), float(g["gyration"]))
+                     for g in d["segments"])
+        return cls(name=str(d["name"]), height=float(d["height"]), mass=float(d["mass"]),
+                   rest_positions=pos, segments=segs)
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as canonical JSON (sorted keys, shortest float repr): the bytes that
+        gene assets store and :meth:`content_hash` hashes."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
+    def content_hash(self) -> str:
+        """SHA-256 (first 16 hex digits) of the body without its name: equal bodies, equal
+        hash, whatever they are called."""
+        d = self.to_dict()
+        d.pop("name")
+        text = json.dumps(d, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def renamed(self, name: str) -> Character:
+        return replace(self, name=name)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Character) and self.to_json() == other.to_json()
+
+    def __hash__(self) -> int:
+        return hash(self.to_json())
 
     def index(self, joint: str) -> int:
         return _P[joint]
@@ -286,12 +352,19 @@ class Character:
         return out
 
 
-def human(height: float = 1.75, mass: float = 70.0, name: str = "human") -> Character:
-    """An adult human of the given height (m) and mass (kg), proportions from Winter (2009)."""
+def human(height: float = 1.75, mass: float = 70.0, name: str = "human",
+          leg_scale: float = 1.0, segments: tuple = SEGMENTS) -> Character:
+    """A human of the given height (m) and mass (kg), proportions from Winter (2009).
+
+    ``leg_scale`` scales the legs against the rest of the body (1: Winter's adult);
+    ``segments`` replaces the segment table (mass fractions must sum to 1).
+    """
     return Character(name=name, height=float(height), mass=float(mass),
-                     rest_positions=_rest_positions(float(height)))
+                     rest_positions=_rest_positions(float(height), leg_scale),
+                     segments=tuple(segments))
 
 
 def default_character() -> Character:
-    """The default runner: 1.75 m, 70 kg, leg (hip to ankle) 0.859 m, spring l = 0.846 m."""
-    return human()
+    """The default runner ("adult"): 1.75 m, 70 kg, leg (hip to ankle) 0.859 m, spring
+    l = 0.846 m."""
+    return human(name="adult")

@@ -79,7 +79,7 @@ KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 _G = STANDARD_GRAVITY  # m/s²
-_DEFAULT_LEG = 0.846  # m, the default gene's l (γ's floor when no leg length is given)
+_DEFAULT_LEG = 0.846  # m, about the default gene's l (γ's floor when no leg length is given)
 
 
 @dataclass

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .character import default_character
 from .errors import ParameterError
 
 __all__ = [
+    "scaled_default",
     "Gene",
     "GENES",
     "NAMES",
@@ -67,9 +69,12 @@ class Gene:
     doc: str
 
 
-# Defaults describe an adult human runner (spring 0.846 m, 70 kg) that has a steady cycle at 5 m/s.
+# Defaults describe an adult human runner (the default body's spring, 0.846 m, and 70 kg) that has
+# a steady cycle at 5 m/s. The spring is exactly the adult's (runner_usd.character: 0.985 × its
+# hip-to-ankle 0.491 × 1.75 m), so that the adult's evolutions start from this very gene.
+_ADULT_SPRING = default_character().spring_length  # m
 GENES: tuple[Gene, ...] = (
-    Gene("leg_length", "l", "m", 0.3, 3.0, 0.846, "legLength",
+    Gene("leg_length", "l", "m", 0.3, 3.0, _ADULT_SPRING, "legLength",
          "Rest length of the leg spring, hip joint to ankle (eq 1-5); the body is scaled to it."),
     Gene("speed", "ẋ", "m/s", 0.3, 15.0, 5.0, "speed",
          "Constant horizontal speed of the hip (§3.1.1)."),
@@ -117,6 +122,24 @@ def default_gene(**overrides: float) -> np.ndarray:
             raise ParameterError(k, v, "one of " + ", ".join(NAMES))
         g[INDEX[k]] = v
     return g
+
+
+def scaled_default(leg_length: float, mass: float) -> np.ndarray:
+    """The default gene carried to another body by dynamic similarity, (G,) float64.
+
+    Runs of bodies of leg l and mass m are alike at equal Froude number ẋ²/(g·l) when lengths
+    scale with l, times with √(l/g) and forces with m·g (Alexander & Jayes 1983, J Zool
+    201:135–152): the lifted foot's L⃗ scales with l and the spring κ with m·g/l; angles, α, S
+    and η carry over. The adult's default gene is returned unchanged for the adult.
+    """
+    d = DEFAULT.copy()
+    k = float(leg_length) / d[INDEX["leg_length"]]
+    w = float(mass) / d[INDEX["mass"]]
+    d[INDEX["leg_length"]], d[INDEX["mass"]] = float(leg_length), float(mass)
+    for n in ("swing_start_x", "swing_start_y"):
+        d[INDEX[n]] *= k
+    d[INDEX["stiffness"]] *= w / k
+    return np.clip(d, LOW, HIGH)
 
 
 def as_batch(genes) -> np.ndarray:

@@ -95,7 +95,9 @@ def test_a_run_takes_batch_defaults_and_merges_tables_key_by_key():
     a, c = b.runs
     assert a["population"] == 20 and c["population"] == 8
     assert a["render"]["size"] == [64, 36] == c["render"]["size"]
-    assert c["character"] == {"leg_length": 0.9, "mass": 60.0}
+    assert {k: c["character"][k] for k in ("leg_length", "mass")} == {"leg_length": 0.9,
+                                                                      "mass": 60.0}
+    assert c["character"]["body"]["name"] == "adult"  # no body named: the default adult
     assert c["fixed"] == {"stiffness": 9000.0, "alpha": 0.8}
     # the character's leg and mass and η are fixed genes of the evolution
     assert c["evolve"]["fixed"] == {"alpha": 0.8, "eta": 5.0, "leg_length": 0.9, "mass": 60.0,

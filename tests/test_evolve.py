@@ -143,7 +143,7 @@ def test_fixed_genes_follow_the_paper():
     """ẋ from the user; l and m from the character; η = 5 unless freed (§4)."""
     char = default_character()
     f = EvolveSpec(speed=3.0).fixed_values()
-    assert f == {"leg_length": char.leg_length, "speed": 3.0, "mass": char.mass, "eta": 5.0}
+    assert f == {"leg_length": char.spring_length, "speed": 3.0, "mass": char.mass, "eta": 5.0}
     f = EvolveSpec(speed=3.0, free=("eta", "mass"), fixed={"leg_length": 1.0}).fixed_values()
     assert f == {"leg_length": 1.0, "speed": 3.0}
 
@@ -159,7 +159,7 @@ def test_asked_genes_are_in_bounds_fixed_and_never_singular():
         gt.check(X)  # bounds, and α outside eq 8's singular band
         assert np.all(X[:, gt.INDEX["speed"]] == 3.5)
         assert np.all(X[:, gt.INDEX["stiffness"]] == 15000.0)
-        assert np.all(X[:, gt.INDEX["leg_length"]] == default_character().leg_length)
+        assert np.all(X[:, gt.INDEX["leg_length"]] == default_character().spring_length)
         assert np.all(X[:, gt.INDEX["mass"]] == default_character().mass)
         etas.append(X[:, gt.INDEX["eta"]])
         ga.tell(X, standin_evaluate(X))

@@ -182,6 +182,8 @@ def test_cli_writes_a_valid_file_that_reproduces_the_motion(tmp_path, cli_run, c
 
 
 def _asset(path, **kw):
+    # the fixtures' leg (0.846 m, written when the default gene's spring was rounded)
+    kw.setdefault("leg_length", float(gene_asset.read_gene_asset(A_FILE).gene[0]))
     return gene_asset.write_gene_asset(path, genes.default_gene(**kw))
 
 

@@ -31,7 +31,7 @@ def test_byte_stable_and_one_line_diff(tmp_path):
     text = a.read_text()
     assert "Gene" in text and "RunnerGeneAPI" in text
     names = [ln.split()[1] for ln in text.splitlines() if " runner:" in ln]
-    assert names == sorted(names) and len(names) == genes.G + 1 + 4 + 6
+    assert names == sorted(names) and len(names) == genes.G + 1 + 4 + 6 + 3
     c = _write(tmp_path / "c.usda", genes.default_gene(speed=6.5))
     diff = [ln for ln in difflib.unified_diff(text.splitlines(), c.read_text().splitlines(),
                                               lineterm="", n=0) if ln[:1] in "+-"]

@@ -19,6 +19,12 @@
     beta = 0.45
     character = { leg_length = 0.95, mass = 80.0 }
 
+    [[run]]
+    name = "kid_jog"
+    speed = 3.0
+    character = "child"        # a preset, a body file (relative to this file), or a table
+                               # { body = "child", leg_length = ..., mass = ... }
+
 Every key of a run (except ``name`` and ``seed``) may be given in ``[batch]`` as a default; a
 ``character`` or ``fixed`` table given in both is merged key by key. :func:`load` returns
 :class:`Batch` with one *resolved run* per ``[[run]]``: a plain JSON dict (picklable, the
@@ -78,7 +84,7 @@ RUN_DEFAULTS: dict[str, object] = {
 RUN_KEYS = ("name", "seed", *RUN_DEFAULTS)
 BATCH_KEYS = ("seed", "out", "description", *RUN_DEFAULTS)
 TOP_KEYS = ("batch", "run")
-CHARACTER_KEYS = ("leg_length", "mass")
+CHARACTER_KEYS = ("body", "leg_length", "mass")
 
 
 @dataclass
@@ -306,16 +312,23 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
     else:
         seed = derive_seed(batch_seed, name)
 
-    from ..character import default_character
+    from ..bodies import resolve
 
     char_in = get("character")
+    if isinstance(char_in, str):  # character = "child" or "bodies/hero.toml"
+        char_in = {"body": char_in}
     char_in = {} if char_in is None else _table(path, key("character"), char_in, CHARACTER_KEYS)
-    dc = default_character()
+    body_in = char_in.get("body")
+    if body_in is not None and not isinstance(body_in, str):
+        raise ParameterError(key("character") + ".body", body_in, "a preset name or a body "
+                             "file (.toml or .json, relative to the spec)", path)
+    dc = resolve(body_in, f"{path}: {key('character')}.body", base=Path(path).parent)
     character = {
         "leg_length": _gene_value(path, key("character") + ".leg_length", "leg_length",
-                                  char_in.get("leg_length", dc.leg_length)),
+                                  char_in.get("leg_length", dc.spring_length)),
         "mass": _gene_value(path, key("character") + ".mass", "mass",
                             char_in.get("mass", dc.mass)),
+        "body": dc.to_dict(),
     }
     fixed_in = get("fixed")
     fixed_in = {} if fixed_in is None else _table(path, key("fixed"), fixed_in,

@@ -208,6 +208,14 @@ def _delivery(run: dict):
                     format=dl["format"], loop_cycles=dl["loop_cycles"]).check()
 
 
+def run_body(run: dict):
+    """The body a resolved run names (the default adult for runs resolved without one)."""
+    from ..character import Character, default_character
+
+    data = (run.get("character") or {}).get("body")
+    return default_character() if data is None else Character.from_dict(data)
+
+
 def _no_gene_reason(result) -> str:
     from ..model import REASONS
 
@@ -240,13 +248,14 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     delivery = _delivery(run)
     ckpt = d / f"{name}.checkpoint.npz"
     evaluate = load_evaluate(run.get("fitness"))  # the run's fitness = "MODULE:FUNCTION"
+    body = run_body(run)
     try:
         result = evolve(spec, seed=run["seed"], evaluate=evaluate, checkpoint=ckpt,
-                        resume=not force, force=force, progress=progress)
+                        resume=not force, force=force, progress=progress, character=body)
     except InputError as e:  # a checkpoint of another spec: ours to replace (no run.json yet)
         log.warning("run %s: %s; starting over", name, e)
         result = evolve(spec, seed=run["seed"], evaluate=evaluate, checkpoint=ckpt, force=True,
-                        progress=progress)
+                        progress=progress, character=body)
     result.describe(fps=delivery.fps)
     files = {"evolve": d / f"{name}.evolve.json"}
     result.save(files["evolve"], force=True)
@@ -255,7 +264,7 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     if result.gene is None:
         return {**out, "status": "failed", "final": True, "reason": _no_gene_reason(result),
                 "files": {k: _rel(v, d) for k, v in files.items()}}
-    sim = simulate(result.gene)
+    sim = simulate(result.gene, character=body)
     if not sim.feasible[0]:
         return {**out, "status": "failed", "final": True, "gene": gt.to_dict(result.gene),
                 "files": {k: _rel(v, d) for k, v in files.items()},
@@ -269,7 +278,8 @@ def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
     # force: an unfinished run's files are the batch's own (a complete one is never redone
     # without force; another spec's run was refused above)
     written = dlv.write_delivery(d, name, motion, beta=run["beta"], scores=scores,
-                                 provenance=prov, metrics=met, delivery=delivery, force=True)
+                                 provenance=prov, metrics=met, delivery=delivery,
+                                 character=body, force=True)
     files.update(written)
     return {**out, "status": "ok", "gene": gt.to_dict(result.gene), "metrics": _finite(met),
             "files": {k: _rel(v, d) for k, v in sorted(files.items())},

@@ -81,6 +81,20 @@ def add_common(p: argparse.ArgumentParser) -> None:
     g.add_argument("-q", "--quiet", action="store_true", help="errors only, no progress bars")
 
 
+def add_character(p: argparse.ArgumentParser) -> None:
+    """``--character NAME|FILE``: the body to run (see :mod:`runner_usd.bodies`)."""
+    p.add_argument("--character", default=None, metavar="NAME|FILE",
+                   help="the body: a preset (adult, child, heavy, tall, long_legs) or a body "
+                        "file (.toml or .json); default adult")
+
+
+def character_of(args):
+    """The body ``--character`` names (the default adult when not given)."""
+    from ..bodies import resolve
+
+    return resolve(getattr(args, "character", None), "--character")
+
+
 def _setup_logging(args) -> None:
     level = logging.ERROR if args.quiet else (logging.INFO if args.verbose == 1 else
                                               logging.DEBUG if args.verbose > 1 else

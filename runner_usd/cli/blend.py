@@ -15,6 +15,7 @@ EXAMPLES = """  runner-usd blend slow.gene.usda fast.gene.usda --weight 0.5 --ou
   runner-usd blend a.gene.usda b.gene.usda -w 0.25 --out q.gene.usda --json
   runner-usd replay mid.gene.usda          # then make its animation
 
+the new asset runs on the inputs' body; two assets of different bodies are refused (exit 2)
 exit 1 (nothing written) when the blend is infeasible for the model"""
 
 def blend_genes(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
@@ -49,6 +50,7 @@ def run(args) -> int:
         raise ParameterError("--weight", w, "[0, 1]")
     stage.check_output(args.out, args.force)
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
+    body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
     gene = blend_genes(a.gene, b.gene, w)
     beta = (1 - w) * a.beta + w * b.beta
     try:
@@ -60,7 +62,7 @@ def run(args) -> int:
 
     from ..evolve.evaluation import score_gene
 
-    sc = score_gene(gene, beta, args.fitness)
+    sc = score_gene(gene, beta, args.fitness, character=body)
     if not sc["feasible"]:
         from ..model import REASONS
 
@@ -73,7 +75,7 @@ def run(args) -> int:
     spec = f"blend {a.path} {b.path} weight {w:g}"
     path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
                                        provenance={"spec": spec}, force=args.force,
-                                       extra={"delivery": dl.to_dict()})
+                                       extra={"delivery": dl.to_dict()}, character=body)
     if args.json:
         print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
                           "scores": scores}, indent=2))

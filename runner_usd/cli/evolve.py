@@ -19,7 +19,8 @@ EXAMPLES = """\
   runner-usd evolve --speed 7 --pareto --out front7.json            # front over (gamma, E_r)
   runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l
   runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop
-  runner-usd evolve --speed 5 --population 4096 --workers 2          # generations split on Dask"""
+  runner-usd evolve --speed 5 --population 4096 --workers 2          # generations split on Dask
+  runner-usd evolve --speed 3 --character child --usd shots/kid --name kid3  # another body"""
 
 
 def add_arguments(p) -> None:
@@ -57,6 +58,9 @@ def add_arguments(p) -> None:
     p.add_argument("--loop-cycles", type=int, default=8,
                    help="cycles of the looping run written with --usd (0: none)")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
+    from . import add_character
+
+    add_character(p)
     from ..farm import add_cluster_arguments
 
     add_cluster_arguments(p, retries=False)
@@ -139,19 +143,22 @@ def _deliver(args, result, delivery):
     from ..usd import schema
 
     args.usd.mkdir(parents=True, exist_ok=True)
-    motion = simulate(result.gene).motion(0, fps=delivery.fps, cycles=delivery.cycles)
+    motion = simulate(result.gene, character=result.body).motion(0, fps=delivery.fps,
+                                                                 cycles=delivery.cycles)
     prov = schema.provenance(seed=result.seed, generation=result.generations, spec="evolve")
     scores = {k: result.scores[k] for k in ("gamma", "effort", "eval", "feasible")}
     scores.update(delivered_effort_parts(result))
     return dl.write_delivery(args.usd, args.name, motion, beta=result.spec.beta, scores=scores,
                              provenance=prov, metrics=result.extra.get("metrics"),
-                             delivery=delivery, force=args.force)
+                             delivery=delivery, character=result.body, force=args.force)
 
 
 def run(args) -> int:
     from ..errors import OutputExistsError, ParameterError
     from ..evolve import EvolveSpec, evolve, load_evaluate
+    from . import character_of
 
+    body = character_of(args)
     spec = EvolveSpec(speed=args.speed, beta=args.beta, population=args.population,
                       generations=args.generations, fixed=_fixed(args), free=tuple(args.free),
                       pareto=args.pareto)
@@ -170,7 +177,8 @@ def run(args) -> int:
 
     with evolve_map(args) as (dask_map, chunks):  # in-process unless --workers / --scheduler
         result = evolve(spec, args.seed, evaluate, map=dask_map, chunks=chunks, checkpoint=ckpt,
-                        resume=args.resume, force=args.force, progress=not args.quiet)
+                        resume=args.resume, force=args.force, progress=not args.quiet,
+                        character=body)
     result.describe(fps=args.fps)
     if delivery and result.feasible and result.extra.get("motion") is None:
         print(f"runner-usd evolve: the model cannot run the best gene "

@@ -46,10 +46,11 @@ def run(args) -> int:
     if args.fps is not None and not (np.isfinite(args.fps) and 1 <= args.fps <= 1000):
         raise ParameterError("--fps", args.fps, "[1, 1000] frames per second")
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
+    body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
     dl, _ = delivery.read_delivery_options(args.a)
     fps = float(args.fps) if args.fps is not None else float(dl.fps)
     try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2
-        motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps)
+        motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps, character=body)
     except ramp.RampInfeasibleError as err:
         print(f"runner-usd ramp: {args.a} -> {args.b}: {err}; nothing written",
               file=sys.stderr)
@@ -65,7 +66,7 @@ def run(args) -> int:
     path = animation.write_animation(
         motion, out, force=args.force, up_axis=dl.up_axis, meters_per_unit=dl.meters_per_unit,
         root_motion=dl.root_motion, beta=a.beta, provenance={"spec": spec},
-        custom={"ramp": info})
+        custom={"ramp": info}, character=body)
     if args.json:
         print(json.dumps({
             "file": str(path), "frames": motion.num_frames, "fps": fps,

@@ -60,15 +60,15 @@ def run(args) -> int:
 
     from ..model import simulate
 
-    sim = simulate(asset.gene[None, :])
+    sim = simulate(asset.gene[None, :], character=asset.character)  # the body it recorded
     if not bool(sim.feasible[0]):
         print(f"runner-usd replay: {src}: the gene is infeasible "
               f"({sim.reason_names()[0]}); nothing written", file=sys.stderr)
         return EXIT_FAILURE
     motion = sim.motion(0, fps=dl.fps, cycles=1 if args.loop else dl.cycles)
     opts = delivery.animation_options(dl, beta=asset.beta, scores=asset.scores or None,
-                                      provenance=delivery._prov(asset.provenance),
-                                      metrics=metrics or None)
+                                      provenance=delivery.writer_provenance(asset.provenance),
+                                      metrics=metrics or None, character=asset.character)
     if args.loop:
         opts.pop("root_motion")
         files = loop.write_loop(motion, out, cycles=args.loop, force=args.force, **opts)

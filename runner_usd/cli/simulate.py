@@ -11,7 +11,8 @@ from ..errors import ParameterError
 HELP = "simulate one gene (defaults, overrides or a spec file) and report gait metrics"
 EXAMPLES = """  runner-usd simulate                         # the default adult runner at 5 m/s
   runner-usd simulate --speed 7 --set stiffness=40000 --set landing_angle=0.35
-  runner-usd simulate --spec samples/fig06_one_leg.toml --json"""
+  runner-usd simulate --spec samples/fig06_one_leg.toml --json
+  runner-usd simulate --character child --speed 3 --set leg_length=0.613"""
 
 
 def add_arguments(p):
@@ -24,6 +25,9 @@ def add_arguments(p):
     p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
                    help="evaluation function for the scores (default runner_usd.fitness:evaluate)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    from . import add_character
+
+    add_character(p)
 
 
 def parse_sets(items) -> dict[str, float]:
@@ -51,17 +55,26 @@ def run(args) -> int:
     else:
         gene, model, name = G.default_gene(), {}, "default"
     over = parse_sets(args.set)
+    from . import character_of
+
+    body = character_of(args)
+    if args.character is not None:  # the body's own leg and mass unless set
+        for k, v in (("leg_length", body.spring_length), ("mass", body.mass)):
+            over.setdefault(k, v)
     if args.speed is not None:
         over["speed"] = args.speed
     for k, v in over.items():
         gene[G.INDEX[k]] = v
     from ..model import REASONS, simulate
 
-    sim = simulate(gene, **model)
+    sim = simulate(gene, character=body, **model)
+    from ..bodies import describe
+
     out = {"name": name, "gene": G.to_dict(gene), "feasible": bool(sim.feasible[0]),
+           "character": describe(body),
            "reason": REASONS[sim.reason[0]], "steady": sim.steps.steady}
     if sim.feasible[0] and sim.steps.steady:  # the fitness scores steady cycles
-        sc = score_gene(gene, args.beta, args.fitness)
+        sc = score_gene(gene, args.beta, args.fitness, character=body)
         out["scores"] = {k: v for k, v in sc.items() if k not in ("feasible", "reason")}
         out["scores"]["beta"] = args.beta
     if sim.feasible[0]:

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..character import Character, default_character
 from ..errors import OutputExistsError
 from .algorithm import GeneticAlgorithm
-from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate
+from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body
 from .result import EvolveResult
 from .spec import EvolveSpec
 
@@ -55,7 +56,9 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     progress : bool
         Show a tqdm bar (generation, best eval, feasible share) on stderr.
     character : runner_usd.character.Character, optional
-        Gives leg length and mass unless the spec sets or frees them.
+        The body to run (default: the adult): it gives the leg length and mass unless the spec
+        sets or frees them, and every gene is simulated on it (``evaluate`` gets it as
+        ``character=``; a fitness function without that parameter serves the adult only).
 
     Returns
     -------
@@ -70,15 +73,18 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     """
     if evaluate is None:
         evaluate = default_evaluate()
+    body = character if character is not None else default_character()
+    key = _least_key(spec, seed, evaluate, body)
+    evaluate = on_body(evaluate, body)
     reference = None
     if spec.beta > 0 and not spec.pareto and _takes_reference(evaluate):
-        reference = least_effort(spec, seed, evaluate, map=map, chunks=chunks,
-                                 character=character)
+        reference = least_effort(spec, seed, evaluate, map=map, chunks=chunks, character=body,
+                                 key=key)
         if reference is not None:
             evaluate = functools.partial(evaluate, reference=reference)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists() and resume:
-        ga = GeneticAlgorithm.load(path, spec, seed, character)
+        ga = GeneticAlgorithm.load(path, spec, seed, body)
         log.info("resuming %s at generation %d of %d", path, ga.generation, spec.generations)
     elif path is not None and path.exists() and not force:
         err = OutputExistsError(path)
@@ -86,7 +92,7 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
                     "start over",)
         raise err
     else:
-        ga = GeneticAlgorithm(spec, seed, character)
+        ga = GeneticAlgorithm(spec, seed, body)
     if path is not None:
         ga.save(path)  # resumable from the very start
 
@@ -114,12 +120,12 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     finally:
         bar.close()
     result = ga.result()
+    result.character = body
     if reference is not None:
         result.extra["beta_reference"] = dict(reference)
     if spec.beta == 0 and not spec.pareto and _takes_reference(evaluate):
         # what least_effort would evolve again for a β > 0 run of the same spec and seed
-        _LEAST.setdefault(_least_key(spec, seed, evaluate, character),
-                          (character, _reference_of(result, evaluate)))
+        _LEAST.setdefault(key, _reference_of(result, evaluate))
     return result
 
 
@@ -131,13 +137,12 @@ def _takes_reference(evaluate: Callable) -> bool:
         return False
 
 
-# (spec at β = 0, seed, evaluate, id(character)) -> (character, reference), for this process;
-# the character is kept so that its id cannot be reused by another body
+# (spec at β = 0, seed, fitness function, body hash) -> reference, for this process
 _LEAST: dict = {}
 
 
 def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, chunks: int = 1,
-                 character=None) -> dict | None:
+                 character=None, key=None) -> dict | None:
     """The speed's most economical run: ``effort`` E_r and ``angular`` E_θ of the best gene of
     the same evolution at β = 0.
 
@@ -147,17 +152,18 @@ def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, c
     bit-identical whatever the map; within a process it is computed once. None when the
     evolution found no feasible gene or the fitness function reports no ``angular``.
     """
-    key = _least_key(spec, seed, evaluate, character)
-    if key not in _LEAST or _LEAST[key][0] is not character:
+    body = character if character is not None else default_character()
+    key = key if key is not None else _least_key(spec, seed, evaluate, body)
+    if key not in _LEAST:
         r = evolve(dataclasses.replace(spec, beta=0.0), seed, evaluate, map=map, chunks=chunks,
-                   progress=False, character=character)
-        _LEAST[key] = (character, _reference_of(r, evaluate))
-    return _LEAST[key][1]
+                   progress=False, character=body)
+        _LEAST[key] = _reference_of(r, evaluate)
+    return _LEAST[key]
 
 
-def _least_key(spec: EvolveSpec, seed: int, evaluate: Callable, character) -> tuple:
+def _least_key(spec: EvolveSpec, seed: int, evaluate: Callable, body: Character) -> tuple:
     base = dataclasses.replace(spec, beta=0.0)
-    return (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, id(character))
+    return (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, body.content_hash())
 
 
 def _reference_of(result: EvolveResult, evaluate: Callable) -> dict | None:

@@ -12,11 +12,12 @@ Results are the same whatever the map, because each gene's scores depend on that
 from __future__ import annotations
 
 import functools
+import inspect
 from collections.abc import Callable, Mapping
 
 import numpy as np
 
-__all__ = ["SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
+__all__ = ["on_body", "SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
            "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate",
            "score_gene"]
 
@@ -152,7 +153,32 @@ def load_evaluate(name: str | None = None) -> Callable:
     return fn
 
 
-def score_gene(gene, beta: float = 0.0, fitness: str | None = None) -> dict:
+def on_body(evaluate: Callable, body) -> Callable:
+    """``evaluate`` bound to ``body`` (a Character, as ``character=``); unchanged for the default
+    adult, so that a fitness plug-in without that parameter serves the adult.
+
+    Raises
+    ------
+    ParameterError
+        ``body`` is not the adult and ``evaluate`` takes no ``character`` parameter.
+    """
+    from ..character import default_character
+    from ..errors import ParameterError
+
+    if body == default_character():
+        return evaluate
+    try:
+        takes = "character" in inspect.signature(evaluate).parameters
+    except (TypeError, ValueError):
+        takes = False
+    if not takes:
+        name = getattr(evaluate, "__qualname__", repr(evaluate))
+        raise ParameterError("fitness", name, f"a function with a character= parameter (the "
+                             f"run's body is {body.name!r}, not the default adult)")
+    return functools.partial(evaluate, character=body)
+
+
+def score_gene(gene, beta: float = 0.0, fitness: str | None = None, character=None) -> dict:
     """One gene's scores by the fitness function named ``fitness`` (None: the project's).
 
     The path every command that scores a single gene takes (simulate, blend), so that
@@ -164,7 +190,9 @@ def score_gene(gene, beta: float = 0.0, fitness: str | None = None) -> dict:
         ``eval``, ``gamma``, ``effort`` (float; inf when infeasible), ``feasible`` (bool),
         ``reason`` (int), and ``angular`` and ``metabolic`` when the function reports them.
     """
-    evaluate = load_evaluate(fitness)
+    from ..character import default_character
+
+    evaluate = on_body(load_evaluate(fitness), character or default_character())
     raw = evaluate(np.asarray(gene, dtype=np.float64).reshape(1, -1), beta)
     s = as_scores(raw, 1)
     out = {k: (bool(v[0]) if k == "feasible" else int(v[0]) if k == "reason" else float(v[0]))

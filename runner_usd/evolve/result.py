@@ -96,6 +96,8 @@ class EvolveResult:
         The multi-objective mode's front.
     extra : dict
         Room for later stages (Motion summary, gait metrics); plain JSON types.
+    character : runner_usd.character.Character or None
+        The body the genes ran on (None: the default adult).
     """
 
     spec: EvolveSpec
@@ -108,6 +110,14 @@ class EvolveResult:
     evaluations: int
     front: Front | None = None
     extra: dict = field(default_factory=dict)
+    character: object = None
+
+    @property
+    def body(self):
+        """The body the genes ran on, a :class:`runner_usd.character.Character`."""
+        from ..character import default_character
+
+        return self.character if self.character is not None else default_character()
 
     @property
     def feasible(self) -> bool:
@@ -143,7 +153,7 @@ class EvolveResult:
             raise InputError("this result has no feasible gene")
         from ..model import simulate
 
-        return simulate(self.gene).motion(0, fps=fps, cycles=cycles)
+        return simulate(self.gene, character=self.body).motion(0, fps=fps, cycles=cycles)
 
     def describe(self, fps: float = 24.0) -> dict:
         """Fill :attr:`extra` with the best gene's Motion summary and gait metrics.
@@ -157,7 +167,7 @@ class EvolveResult:
         from ..gait import METRIC_UNITS, metrics
         from ..model import simulate
 
-        sim = simulate(self.gene)
+        sim = simulate(self.gene, character=self.body)
         if not sim.feasible[0]:
             # only with a custom evaluation: the built-in one never picks a gene the model rejects
             from ..model import REASONS
@@ -189,6 +199,7 @@ class EvolveResult:
             "generations": int(self.generations), "evaluations": int(self.evaluations),
             "front": None if self.front is None else self.front.to_dict(),
             "extra": dict(self.extra),
+            "character": self.body.to_dict(),
         }
 
     def to_json(self) -> str:
@@ -207,7 +218,8 @@ class EvolveResult:
             scores=dict(d["scores"]), history=[dict(h) for h in d["history"]],
             generations=int(d["generations"]), evaluations=int(d["evaluations"]),
             front=None if d.get("front") is None else Front.from_dict(d["front"]),
-            extra=dict(d.get("extra") or {}))
+            extra=dict(d.get("extra") or {}),
+            character=_body_of(d.get("character")))
 
     @classmethod
     def from_json(cls, text: str) -> EvolveResult:
@@ -239,6 +251,15 @@ class EvolveResult:
             return cls.from_json(text)
         except InputError as e:
             raise InputError(f"{path}: {e}") from None
+
+
+def _body_of(data):
+    """The body a result recorded (None for results written before bodies were recorded)."""
+    if data is None:
+        return None
+    from ..bodies import from_data
+
+    return from_data(data, "character")
 
 
 def delivered_effort_parts(result: EvolveResult) -> dict[str, float]:

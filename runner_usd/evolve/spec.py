@@ -197,8 +197,8 @@ class EvolveSpec:
         for name in DEFAULT_FIXED:
             if name in self.free or name in self.fixed:
                 continue
-            if name == "leg_length":
-                out[name] = float(character.leg_length)
+            if name == "leg_length":  # the spring's rest length of this body (the gene's unit)
+                out[name] = float(character.spring_length)
             elif name == "mass":
                 out[name] = float(character.mass)
             else:
@@ -225,7 +225,10 @@ class Encoding:
 
     def __init__(self, fixed: Mapping[str, float]):
         self.fixed = dict(fixed)
-        self.template = gt.DEFAULT.copy()  # (G,) float64
+        # the default gene, carried to the body's leg and mass (the first generation's centre)
+        self.template = gt.scaled_default(  # (G,) float64
+            self.fixed.get("leg_length", gt.DEFAULT[gt.INDEX["leg_length"]]),
+            self.fixed.get("mass", gt.DEFAULT[gt.INDEX["mass"]]))
         for k, v in self.fixed.items():
             self.template[gt.INDEX[k]] = v
         self.free = np.array([i for i, n in enumerate(gt.NAMES) if n not in self.fixed], dtype=int)

@@ -334,7 +334,8 @@ def custom_value(v):
 
 def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 1.0,
                 root_motion: str = "travel", beta: float | None = None, scores=None,
-                provenance=None, metrics=None, custom=None, _naive: bool = False):
+                provenance=None, metrics=None, custom=None, character=None,
+                _naive: bool = False):
     """Build the animation of ``motion`` in an anonymous (in-memory) layer.
 
     Parameters
@@ -357,6 +358,8 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
         More entries of the SkelAnimation's ``customData["runner"]`` (numbers, strings, 1-D
         arrays, nested mappings), e.g. a speed ramp's cycles; they may not replace the
         writer's own keys.
+    character : runner_usd.character.Character, optional
+        The body the motion ran on: its name, content hash and the body itself are authored.
 
     Returns
     -------
@@ -368,7 +371,9 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     arr = _arrays(motion, root_motion, up_axis, meters_per_unit)
     F, J = motion.num_frames, motion.num_joints
     prov = schema.provenance(**(provenance or {}))
-    vals = schema.values(motion.gene, beta, scores, prov)  # checks the keys before any work
+    # checks the keys before any work
+    vals = schema.values(motion.gene, beta, scores, prov,
+                         schema.character_values(character, with_body=True))
     stage, layer = _stage.new_stage()
     layer.documentation = ("runner_usd running animation: UsdSkel with the RunnerGeneAPI schema "
                            "(PXR_PLUGINPATH_NAME: runner-usd schema-path)")

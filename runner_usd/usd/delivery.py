@@ -20,7 +20,8 @@ from ..motion import Motion
 from . import animation, gene_asset, loop
 from . import stage as _stage
 
-__all__ = ["Delivery", "write_delivery", "read_delivery_options", "animation_options", "paths"]
+__all__ = ["Delivery", "write_delivery", "read_delivery_options", "animation_options", "paths",
+           "writer_provenance"]
 
 
 @dataclass(frozen=True)
@@ -90,14 +91,15 @@ def paths(directory, name: str, delivery: Delivery) -> dict[str, Path]:
     return out
 
 
-def animation_options(delivery: Delivery, *, beta, scores, provenance, metrics) -> dict:
+def animation_options(delivery: Delivery, *, beta, scores, provenance, metrics,
+                      character=None) -> dict:
     """The keyword arguments of :func:`runner_usd.usd.animation.write_animation` for a run."""
     return {"up_axis": delivery.up_axis, "meters_per_unit": delivery.meters_per_unit,
             "root_motion": delivery.root_motion, "beta": beta, "scores": scores,
-            "provenance": provenance, "metrics": metrics}
+            "provenance": provenance, "metrics": metrics, "character": character}
 
 
-def _prov(provenance) -> dict:
+def writer_provenance(provenance) -> dict:
     """The keys a caller may give (library versions are always added by the writers)."""
     p = dict(provenance or {})
     return {k: p[k] for k in ("seed", "generation", "spec") if p.get(k) is not None}
@@ -105,7 +107,7 @@ def _prov(provenance) -> dict:
 
 def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, scores=None,
                    provenance=None, metrics=None, delivery: Delivery | None = None,
-                   force: bool = False) -> dict[str, Path]:
+                   character=None, force: bool = False) -> dict[str, Path]:
     """Write a run's gene asset, animation and optional looping run.
 
     Every output is checked for existence first (nothing is written when one exists and
@@ -122,6 +124,8 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
     beta, scores, provenance, metrics
         As for :func:`runner_usd.usd.animation.build_layer`.
     delivery : Delivery, optional
+    character : runner_usd.character.Character, optional
+        The body the motion ran on (default: the adult), recorded in every file.
 
     Returns
     -------
@@ -139,8 +143,13 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
     out = paths(directory, name, dl)
     for p in out.values():
         _stage.check_output(p, force)
-    prov = _prov(provenance)
-    opts = animation_options(dl, beta=beta, scores=scores, provenance=prov, metrics=metrics)
+    prov = writer_provenance(provenance)
+    if character is None:
+        from ..character import default_character
+
+        character = default_character()
+    opts = animation_options(dl, beta=beta, scores=scores, provenance=prov, metrics=metrics,
+                             character=character)
     written = {"animation": animation.write_animation(motion, out["animation"], force=force,
                                                       **opts)}
     if dl.loop_cycles:
@@ -150,7 +159,7 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
         written["loop"] = written.pop("run")
     written["gene"] = gene_asset.write_gene_asset(
         out["gene"], motion.gene, beta=beta, scores=scores, provenance=prov, force=force,
-        extra={"delivery": dl.to_dict(), "metrics": dict(metrics or {})})
+        extra={"delivery": dl.to_dict(), "metrics": dict(metrics or {})}, character=character)
     return written
 
 

@@ -23,12 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from .. import genes as _genes
+from ..character import Character, default_character
 from ..errors import InputError, ParameterError
 from ..fitness import check_beta
 from . import schema
 from . import stage as _stage
 
-__all__ = ["PRIM", "GeneAsset", "write_gene_asset", "read_gene_asset", "check_beta"]
+__all__ = ["PRIM", "GeneAsset", "write_gene_asset", "read_gene_asset", "common_body",
+           "check_beta"]
 
 PRIM = "Gene"  # the asset's root prim (its defaultPrim)
 _DOC = ("runner_usd gene asset (RunnerGeneAPI). Regenerate the animation with "
@@ -56,6 +58,8 @@ class GeneAsset:
     provenance : dict
         Any of ``seed``, ``generation`` (int), ``toolkitVersion``, ``usdVersion``,
         ``numpyVersion``, ``spec`` (str).
+    character : runner_usd.character.Character
+        The body the gene runs on (the default adult for assets that record none).
     path : str
     prim : str
         Path of the prim holding RunnerGeneAPI.
@@ -65,12 +69,13 @@ class GeneAsset:
     beta: float = 0.0
     scores: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    character: Character = field(default_factory=default_character)
     path: str = ""
     prim: str = "/" + PRIM
 
 
 def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=None,
-                     extra=None, force: bool = False) -> Path:
+                     extra=None, character=None, force: bool = False) -> Path:
     """Write one gene as a text ``.usda`` gene asset, atomically.
 
     Parameters
@@ -85,6 +90,8 @@ def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=N
     extra : mapping, optional
         Plain data kept in ``customLayerData["runner"]`` (sorted): e.g. the delivery options
         and gait metrics (see :mod:`runner_usd.usd.delivery`).
+    character : runner_usd.character.Character, optional
+        The body the gene runs on, recorded inline with its hash (default: the adult).
     force : bool
         Overwrite an existing file.
 
@@ -100,7 +107,8 @@ def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=N
         raise ParameterError("gene", f"{g.size} values", f"{_genes.G} values")
     _genes.check(g[None, :], where=str(p))
     b = check_beta(beta, str(p))
-    vals = schema.values(g, b, scores, schema.provenance(**(provenance or {})))
+    vals = schema.values(g, b, scores, schema.provenance(**(provenance or {})),
+                         schema.character_values(character or default_character(), True))
     for k in ("gamma", "effort", "eval"):
         if scores and scores.get(k) is not None and not math.isfinite(float(scores[k])):
             raise ParameterError(k, scores[k], "a finite number", str(p))
@@ -252,5 +260,45 @@ def read_gene_asset(path, composed: bool = False) -> GeneAsset:
             log.warning("%s: %s.%s missing (written before E_r had its angular and metabolic "
                         "parts); its scores read as they are", p, spec.path.pathString,
                         " and ".join(gone))
-    return GeneAsset(gene=gene, beta=beta, scores=scores, provenance=prov, path=str(p),
-                     prim=spec.path.pathString)
+    body = _read_body(values, f"{p}: {spec.path.pathString}")
+    return GeneAsset(gene=gene, beta=beta, scores=scores, provenance=prov, character=body,
+                     path=str(p), prim=spec.path.pathString)
+
+
+def common_body(*assets: GeneAsset) -> Character:
+    """The body all ``assets`` ran on; InputError (one line) when two differ."""
+    first = assets[0]
+    for other in assets[1:]:
+        if other.character.content_hash() != first.character.content_hash():
+            raise InputError(
+                f"{first.path} and {other.path}: different bodies ({first.character.name} "
+                f"{first.character.content_hash()}, {other.character.name} "
+                f"{other.character.content_hash()}); allowed: gene assets of one body")
+    return first.character
+
+
+def _read_body(values: dict, where: str) -> Character:
+    """The recorded body (checked against its hash); the default adult if none is recorded."""
+    import json
+
+    from ..bodies import from_data
+
+    names = {a.key: a.name for a in schema.CHARACTER_ATTRS}
+    text = values.get(names["body"])
+    if text is None:
+        if names["hash"] in values:
+            raise InputError(f"{where}.{names['body']}: missing (the file records a body hash "
+                             "but not the body); allowed: the body as JSON")
+        return default_character()
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{where}.{names['body']}: not JSON ({e.msg}); allowed: the body "
+                         "as JSON (Character.to_dict)") from None
+    body = from_data(data, f"{where}.{names['body']}")
+    want = values.get(names["hash"])
+    if want is not None and want != body.content_hash():
+        raise InputError(f"{where}.{names['hash']}: {want} does not match the recorded body "
+                         f"({body.content_hash()}); allowed: the body's own hash (edit neither "
+                         "by hand)")
+    return body

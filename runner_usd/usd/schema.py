@@ -35,8 +35,8 @@ from ..errors import RunnerError
 
 __all__ = [
     "SCHEMA_NAME", "PLUGIN_NAME", "Attr", "ATTRIBUTES", "GENE_ATTRS", "BETA_ATTR", "SCORE_ATTRS",
-    "PROVENANCE_ATTRS", "schema_dir", "register", "require", "is_registered", "schema_source",
-    "generate", "main", "provenance", "values", "apply",
+    "PROVENANCE_ATTRS", "CHARACTER_ATTRS", "schema_dir", "register", "require", "is_registered",
+    "schema_source", "generate", "main", "provenance", "values", "character_values", "apply",
 ]
 
 SCHEMA_NAME = "RunnerGeneAPI"
@@ -58,7 +58,7 @@ class Attr:
     doc : str
         Documentation, with the unit.
     group : str
-        ``gene``, ``beta``, ``score`` or ``provenance``.
+        ``gene``, ``beta``, ``score``, ``provenance`` or ``character``.
     """
 
     key: str
@@ -116,7 +116,20 @@ PROVENANCE_ATTRS: tuple[Attr, ...] = (
          "Name of the run spec (or command) that produced the gene. Unit: none (name).",
          "provenance"),
 )
-ATTRIBUTES: tuple[Attr, ...] = (*GENE_ATTRS, BETA_ATTR, *SCORE_ATTRS, *PROVENANCE_ATTRS)
+CHARACTER_ATTRS: tuple[Attr, ...] = (
+    Attr("name", "runner:character:name", "string",
+         "Name of the body the gene ran on: a preset (adult, child, heavy, tall, long_legs) or "
+         "a body file's name. Unit: none (name).", "character"),
+    Attr("hash", "runner:character:hash", "string",
+         "SHA-256 (first 16 hex digits) of the body without its name: two files ran on the "
+         "same body exactly when their hashes are equal. Unit: none (hex digest).", "character"),
+    Attr("body", "runner:character:body", "string",
+         "The body itself as canonical JSON (runner_usd.character.Character.to_dict: rest "
+         "joint positions in metres, height, mass in kg, segment mass fractions): what replay "
+         "runs the gene on. Unit: none (JSON).", "character"),
+)
+ATTRIBUTES: tuple[Attr, ...] = (*GENE_ATTRS, BETA_ATTR, *SCORE_ATTRS, *PROVENANCE_ATTRS,
+                                *CHARACTER_ATTRS)
 
 _SCHEMA_DOC = (
     "The genes, emotion parameter beta, scores and provenance of one runner_usd run "
@@ -207,7 +220,7 @@ def provenance(seed=None, generation=None, spec=None) -> dict:
 _PY = {"double": float, "bool": bool, "int": int, "string": str}
 
 
-def values(gene, beta=None, scores=None, prov=None) -> dict[str, object]:
+def values(gene, beta=None, scores=None, prov=None, character=None) -> dict[str, object]:
     """RunnerGeneAPI attribute values, ``{usd attribute name: python value}``, sorted by name.
 
     Parameters
@@ -218,6 +231,8 @@ def values(gene, beta=None, scores=None, prov=None) -> dict[str, object]:
         Any of ``gamma``, ``effort``, ``eval``, ``feasible``.
     prov : mapping, optional
         Any of the provenance keys (see :func:`provenance`).
+    character : mapping, optional
+        Any of ``name``, ``hash``, ``body`` (see :data:`CHARACTER_ATTRS`).
     """
     import numpy as np
 
@@ -225,8 +240,10 @@ def values(gene, beta=None, scores=None, prov=None) -> dict[str, object]:
     out: dict[str, object] = {a.name: float(v) for a, v in zip(GENE_ATTRS, g, strict=True)}
     if beta is not None:
         out[BETA_ATTR.name] = float(beta)
-    for group, table in (("scores", SCORE_ATTRS), ("provenance", PROVENANCE_ATTRS)):
-        given = dict((scores if group == "scores" else prov) or {})
+    for group, table, src in (("scores", SCORE_ATTRS, scores),
+                              ("provenance", PROVENANCE_ATTRS, prov),
+                              ("character", CHARACTER_ATTRS, character)):
+        given = dict(src or {})
         for a in table:
             if given.get(a.key) is not None:
                 out[a.name] = _PY[a.type_name](given.pop(a.key))
@@ -234,6 +251,17 @@ def values(gene, beta=None, scores=None, prov=None) -> dict[str, object]:
             raise RunnerError(f"unknown {group} key(s) {sorted(given)}; allowed: "
                               + ", ".join(a.key for a in table))
     return dict(sorted(out.items()))
+
+
+def character_values(character, with_body: bool = False) -> dict[str, str] | None:
+    """The ``character`` mapping of :func:`values` for a :class:`runner_usd.character.Character`
+    (None for None): its name and content hash, and with ``with_body`` the body's JSON."""
+    if character is None:
+        return None
+    out = {"name": character.name, "hash": character.content_hash()}
+    if with_body:
+        out["body"] = character.to_json()
+    return out
 
 
 def apply(prim, vals: dict[str, object]) -> None:
