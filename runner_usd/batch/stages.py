@@ -54,22 +54,9 @@ def run_dir(run: dict, out_dir) -> Path:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    from ..evolve.checkpoint import atomic_write_bytes
+    from ..files import write_json
 
-    text = json.dumps(data, indent=2, sort_keys=True, allow_nan=False, default=_plain) + "\n"
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _plain(v):
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, os.PathLike):
-        return os.fspath(v)
-    raise TypeError(f"not JSON: {type(v).__name__}")
+    write_json(path, data)
 
 
 def _finite(d: dict | None) -> dict:
@@ -370,10 +357,10 @@ def _thumb(path: str, fmt: str, width: int) -> np.ndarray:
 
         raise InputError(f"{path}: cannot read the frame ({buf.geterror()})")
     if fmt == "exr":  # linear half float -> display code values, as pyrender encodes them
-        from ..review.frames import _GAMMA
+        from ..review.frames import DISPLAY_GAMMA
 
         lin = np.asarray(buf.get_pixels("float"))[..., :3]
-        pix = (np.clip(lin, 0.0, 1.0) ** (1.0 / _GAMMA) * 255.0 + 0.5).astype(np.uint8)
+        pix = (np.clip(lin, 0.0, 1.0) ** (1.0 / DISPLAY_GAMMA) * 255.0 + 0.5).astype(np.uint8)
     else:
         pix = np.asarray(buf.get_pixels("uint8"))[..., :3]
     return thumbnail(np.ascontiguousarray(pix), width)

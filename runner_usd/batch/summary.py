@@ -70,14 +70,9 @@ def summarize(results: list[dict], *, spec: str | None = None, out_dir: str | No
 
 def write_summary(path, summary: dict) -> Path:
     """Write ``summary`` as JSON, atomically (no NaN or Infinity)."""
-    import json
+    from ..files import write_json
 
-    from ..evolve.checkpoint import atomic_write_bytes
-
-    p = Path(path)
-    text = json.dumps(summary, indent=2, sort_keys=True, allow_nan=False, default=str) + "\n"
-    atomic_write_bytes(p, text.encode("utf-8"))
-    return p
+    return write_json(Path(path), summary)
 
 
 def format_table(results: list[dict]) -> str:

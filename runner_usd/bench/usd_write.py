@@ -82,7 +82,7 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
     _REPEAT[0] = max(1, int(repeat))
     m = sample_motion(frames)
     F, J = m.num_frames, m.num_joints
-    arrays = animation._arrays(m, "travel", "Y", 1.0)
+    arrays = animation.file_arrays(m, "travel", "Y", 1.0)
     ones = np.ones((F, J, 3))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
@@ -100,7 +100,7 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
             lay = animation.build_layer(sample_motion(2))  # typed attributes, no long samples
             path = Sdf.Path(f"/{animation.ROOT}/{animation.SKEL}/{animation.ANIM}")
             def author(lay=lay, naive=naive, path=path):
-                animation._author_samples(lay, path, F, arrays["translations"],
+                animation.author_samples(lay, path, F, arrays["translations"],
                                           arrays["rotations"], ones, naive=naive)
 
             _, samples[naive] = _timed(author)

@@ -2,42 +2,26 @@
 
 A checkpoint holds the parents (unit-box and gene arrays), their scores, the history and the
 random generator's exact state (``bit_generator.state``), so a resumed run is bit for bit the
-uninterrupted one. It is written to a temporary file beside the target and moved into place with
-``os.replace``: an interruption (Ctrl-C included) leaves the previous checkpoint or the new one,
-never a torn file.
+uninterrupted one. It is written atomically (:func:`runner_usd.files.atomic_write_bytes`): an
+interruption (Ctrl-C included) leaves the previous checkpoint or the new one, never a torn file.
 """
 
 from __future__ import annotations
 
 import io
 import json
-import os
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..files import atomic_write_bytes
 
-__all__ = ["FORMAT", "VERSION", "atomic_write_bytes", "save", "load"]
+__all__ = ["FORMAT", "VERSION", "save", "load"]
 
 FORMAT = "runner_usd.evolve.checkpoint"
 VERSION = 1
-
-
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # KeyboardInterrupt too: leave no temporary behind
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def save(path, arrays: dict[str, np.ndarray], meta: dict) -> None:

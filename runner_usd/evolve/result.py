@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import genes as gt
 from ..errors import InputError, OutputExistsError
-from .checkpoint import atomic_write_bytes
+from ..files import atomic_write_bytes
 from .pareto import eval_beta, pick
 from .spec import EvolveSpec
 

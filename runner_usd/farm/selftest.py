@@ -23,11 +23,10 @@ __all__ = ["evolve_stage", "render_stage", "finish_stage", "is_complete", "read_
 
 
 def _write_json(path: Path, data) -> None:
-    from ..evolve.checkpoint import atomic_write_bytes
+    from ..files import write_json
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, (json.dumps(data, indent=1, sort_keys=True, allow_nan=False)
-                              + "\n").encode())
+    write_json(path, data, indent=1)
 
 
 def evolve_stage(run: dict, out_dir: str, force: bool = False) -> dict:

@@ -22,13 +22,14 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ParameterError
+from ..files import commit, discard, temp_path
 
 __all__ = ["FORMATS", "parse_formats", "header", "to_linear", "burn_in", "write_image",
-           "FrameWriter", "frame_path", "read_header", "format_value", "burned"]
+           "FrameWriter", "frame_path", "read_header", "format_value", "burned", "DISPLAY_GAMMA"]
 
 FORMATS = ("exr", "png", "jpg")
 _ALIASES = {"jpeg": "jpg", "openexr": "exr"}
-_GAMMA = 2.2  # pyrender's fragment shader encodes with pow(c, 1/2.2); decoded with the same
+DISPLAY_GAMMA = 2.2  # pyrender's fragment shader encodes with pow(c, 1/2.2); decoded with the same
 
 
 def parse_formats(text) -> tuple[str, ...]:
@@ -79,7 +80,7 @@ def header(clip_meta: dict, source: str, name: str, number: int, time_code: floa
     }
 
 
-_LINEAR = ((np.arange(256) / 255.0) ** _GAMMA).astype(np.float16)  # 8-bit code -> linear half
+_LINEAR = ((np.arange(256) / 255.0) ** DISPLAY_GAMMA).astype(np.float16)  # 8-bit -> linear
 
 
 def to_linear(srgb8: np.ndarray) -> np.ndarray:
@@ -182,19 +183,12 @@ def write_image(path: str, pixels: np.ndarray, fmt: str, meta: dict,
         buf.set_pixels(ROI(), np.ascontiguousarray(pixels))
     if text:
         burn_in(buf, text)
-    tmp = f"{path}.tmp{os.getpid()}.{fmt}"  # same folder: the rename is atomic
+    tmp = str(temp_path(path, f".{fmt}"))  # OIIO picks the format by the extension
     if not buf.write(tmp):
         err = buf.geterror()
-        _remove(tmp)
+        discard(tmp)
         raise OSError(f"{path}: cannot write ({err})")
-    os.replace(tmp, path)
-
-
-def _remove(p):
-    try:
-        os.remove(p)
-    except OSError:
-        pass
+    commit(tmp, path)
 
 
 def read_header(path: str) -> dict:

@@ -16,6 +16,7 @@ from fractions import Fraction
 import numpy as np
 
 from ..errors import InputError, OutputExistsError, ParameterError
+from ..files import commit, discard, temp_path
 
 __all__ = ["CODECS", "MovieWriter", "movie_path", "check_codec"]
 
@@ -83,7 +84,7 @@ class MovieWriter:
                                  "an even width and height (4:2:0 video)")
         self.path, self.width, self.height = path, int(width), int(height)
         self.frames = 0
-        self._tmp = f"{path}.part-{os.getpid()}"
+        self._tmp = str(temp_path(path, os.path.splitext(path)[1]))
         try:
             self._c = av.open(self._tmp, "w", format=fmt, options={"movflags": "+faststart"})
         except OSError as e:
@@ -127,7 +128,7 @@ class MovieWriter:
         for packet in self._s.encode():
             self._c.mux(packet)
         self._c.close()
-        os.replace(self._tmp, self.path)
+        commit(self._tmp, self.path)
         return self.path
 
     def abort(self) -> None:
@@ -136,5 +137,4 @@ class MovieWriter:
             self._c.close()
         except Exception:  # noqa: BLE001 - a half-open container is being thrown away
             pass
-        if os.path.exists(self._tmp):
-            os.remove(self._tmp)
+        discard(self._tmp)

@@ -85,7 +85,7 @@ def build_page(batch_dir, summary: dict | None = None) -> Path:
         No ``summary.json`` in ``batch_dir``, or one that is not a batch summary.
     """
     from ..errors import InputError
-    from ..evolve.checkpoint import atomic_write_bytes
+    from ..files import atomic_write_bytes
 
     root = Path(batch_dir)
     if summary is None:

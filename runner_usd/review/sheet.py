@@ -122,7 +122,7 @@ def strobe_image(clip: Clip, path: str, count: int = 8, height: int = 360,
     from OpenImageIO import ROI, ImageBuf, ImageBufAlgo, ImageSpec
 
     from .frames import write_image
-    from .render import SHADOW_FLAGS, renderer
+    from .offscreen import SHADOW_FLAGS, renderer
     from .scene import cycle_frames, strobe_scene
 
     height = max(int(height), STROBE_MIN_H)

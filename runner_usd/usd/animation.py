@@ -56,7 +56,7 @@ from . import stage as _stage
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation",
-           "hemisphere_align_time", "in_place", "custom_value"]
+           "hemisphere_align_time", "in_place", "custom_value", "file_arrays", "author_samples"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
@@ -160,7 +160,7 @@ def in_place(m: Motion) -> Motion:
         extra={**m.extra, "average_velocity": v, "in_place": True})
 
 
-def _arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: float) -> dict:
+def file_arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: float) -> dict:
     """Everything the file holds, as numpy arrays in the file's axes and units."""
     if root_motion not in ROOT_MOTIONS:
         raise ParameterError("root_motion", root_motion, " or ".join(ROOT_MOTIONS))
@@ -260,7 +260,7 @@ def _capsules(rest_world: np.ndarray, names, parents, radius_scale: float):
             np.array(idx, np.int32), np.array(jidx, np.int32))
 
 
-def _author_samples(layer, path, F: int, translations, rotations, scales, naive: bool) -> None:
+def author_samples(layer, path, F: int, translations, rotations, scales, naive: bool) -> None:
     """Author per-frame joint arrays on the SkelAnimation at ``path``.
 
     ``naive`` is the slow reference (per-sample ``attr.Set`` with lists of Gf values) for the
@@ -368,7 +368,7 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
 
     _check_motion(motion)
-    arr = _arrays(motion, root_motion, up_axis, meters_per_unit)
+    arr = file_arrays(motion, root_motion, up_axis, meters_per_unit)
     F, J = motion.num_frames, motion.num_joints
     prov = schema.provenance(**(provenance or {}))
     # checks the keys before any work
@@ -408,7 +408,7 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     anim.CreateJointsAttr(Vt.TokenArray(jp))
     for a in (anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()):
         a.GetPath()  # created (typed specs) before the samples go straight into the layer
-    _author_samples(layer, anim_path, F, arr["translations"], arr["rotations"],
+    author_samples(layer, anim_path, F, arr["translations"], arr["rotations"],
                     np.ones((F, J, 3)), naive=_naive)
     schema.apply(anim.GetPrim(), vals)
     cm_prim = {SKEL: skel, ANIM: anim}[CM_PRIM].GetPrim()
