@@ -165,7 +165,7 @@ def test_blend_and_ramp_refuse_two_bodies(child_run, tmp_path, cli_run, capsys):
 
 
 def test_a_batch_run_names_its_body(tmp_path):
-    from runner_usd.batch.spec import loads
+    from runner_usd.batch.batch_spec import loads
 
     (tmp_path / "hero.toml").write_text("height = 1.9\nmass = 85\n")
     b = loads('[[run]]\nname="kid"\nspeed=3.0\ncharacter="child"\n'

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from runner_usd import genes as G
-from runner_usd import spec
+from runner_usd import run_spec as spec
 from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
 from runner_usd.gait import metrics

@@ -7,7 +7,7 @@
     results = run_serial(batch.runs, "out")           # or runner_usd.farm.run_batch on Dask
     summarize(results)
 
-Modules, in dependency order: :mod:`.spec` (the TOML spec, resolved runs, derived seeds),
+Modules, in dependency order: :mod:`.batch_spec` (the TOML spec, resolved runs, derived seeds),
 :mod:`.stages` (evolve, render, finish: the per-run functions the executors call),
 :mod:`.summary` (table and JSON) and :mod:`.serial` (the in-process executor). The gait
 library asset is :mod:`runner_usd.usd.library`. The model and the USD writers know nothing of
@@ -16,8 +16,8 @@ batches; this package only composes them.
 
 from __future__ import annotations
 
+from .batch_spec import Batch, derive_seed, load, loads, resolve
 from .serial import run_serial
-from .spec import Batch, derive_seed, load, loads, resolve
 from .stages import (
     chunk_range,
     evolve_stage,

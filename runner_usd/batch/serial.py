@@ -23,7 +23,7 @@ def run_serial(runs: list[dict], out_dir: str, force: bool = False, render_chunk
     Parameters
     ----------
     runs : list of dict
-        Resolved runs (:attr:`runner_usd.batch.spec.Batch.runs`).
+        Resolved runs (:attr:`runner_usd.batch.batch_spec.Batch.runs`).
     out_dir : str
         The batch folder; run NAME writes into ``out_dir/NAME/``.
     force : bool

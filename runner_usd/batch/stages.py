@@ -123,7 +123,7 @@ def evolve_stage(run: dict, out_dir: str, force: bool = False, *, progress: bool
     Parameters
     ----------
     run : dict
-        A resolved run (:func:`runner_usd.batch.spec.resolve`).
+        A resolved run (:func:`runner_usd.batch.batch_spec.resolve`).
     out_dir : str
         The batch folder.
     force : bool

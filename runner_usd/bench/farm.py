@@ -34,7 +34,7 @@ _BETAS = (0.0, 0.3)  # cycled: economical and brisk
 def bench_runs(runs: int = 8, population: int = 64, generations: int = 10,
                size: str = "96x54") -> list[dict]:
     """The benchmark's batch: resolved runs from a generated TOML spec (seed 11)."""
-    from ..batch.spec import loads
+    from ..batch.batch_spec import loads
 
     lines = ["[batch]", "seed = 11", f"population = {int(population)}",
              f"generations = {int(generations)}", f'size = "{size}"', "strobe = false",

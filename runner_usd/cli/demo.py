@@ -40,7 +40,7 @@ def add_arguments(p):
 def demo_run(args) -> dict:
     """The demo's options as a resolved batch run (checked like a batch spec)."""
     from .. import genes as gt
-    from ..batch.spec import resolve
+    from ..batch.batch_spec import resolve
     from ..errors import ParameterError
     from ..fitness import check_beta
     from ..review.render import parse_size

@@ -45,7 +45,7 @@ def parse_sets(items) -> dict[str, float]:
 
 
 def run(args) -> int:
-    from .. import spec as specmod
+    from .. import run_spec as specmod
     from ..evolve.evaluation import score_gene
     from ..gait import METRIC_UNITS, metrics
 

@@ -11,7 +11,7 @@
         X = ga.ask()
         ga.tell(X, evaluate(X, spec.beta))
 
-Modules, in dependency order: :mod:`.spec` (what to evolve, unit-box encoding),
+Modules, in dependency order: :mod:`.evolve_spec` (what to evolve, unit-box encoding),
 :mod:`.operators` (selection, SBX, mutation), :mod:`.pareto` (fronts and eq 16),
 :mod:`.evaluation` (scoring through an injectable map), :mod:`.checkpoint` (atomic state files),
 :mod:`.result`, :mod:`.algorithm` (the ask/tell GA) and :mod:`.driver` (the loop).
@@ -29,9 +29,9 @@ from .evaluation import (
     evaluate_population,
     load_evaluate,
 )
+from .evolve_spec import DEFAULT_FIXED, LOG_SCALED, Encoding, EvolveSpec  # noqa: I001
 from .pareto import crowding_distance, eval_beta, nondominated_rank, pick, two_sided_rank
 from .result import EvolveResult, Front
-from .spec import DEFAULT_FIXED, LOG_SCALED, Encoding, EvolveSpec  # noqa: I001
 
 __all__ = [
     "EvolveSpec", "Encoding", "DEFAULT_FIXED", "LOG_SCALED",

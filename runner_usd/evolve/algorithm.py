@@ -13,7 +13,7 @@ runs fall in a few separate basins (gait families: a stiff, short-stepped spring
 bounding one at the same speed — measured at 5 m/s, a single population settles in the wrong
 one on 3 seeds of 8 by generation 20 and never leaves it):
 
-- Free genes live in the unit box (:class:`~runner_usd.evolve.spec.Encoding`). The first
+- Free genes live in the unit box (:class:`~runner_usd.evolve.evolve_spec.Encoding`). The first
   generation is a Latin hypercube sample of it, of which ``spec.prior_share`` is replaced by the
   table's default gene and a Gaussian cloud (σ = ``spec.prior_sigma`` box widths) around it: the
   defaults describe a human run, so they are a prior on where good runs are, as CMA-ES's start
@@ -63,6 +63,7 @@ from .. import genes as gt
 from ..errors import InputError, ParameterError
 from . import checkpoint as ckpt
 from .evaluation import as_scores, concat_scores, empty_scores, take_scores
+from .evolve_spec import Encoding, EvolveSpec
 from .operators import (
     gaussian_mutation,
     latin_hypercube,
@@ -73,7 +74,6 @@ from .operators import (
 )
 from .pareto import crowding_distance, eval_beta, pick, target_effort, two_sided_rank
 from .result import EvolveResult, Front
-from .spec import Encoding, EvolveSpec
 from .strategy import EvolutionStrategy
 
 __all__ = ["GeneticAlgorithm"]

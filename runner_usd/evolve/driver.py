@@ -16,8 +16,8 @@ from ..character import Character, default_character
 from ..errors import OutputExistsError
 from .algorithm import GeneticAlgorithm
 from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body
+from .evolve_spec import EvolveSpec
 from .result import EvolveResult
-from .spec import EvolveSpec
 
 __all__ = ["evolve", "default_evaluate"]
 

@@ -18,8 +18,8 @@ import numpy as np
 from .. import genes as gt
 from ..errors import InputError, OutputExistsError
 from ..files import atomic_write_bytes
+from .evolve_spec import EvolveSpec
 from .pareto import eval_beta, pick
-from .spec import EvolveSpec
 
 __all__ = ["Front", "EvolveResult", "FORMAT", "VERSION"]
 

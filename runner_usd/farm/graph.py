@@ -80,7 +80,7 @@ def run_batch(client, runs: Sequence[dict], out_dir, *, force: bool = False,
         E.g. from :func:`runner_usd.farm.connect`; the workers must see ``out_dir`` (a shared
         file system on a real cluster).
     runs : sequence of dict
-        Resolved runs (:func:`runner_usd.batch.spec.load`), each with a unique ``name``.
+        Resolved runs (:func:`runner_usd.batch.batch_spec.load`), each with a unique ``name``.
     out_dir : path-like
     force : bool
         Redo complete runs too (passed on to the evolve stage).

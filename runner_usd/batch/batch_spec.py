@@ -290,7 +290,7 @@ def resolve(data: dict, path: str = "<string>", base=None) -> Batch:
 
 
 def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int) -> dict:
-    from ..evolve.spec import DEFAULT_FIXED, Encoding, EvolveSpec
+    from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
 
     def get(k):
         if k in ("character", "fixed"):
