@@ -415,7 +415,8 @@ def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference():
     np.testing.assert_allclose(eval_beta(g, e, 0.2),
                                1 - 0.5 / (1 + g) - 0.5 / (1 + (0.25 - e) ** 2))
     assert eval_beta(0.0, 0.25, 0.2) == 0.0  # γ = 0 and E_r on target
-    fitness = pytest.importorskip("runner_usd.fitness")
+    from runner_usd import fitness
+
     for beta in (0.0, 0.2, 0.7):
         ref = fitness.eval_eq15(g, e) if beta == 0 else fitness.eval_beta(g, e, beta)[0]
         np.testing.assert_allclose(eval_beta(g, e, beta), ref)

@@ -6,6 +6,7 @@ from hypothesis import strategies as st
 
 from runner_usd import genes as G
 from runner_usd.fitness import score
+from runner_usd.gait import metrics
 from runner_usd.model import REASONS, simulate
 
 
@@ -38,3 +39,28 @@ def test_simulate_is_finite_or_flags_infeasible(rows):
         for a in (m.root_translation, m.joint_rotations, m.feet, m.cm_current):
             assert np.all(np.isfinite(a))
         assert np.allclose(np.linalg.norm(m.joint_rotations, axis=-1), 1.0)
+
+
+# Genes near the default gene (every free gene within ±5 % of it): about 89 % of them run
+# (measured over 400 draws), so the property below reaches the Motion in most examples.
+_NEAR = ("stiffness", "landing_angle", "alpha", "swing_scale_x", "swing_scale_y",
+         "swing_start_x", "swing_start_y", "speed", "eta")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(*[st.floats(-0.05, 0.05) for _ in _NEAR]), min_size=1, max_size=4))
+def test_feasible_runs_are_whole_human_motions(rows):
+    X = np.tile(G.DEFAULT, (len(rows), 1))
+    cols = [G.INDEX[n] for n in _NEAR]
+    X[:, cols] *= 1.0 + np.array(rows)
+    sim = simulate(X)
+    sc = score(sim)
+    for i in np.flatnonzero(sim.feasible):
+        m = sim.motion(int(i), fps=60)
+        assert np.all(np.isfinite(m.joint_rotations)) and np.all(np.isfinite(m.cm_current))
+        assert np.allclose(np.linalg.norm(m.joint_rotations, axis=-1), 1.0)
+        assert m.contact.any(axis=1).mean() < 0.6  # a run: there is a flight phase
+        assert 0.0 < sc.gamma[i] <= 1.0 and 0.0 < sc.effort[i] < np.inf
+        # the feet never go below the ground, and the stance foot does not slide
+        assert np.all(m.feet[..., 1] >= sim.geometry.ankle_height[i] - 1e-6)
+        assert metrics(m)["foot_slide"] < 1e-9

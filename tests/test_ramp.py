@@ -52,9 +52,8 @@ def _jumps(m):
 
 
 def test_gene_blend_is_the_blend_commands():
-    from runner_usd.cli.blend import GEOMETRIC, blend_genes
+    from runner_usd.cli.blend import blend_genes
 
-    assert ramp.GEOMETRIC == GEOMETRIC
     a = genes.default_gene(speed=3.0, stiffness=1e3, mass=50.0)
     b = genes.default_gene(speed=7.0, stiffness=1e5, mass=90.0, landing_angle=0.3)
     w = ramp.ramp_weights(6)
@@ -62,6 +61,11 @@ def test_gene_blend_is_the_blend_commands():
     for k, x in enumerate(w):
         np.testing.assert_allclose(got[k], blend_genes(a, b, x), rtol=1e-14)
     assert (got[0] == a).all() and (got[-1] == b).all()
+    # ratio-scale genes blend geometrically (half-way between 1e3 and 1e5 N/m is 1e4), the
+    # others linearly (half-way between 3 and 7 m/s is 5)
+    mid = blend_genes(a, b, 0.5)
+    assert mid[genes.INDEX["stiffness"]] == pytest.approx(1e4, rel=1e-12)
+    assert mid[genes.INDEX["speed"]] == pytest.approx(5.0, rel=1e-12)
 
 
 def test_all_cycles_in_one_simulate_call(ab, monkeypatch):

@@ -231,15 +231,6 @@ def test_read_animation_round_trip(tmp_path, motion2):
     np.testing.assert_array_equal(m.gene, motion2.gene)
 
 
-def test_vectorised_hemisphere_alignment_equals_the_loop():
-    from runner_usd.rotation import hemisphere_align
-
-    rng = np.random.default_rng(1)
-    q = rng.normal(size=(200, 5, 4))
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    np.testing.assert_array_equal(animation.hemisphere_align_time(q), hemisphere_align(q))
-
-
 def test_benchmark_runs_and_reports(tmp_path):
     from runner_usd.bench import usd_write
 

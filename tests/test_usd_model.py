@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from runner_usd import genes
+from runner_usd.model import simulate
 from runner_usd.usd import delivery, gene_asset
 from runner_usd.usd.validate import validate
-
-simulate = pytest.importorskip("runner_usd.model").simulate
 
 SCORES = {"gamma": 0.5, "effort": 0.25, "eval": 0.4, "feasible": True}
 

@@ -7,7 +7,6 @@ import sys
 
 import numpy as np
 
-from ..ramp import GEOMETRIC  # noqa: F401  (re-exported: the blend space)
 from . import EXIT_FAILURE, EXIT_OK, subcommand_main
 
 HELP = "blend two gene assets into a new one (paper §6); infeasible blends are reported"

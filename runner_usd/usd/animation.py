@@ -56,7 +56,7 @@ from . import stage as _stage
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation",
-           "hemisphere_align_time", "in_place", "custom_value", "file_arrays", "author_samples"]
+           "in_place", "custom_value", "file_arrays", "author_samples"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
@@ -129,16 +129,6 @@ def _conjugate(q: np.ndarray, r: np.ndarray) -> np.ndarray:
     return quat_multiply(left, np.broadcast_to(qc, q.shape))
 
 
-def hemisphere_align_time(q: np.ndarray) -> np.ndarray:
-    """:func:`runner_usd.rotation.hemisphere_align` along axis 0 (frames).
-
-    Parameters
-    ----------
-    q : (F, ..., 4) float64, x y z w
-    """
-    return hemisphere_align(q, axis=0)
-
-
 def in_place(m: Motion) -> Motion:
     """:meth:`Motion.in_place`, with the average velocity measured from the samples when looped.
 
@@ -175,7 +165,7 @@ def file_arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: floa
         q = _conjugate(q, r)
     q /= np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     q[0][q[0, :, 3] < 0] *= -1  # canonical first frame (w >= 0), then continuity in time
-    q = hemisphere_align_time(q)
+    q = hemisphere_align(q, axis=0)  # along the frames
     rest_world = np.zeros((J, 3))
     for j, p in enumerate(m.parents):  # over joints, not frames
         rest_world[j] = m.joint_offsets[j] + (rest_world[p] if p >= 0 else 0.0)

@@ -1,0 +1,183 @@
+"""The data modules everything else builds on — genes, character, rotation, motion — and the
+fitness terms γ and E_r against values worked out by hand on small cases."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from runner_usd import fitness, genes
+from runner_usd.character import SEGMENTS, default_character
+from runner_usd.constants import STANDARD_GRAVITY
+from runner_usd.errors import ParameterError
+from runner_usd.motion import Motion
+from runner_usd.rotation import (
+    axis_angle,
+    hemisphere_align,
+    matrix_to_quat,
+    quat_multiply,
+    quat_to_matrix,
+)
+
+# --- genes -----------------------------------------------------------------------------------
+
+
+def test_as_batch_takes_every_form_and_fills_defaults():
+    one = genes.as_batch({"speed": 7.0})
+    assert one.shape == (1, genes.G) and one[0, genes.INDEX["speed"]] == 7.0
+    assert one[0, genes.INDEX["stiffness"]] == genes.DEFAULT[genes.INDEX["stiffness"]]
+    assert genes.as_batch(genes.DEFAULT).shape == (1, genes.G)
+    assert genes.as_batch([{"mass": 60.0}, {"mass": 80.0}])[:, genes.INDEX["mass"]].tolist() \
+        == [60.0, 80.0]
+    with pytest.raises(ParameterError):
+        genes.as_batch(np.zeros((2, 3)))
+    with pytest.raises(ParameterError):
+        genes.default_gene(wings=2.0)
+
+
+@pytest.mark.parametrize("name, value", [("stiffness", 1e9), ("landing_angle", math.nan),
+                                         ("alpha", 0.5), ("alpha", 0.51), ("speed", -1.0)])
+def test_check_rejects_what_the_model_cannot_run(name, value):
+    g = genes.default_gene(**{name: value})
+    with pytest.raises(ParameterError) as e:
+        genes.check(g[None, :])
+    assert e.value.name == name
+
+
+def test_gene_hash_and_dict_are_stable_and_value_sensitive():
+    a = genes.default_gene()
+    assert genes.gene_hash(a) == genes.gene_hash(a.copy())
+    assert genes.gene_hash(a) != genes.gene_hash(genes.default_gene(speed=5.000001))
+    assert list(genes.to_dict(a)) == list(genes.NAMES)
+
+
+# --- character -------------------------------------------------------------------------------
+
+
+def test_the_default_body_follows_winters_table():
+    ch = default_character()
+    assert sum(s.mass_fraction for s in SEGMENTS) == pytest.approx(1.0, abs=1e-12)
+    p = ch.rest_positions
+    assert p[ch.index("l_hip"), 1] == pytest.approx(0.530 * 1.75)  # Winter Fig. 4.1
+    assert p[ch.index("l_knee"), 1] == pytest.approx(0.285 * 1.75)
+    assert ch.leg_length == pytest.approx((0.530 - 0.039) * 1.75)
+    assert np.all(p[:, 2][[ch.index("l_hip"), ch.index("l_ankle")]] < 0)  # left is −z
+    # every parent comes before its child, and local offsets rebuild the rest pose
+    assert all(par < i for i, par in enumerate(ch.parents) if par >= 0)
+    world = np.zeros_like(p)
+    for i, par in enumerate(ch.parents):
+        world[i] = ch.local_offsets[i] + (world[par] if par >= 0 else 0.0)
+    np.testing.assert_allclose(world, p, atol=1e-12)
+
+
+def test_inertia_about_a_joint_is_the_parallel_axis_sum_by_hand():
+    ch = default_character()
+    # the shank and foot below the knee, about the knee's z axis, worked through by hand
+    p = ch.rest_positions
+    total = 0.0
+    for name in ("l_shank", "l_foot"):
+        s = next(x for x in SEGMENTS if x.name == name)
+        a, b = p[s.proximal], p[s.distal]
+        com = a + (b - a) * s.com_fraction
+        m = s.mass_fraction * ch.mass
+        r = com - p[ch.index("l_knee")]
+        total += m * ((s.gyration * np.linalg.norm(b - a)) ** 2 + r[0] ** 2 + r[1] ** 2)
+    assert ch.inertia_about("l_knee", 2) == pytest.approx(total, rel=1e-12)
+
+
+# --- rotation --------------------------------------------------------------------------------
+
+
+def test_quaternions_compose_like_their_matrices():
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    r = rng.normal(size=(50, 4))
+    r /= np.linalg.norm(r, axis=1, keepdims=True)
+    np.testing.assert_allclose(quat_to_matrix(quat_multiply(q, r)),
+                               quat_to_matrix(q) @ quat_to_matrix(r), atol=1e-12)
+    back = matrix_to_quat(quat_to_matrix(q))
+    np.testing.assert_allclose(np.abs(np.sum(back * q, axis=1)), 1.0, atol=1e-12)  # ±q
+    # a quarter turn about z takes x to y (x y z w order)
+    np.testing.assert_allclose(quat_to_matrix(axis_angle(2, np.pi / 2)) @ [1, 0, 0],
+                               [0, 1, 0], atol=1e-12)
+
+
+def test_hemisphere_alignment_matches_a_frame_by_frame_reference():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(200, 5, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    ref = q.copy()
+    for f in range(1, len(ref)):  # the reference: flip a frame that faces away from the last
+        flip = np.sum(ref[f] * ref[f - 1], axis=-1) < 0
+        ref[f][flip] *= -1
+    got = hemisphere_align(q, axis=0)
+    np.testing.assert_array_equal(got, ref)
+    np.testing.assert_allclose(quat_to_matrix(got), quat_to_matrix(q), atol=1e-12)  # same turns
+
+
+# --- motion ----------------------------------------------------------------------------------
+
+
+def _two_bone(F=3):
+    """A root and a child 1 m up the root's y; the root turns about z by 0, 45, 90°."""
+    ang = np.radians([0.0, 45.0, 90.0])[:F]
+    rot = np.zeros((F, 2, 4))
+    rot[..., 3] = 1.0
+    rot[:, 0] = axis_angle(2, ang)
+    return Motion(fps=24.0, times=np.arange(F) / 24.0, joint_names=("root", "tip"),
+                  parents=(-1, 0), joint_offsets=np.array([[0, 0, 0], [0, 1.0, 0]]),
+                  root_translation=np.stack([np.arange(F) * 0.5, np.zeros(F), np.zeros(F)], 1),
+                  joint_rotations=rot, feet=np.zeros((F, 2, 3)), contact=np.zeros((F, 2), bool),
+                  mode=np.zeros(F, np.int8), phase=np.zeros(F), cm_target=np.zeros((F, 3)),
+                  cm_current=np.zeros((F, 3)), gene=genes.DEFAULT.copy(), period=1.0,
+                  stride_length=12.0, looped=False, cycles=1, mass=70.0)  # 0.5 m a frame
+
+
+def test_forward_kinematics_by_hand():
+    m = _two_bone()
+    tip = m.joint_positions()[:, 1]
+    s = math.sqrt(0.5)
+    np.testing.assert_allclose(tip, [[0, 1, 0], [0.5 - s, s, 0], [1.0 - 1.0, 0, 0]], atol=1e-12)
+
+
+def test_in_place_removes_the_average_travel_and_keeps_the_pose():
+    m = _two_bone()
+    p = m.in_place()
+    assert p.root_translation[:, 0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    np.testing.assert_array_equal(p.joint_rotations, m.joint_rotations)
+
+
+# --- γ and E_r by hand -----------------------------------------------------------------------
+
+
+def test_gamma_of_one_switch_by_hand():
+    # leg angles' rates before (θ̇_s, θ̈_s) and after (θ̇_j) two switches, one individual
+    before = np.array([[[1.0, 2.0, 0.0, -1.0], [1.0, 1.0, 1.0, 1.0]]])
+    acc = np.array([[[10.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]])
+    after = np.array([[[1.0, 2.0, 3.0, 1.0], [1.0, 1.0, 1.0, 1.0]]])
+    h, l = 0.01, STANDARD_GRAVITY  # ω₀ = √(g/l) = 1 rad/s
+    g = fitness.gamma({"before": before, "before_acc": acc, "after": after}, h, np.array([l]))
+    # r = (a − b) / (|a| + |b| + 1) with b = θ̇_s + θ̈_s h:
+    r = [(1 - 1.1) / (1 + 1.1 + 1), 0.0, 3 / (3 + 0 + 1), 2 / (1 + 1 + 1)] + [0.0] * 4
+    assert g[0] == pytest.approx(np.mean(np.square(r)), rel=1e-12)
+    assert 0.0 <= g[0] <= 1.0
+
+
+def test_angular_effort_of_a_small_case_by_hand():
+    # one step (stance + flight), 2 nodes per phase, 8 angles; only angle 4 (an arm) moves
+    P, M, K = 2, 2, 8
+    acc = np.zeros((1, K, 2 * P * M))
+    acc[0, 4] = [1.0, 2.0, 3.0, 4.0, 0, 0, 0, 0]  # rad/s², step 0 stance then flight
+    acc[0, 0] = [100.0, 100.0, 0, 0, 0, 0, 0, 0]  # the supporting hip in its stance: not scored
+    dt = np.full((1, 2 * P * M), 0.05)
+    inertia = np.full((1, K), 2.0)
+    g = genes.default_gene(speed=4.0, mass=50.0, leg_length=1.0)[None, :]
+    sim = SimpleNamespace(node_acc=acc, node_dt=dt, inertia=inertia, distance=np.array([2.0]),
+                          genes=g, steps=SimpleNamespace(num_steps=2), feasible=np.array([True]))
+    work = 2.0 * (1 + 4 + 9 + 16) * 0.05  # Σ I θ̈² dt
+    unit = fitness.EFFORT_SCALE * 50.0 * 4.0 * STANDARD_GRAVITY / 1.0
+    assert fitness.angular_effort(sim)[0] == pytest.approx(work / 2.0 / unit, rel=1e-12)
