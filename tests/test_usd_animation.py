@@ -176,23 +176,12 @@ def test_byte_identical_for_same_motion(tmp_path, ext):
     assert a.read_bytes() == b.read_bytes()
 
 
-def test_naive_writer_writes_the_same_file(tmp_path, motion):
-    """The benchmark's reference path (attr.Set with Gf values) authors identical data."""
-    from pxr import Sdf, Usd, UsdGeom
-
-    fast = animation.build_layer(motion)
-    slow = animation.build_layer(motion, _naive=True)
-    op = Sdf.Path("/Runner.xformOp:translate")
-    stages = [Usd.Stage.Open(x) for x in (fast, slow)]
-    roots = [UsdGeom.Xformable(st.GetPrimAtPath("/Runner")) for st in stages]
-    for f in range(motion.num_frames):  # travel: 2 exact linear samples vs one per frame
-        a, b = (np.array(r.ComputeLocalToWorldTransform(f)) for r in roots)
-        assert np.allclose(a, b, rtol=0, atol=1e-12)
-    assert len(slow.ListTimeSamplesForPath(op)) == motion.num_frames
-    for layer in (fast, slow):
-        for t in layer.ListTimeSamplesForPath(op):
-            layer.EraseTimeSample(op, t)
-    assert fast.ExportToString() == slow.ExportToString()  # everything else identical
+def test_the_benchmarks_reference_writers_write_the_same_file(tmp_path, motion):
+    """The reference paths (attr.Set of numpy-built arrays, attr.Set of Gf values) author the
+    very file our writer does, travel samples included."""
+    fast = animation.build_layer(motion).ExportToString()
+    for way in ("numpy", "gf"):
+        assert animation.build_layer(motion, authoring=way).ExportToString() == fast
 
 
 def test_refuses_to_overwrite_without_force(tmp_path, motion):
@@ -236,7 +225,7 @@ def test_benchmark_runs_and_reports(tmp_path):
 
     r = usd_write.run(frames=50, repeat=1)
     assert r["frames"] == 50 and r["usdc_bytes"] > 0 and r["usda_bytes"] > r["usdc_bytes"]
-    assert r["ratio"] > 0 and "naive/ours" in usd_write.report(r)
+    assert r["numpy_ratio"] > 0 and r["gf_ratio"] > 0 and "numpy/ours" in usd_write.report(r)
 
 
 def _cm_motion(cycles=2):

@@ -1,13 +1,14 @@
-"""Benchmark: writing a long UsdSkel animation, our writer against naive per-sample authoring.
+"""Benchmark: writing a long UsdSkel animation, our writer against two reference writers.
 
-Both paths build the same file (a test checks the bytes agree); they differ only in how the
-per-frame joint arrays reach the layer:
+All three build the same file, sample for sample (a test checks the bytes agree: the same two
+travel samples, the same per-frame joint and CM samples); they differ only in how the
+per-frame arrays reach the layer (:func:`runner_usd.usd.animation.author_samples`):
 
 - ours: numpy → ``Vt.*Array.FromNumpy`` → ``Sdf.Layer.SetTimeSample`` in one ``Sdf.ChangeBlock``;
-- naive: a list of ``Gf.Vec3f`` / ``Gf.Quatf`` / ``Gf.Vec3h`` per sample and ``attr.Set(v, t)``.
+- numpy: what a numpy user writes, ``attr.Set(Vt.QuatfArray.FromNumpy(q[f]), f)`` per frame;
+- gf: a list of ``Gf.Vec3f`` / ``Gf.Quatf`` / ``Gf.Vec3h`` per sample and ``attr.Set(v, t)``.
 
-Run: ``python -m runner_usd.bench.usd_write [--frames 10000] [--json]`` (or, once wired,
-``runner-usd bench usd-write``). The goal of issue 4 is a ratio naive / ours ≥ 10.
+Run: ``runner-usd bench usd-write [--frames 10000] [--json]``.
 """
 
 from __future__ import annotations
@@ -64,16 +65,18 @@ def _timed(fn):
 
 
 def run(frames: int = 10000, repeat: int = 3) -> dict:
-    """Measure, side by side in one process: build+write time of both paths, file sizes.
+    """Measure, side by side in one process: build+write time of the three ways, file sizes.
 
     Each time is the best of ``repeat`` runs.
 
     Returns
     -------
     dict
-        ``frames``, ``joints``, ``ours_s``, ``naive_s``, ``ratio`` (naive / ours, whole write),
-        ``ours_samples_s`` / ``naive_samples_s`` / ``samples_ratio`` (the per-frame authoring
-        alone), ``usdc_bytes``, ``usda_bytes``, ``usdc_export_s``, ``usda_export_s``.
+        ``frames``, ``joints``; per way (``ours``, ``numpy``, ``gf``): ``{way}_s`` (build and
+        ``.usdc`` export) and ``{way}_samples_s`` (the per-frame joint authoring alone);
+        ``numpy_ratio``, ``gf_ratio`` (whole write / ours) and ``numpy_samples_ratio``,
+        ``gf_samples_ratio``; ``usdc_bytes``, ``usda_bytes``, ``usdc_export_s``,
+        ``usda_export_s``.
     """
     from pxr import Sdf
 
@@ -84,51 +87,53 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
     F, J = m.num_frames, m.num_joints
     arrays = animation.file_arrays(m, "travel", "Y", 1.0)
     ones = np.ones((F, J, 3))
+    ways = {"ours": "layer", "numpy": "numpy", "gf": "gf"}
+    out_r: dict = {"frames": F, "joints": J}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        _, ours = _timed(lambda: animation.write_animation(m, out / "ours.usdc", force=True))
-        layer, naive_build = _timed(lambda: animation.build_layer(m, _naive=True))
-        _, naive_export = _timed(lambda: layer.Export(str(out / "naive.usdc")))
-        ours_layer, ours_build = _timed(lambda: animation.build_layer(m))
-        _, usda_export = _timed(lambda: ours_layer.Export(str(out / "ours.usda")))
-        _, usdc_export = _timed(lambda: ours_layer.Export(str(out / "again.usdc")))
-        sizes = {"usdc_bytes": (out / "ours.usdc").stat().st_size,
-                 "usda_bytes": (out / "ours.usda").stat().st_size}
-        # the sample authoring alone, on identical empty animations
-        samples = {}
-        for naive in (False, True):
-            lay = animation.build_layer(sample_motion(2))  # typed attributes, no long samples
-            path = Sdf.Path(f"/{animation.ROOT}/{animation.SKEL}/{animation.ANIM}")
-            def author(lay=lay, naive=naive, path=path):
-                animation.author_samples(lay, path, F, arrays["translations"],
-                                          arrays["rotations"], ones, naive=naive)
+        for name, way in ways.items():
+            def whole(way=way, name=name):
+                layer = animation.build_layer(m, authoring=way)
+                layer.Export(str(out / f"{name}.usdc"))
+                return layer
 
-            _, samples[naive] = _timed(author)
-    naive_total = naive_build + naive_export
-    return {
-        "frames": F, "joints": J,
-        "ours_s": ours, "naive_s": naive_total, "ratio": naive_total / ours,
-        "ours_samples_s": samples[False], "naive_samples_s": samples[True],
-        "samples_ratio": samples[True] / samples[False],
-        "ours_build_s": ours_build, "usdc_export_s": usdc_export, "usda_export_s": usda_export,
-        **sizes,
-    }
+            layer, out_r[f"{name}_s"] = _timed(whole)
+            if name == "ours":
+                _, out_r["usda_export_s"] = _timed(
+                    lambda lay=layer: lay.Export(str(out / "ours.usda")))
+                _, out_r["usdc_export_s"] = _timed(
+                    lambda lay=layer: lay.Export(str(out / "o2.usdc")))
+            # the joint samples alone, on identical animations without long samples
+            lay = animation.build_layer(sample_motion(2))
+            path = Sdf.Path(f"/{animation.ROOT}/{animation.SKEL}/{animation.ANIM}")
+
+            def author(lay=lay, way=way, path=path):
+                animation.author_samples(lay, path, F, arrays["translations"],
+                                         arrays["rotations"], ones, way)
+
+            _, out_r[f"{name}_samples_s"] = _timed(author)
+        out_r["usdc_bytes"] = (out / "ours.usdc").stat().st_size
+        out_r["usda_bytes"] = (out / "ours.usda").stat().st_size
+    for name in ("numpy", "gf"):
+        out_r[f"{name}_ratio"] = out_r[f"{name}_s"] / out_r["ours_s"]
+        out_r[f"{name}_samples_ratio"] = out_r[f"{name}_samples_s"] / out_r["ours_samples_s"]
+    return out_r
 
 
 def report(r: dict) -> str:
     """The measurements as a small table."""
     mb = 1024 * 1024
-    return "\n".join([
-        f"usd-write: {r['frames']} frames x {r['joints']} joints "
-        "(translations, rotations, scales at every frame)",
-        f"  {'':28s}{'ours':>10s}{'naive':>10s}{'naive/ours':>12s}",
-        f"  {'whole file (build + .usdc)':28s}{r['ours_s']:9.3f}s{r['naive_s']:9.3f}s"
-        f"{r['ratio']:11.1f}x",
-        f"  {'joint samples only':28s}{r['ours_samples_s']:9.3f}s{r['naive_samples_s']:9.3f}s"
-        f"{r['samples_ratio']:11.1f}x",
-        f"  file size: .usdc {r['usdc_bytes'] / mb:.1f} MiB (export {r['usdc_export_s']:.3f}s), "
-        f".usda {r['usda_bytes'] / mb:.1f} MiB (export {r['usda_export_s']:.3f}s)",
-    ])
+    rows = [f"usd-write: {r['frames']} frames x {r['joints']} joints (translations, rotations, "
+            "scales and the CM at every frame; the same samples every way)",
+            f"  {'':30s}{'ours':>9s}{'numpy':>9s}{'gf':>9s}{'numpy/ours':>12s}{'gf/ours':>9s}"]
+    for label, k in (("whole file (build + .usdc)", ""), ("joint samples only", "_samples")):
+        rows.append(f"  {label:30s}" + "".join(f"{r[f'{w}{k}_s']:8.3f}s"
+                                                for w in ("ours", "numpy", "gf"))
+                    + f"{r[f'numpy{k}_ratio']:11.1f}x{r[f'gf{k}_ratio']:8.1f}x")
+    rows.append(f"  file size: .usdc {r['usdc_bytes'] / mb:.1f} MiB (export "
+                f"{r['usdc_export_s']:.3f}s), .usda {r['usda_bytes'] / mb:.1f} MiB (export "
+                f"{r['usda_export_s']:.3f}s)")
+    return "\n".join(rows)
 
 
 def main(argv=None) -> int:

@@ -56,7 +56,7 @@ from . import stage as _stage
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation",
-           "in_place", "custom_value", "file_arrays", "author_samples"]
+           "in_place", "custom_value", "file_arrays", "author_samples", "AUTHORING"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
@@ -250,23 +250,37 @@ def _capsules(rest_world: np.ndarray, names, parents, radius_scale: float):
             np.array(idx, np.int32), np.array(jidx, np.int32))
 
 
-def author_samples(layer, path, F: int, translations, rotations, scales, naive: bool) -> None:
+AUTHORING = ("layer", "numpy", "gf")
+
+
+def author_samples(layer, path, F: int, translations, rotations, scales,
+                   authoring: str = "layer") -> None:
     """Author per-frame joint arrays on the SkelAnimation at ``path``.
 
-    ``naive`` is the slow reference (per-sample ``attr.Set`` with lists of Gf values) for the
-    benchmark; both write identical values.
+    ``authoring`` picks how the samples reach the layer (every way writes identical values):
+    ``"layer"`` (ours: ``Vt.*Array.FromNumpy`` straight into ``Sdf.Layer.SetTimeSample`` in one
+    ``Sdf.ChangeBlock``); the benchmark's references ``"numpy"`` (what a numpy user writes:
+    ``attr.Set(Vt.QuatfArray.FromNumpy(q[f]), f)`` per frame) and ``"gf"`` (per-sample
+    ``attr.Set`` of lists of Gf values).
     """
     from pxr import Gf, Sdf, Usd, Vt
 
+    if authoring not in AUTHORING:
+        raise ParameterError("authoring", authoring, " or ".join(AUTHORING))
     t32 = np.ascontiguousarray(translations, dtype=np.float32)
     q32 = np.ascontiguousarray(rotations, dtype=np.float32)
     s16 = np.ascontiguousarray(scales, dtype=np.float16)
     tp, rp, sp = (path.AppendProperty(n) for n in ("translations", "rotations", "scales"))
-    if naive:
+    if authoring != "layer":
         stage = Usd.Stage.Open(layer)
         prim = stage.GetPrimAtPath(path)
         ta, ra, sa = (prim.GetAttribute(n) for n in ("translations", "rotations", "scales"))
         for f in range(F):
+            if authoring == "numpy":
+                ta.Set(Vt.Vec3fArray.FromNumpy(t32[f]), f)
+                ra.Set(Vt.QuatfArray.FromNumpy(q32[f]), f)
+                sa.Set(Vt.Vec3hArray.FromNumpy(s16[f]), f)
+                continue
             ta.Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, x)) for x in t32[f]]), f)
             ra.Set(Vt.QuatfArray([Gf.Quatf(float(x[3]), float(x[0]), float(x[1]), float(x[2]))
                                   for x in q32[f]]), f)
@@ -281,11 +295,11 @@ def author_samples(layer, path, F: int, translations, rotations, scales, naive: 
                                 else Vt.Vec3hArray.FromNumpy(s16[f]))
 
 
-def _author_cm(layer, prim, F: int, series: dict, naive: bool) -> None:
+def _author_cm(layer, prim, F: int, series: dict, authoring: str) -> None:
     """Author the per-frame CM attributes (:data:`CM_CURRENT`, :data:`CM_TARGET`) on ``prim``.
 
-    Plain custom ``double3`` attributes (documented in the file), one sample per frame;
-    ``naive`` sets them through ``attr.Set`` like the benchmark's reference path.
+    Plain custom ``double3`` attributes (documented in the file), one sample per frame; the
+    reference ``authoring`` ways set them through ``attr.Set`` (see :func:`author_samples`).
     """
     from pxr import Gf, Sdf, Vt
 
@@ -293,7 +307,7 @@ def _author_cm(layer, prim, F: int, series: dict, naive: bool) -> None:
         attr = prim.CreateAttribute(name, Sdf.ValueTypeNames.Double3, custom=True)
         attr.SetDocumentation(_CM_DOC[name])
         v = np.ascontiguousarray(values, dtype=np.float64)
-        if naive:
+        if authoring != "layer":
             for f in range(F):
                 attr.Set(Gf.Vec3d(*map(float, v[f])), float(f))
             continue
@@ -325,7 +339,7 @@ def custom_value(v):
 def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 1.0,
                 root_motion: str = "travel", beta: float | None = None, scores=None,
                 provenance=None, metrics=None, custom=None, character=None,
-                _naive: bool = False):
+                authoring: str = "layer"):
     """Build the animation of ``motion`` in an anonymous (in-memory) layer.
 
     Parameters
@@ -350,6 +364,9 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
         writer's own keys.
     character : runner_usd.character.Character, optional
         The body the motion ran on: its name, content hash and the body itself are authored.
+    authoring : {"layer", "numpy", "gf"}
+        How the per-frame samples are authored (:func:`author_samples`); the same file either
+        way. The other two are the benchmark's references.
 
     Returns
     -------
@@ -375,10 +392,7 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     root = UsdSkel.Root.Define(stage, root_path)
     root.GetPrim().SetMetadata("kind", "component")
     op = root.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble)
-    if arr["travel"] is not None and _naive:
-        for f in range(F):  # the naive reference: a Gf value per frame through attr.Set
-            op.Set(Gf.Vec3d(*map(float, arr["travel"][f])), float(f))
-    elif arr["travel"] is not None:
+    if arr["travel"] is not None:
         # The travel is exactly linear in time (v·t; the residual is on the pelvis), so two
         # samples reproduce every frame under USD's linear interpolation, to double rounding.
         for f in sorted({0, F - 1}):
@@ -399,11 +413,11 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     for a in (anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()):
         a.GetPath()  # created (typed specs) before the samples go straight into the layer
     author_samples(layer, anim_path, F, arr["translations"], arr["rotations"],
-                    np.ones((F, J, 3)), naive=_naive)
+                   np.ones((F, J, 3)), authoring)
     schema.apply(anim.GetPrim(), vals)
     cm_prim = {SKEL: skel, ANIM: anim}[CM_PRIM].GetPrim()
     _author_cm(layer, cm_prim, F, {CM_CURRENT: arr["cm_current"], CM_TARGET: arr["cm_target"]},
-               naive=_naive)
+               authoring)
     info = {
         "rootMotion": root_motion, "cycles": int(motion.cycles), "looped": bool(motion.looped),
         "period": float(motion.period), "strideLength": float(motion.stride_length * arr["scale"]),
