@@ -1,7 +1,9 @@
 """Benchmark: one batch on a LocalCluster of 2 worker processes against 1, side by side.
 
-The same batch (by default 8 small but real runs: population 64 x 10 generations, USD delivery,
-tiny review renders in 2 frame chunks and a contact sheet) runs on a 1-worker and then on a
+Two batches, each measured on both clusters: a *render-heavy* one (by default 8 small but real
+runs: population 64 x 10 generations, USD delivery, tiny review renders in 2 frame chunks and a
+contact sheet) and an *evolution-heavy* one (the same runs at population 128 x 30 with no frames
+rendered: USD delivery only). Each runs on a 1-worker and then on a
 2-worker LocalCluster, each into its own folder; the wall times give the speed-up (the goal of
 issue 6 is >= 1.7x on 2 cores) and the two batches are checked to give the same summaries and
 byte-identical USD files. The scheduling overhead per task is measured on the 2-worker cluster:
@@ -32,13 +34,13 @@ _BETAS = (0.0, 0.3)  # cycled: economical and brisk
 
 
 def bench_runs(runs: int = 8, population: int = 64, generations: int = 10,
-               size: str = "96x54") -> list[dict]:
+               size: str = "96x54", formats: str = "png", sheet: bool = True) -> list[dict]:
     """The benchmark's batch: resolved runs from a generated TOML spec (seed 11)."""
     from ..batch.batch_spec import loads
 
     lines = ["[batch]", "seed = 11", f"population = {int(population)}",
              f"generations = {int(generations)}", f'size = "{size}"', "strobe = false",
-             "sheet = true", 'formats = "png"', ""]
+             f"sheet = {'true' if sheet else 'false'}", f'formats = "{formats}"', ""]
     for i in range(int(runs)):
         lines += ["[[run]]", f'name = "bench{i:02d}"', f"speed = {_SPEEDS[i % len(_SPEEDS)]}",
                   f"beta = {_BETAS[i % len(_BETAS)]}", ""]
@@ -77,7 +79,8 @@ def _load() -> list[float]:
 
 def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 2),
         render_chunks: int = 2, noop_tasks: int = 1000, roundtrips: int = 100,
-        stages: str = "batch", progress: bool = False, repeat: int = 1) -> dict:
+        stages: str = "batch", progress: bool = False, repeat: int = 1,
+        formats: str = "png") -> dict:
     """Measure, side by side in one process (``repeat`` interleaved rounds, best of each).
 
     Returns
@@ -105,8 +108,10 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
     else:
         from ..batch import stages as st
 
-        batch = bench_runs(runs, population, generations)
+        batch = bench_runs(runs, population, generations, formats=formats,
+                           sheet=formats != "none")
     out: dict = {"runs": len(batch), "population": population, "generations": generations,
+                 "formats": formats,
                  "render_chunks": render_chunks, "cpu_count": os.cpu_count(), "stages": stages,
                  "batch_s": {}, "startup_s": {}, "work_s": {}, "utilization": {}, "stage_s": {},
                  "load_before": _load()}
@@ -188,8 +193,10 @@ def _overhead(client, n: int, roundtrips: int) -> dict:
 def report(r: dict) -> str:
     """The measurements as a few lines."""
     ws = sorted(r["batch_s"], key=int)
-    lines = [f"farm: {r['runs']}-run batch ({r['stages']} stages: population {r['population']} "
-             f"x {r['generations']} generations, {r['render_chunks']} render chunks per run; "
+    frames = ("no frames" if r.get("formats") in ("none", "") else
+              f"{r['render_chunks']} render chunks per run")
+    lines = [f"farm: {r.get('profile', '')}{r['runs']}-run batch ({r['stages']} stages: "
+             f"population {r['population']} x {r['generations']} generations, {frames}; "
              f"{r['ok_runs']} runs ok) on a LocalCluster, {r['cpu_count']} CPUs",
              f"  best of {r['repeat']}:" if r["repeat"] > 1 else "  one round:",
              f"  {'workers':>8s}{'batch':>10s}{'start-up':>10s}{'task time':>11s}"
@@ -223,14 +230,31 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=1,
                    help="interleaved rounds, best time of each (default 1; more on a busy "
                         "machine)")
-    p.add_argument("--quick", action="store_true", help="2 runs of 16 x 3")
+    p.add_argument("--profile", choices=("both", "render", "evolution"), default="both",
+                   help="render-heavy (--population/--generations, frames rendered), "
+                        "evolution-heavy (128 x 30 unless --quick, no frames) or both")
+    p.add_argument("--quick", action="store_true", help="2 runs of 16 x 3 (32 x 6 evolving)")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
     if args.quick:
         args.runs, args.population, args.generations = 2, 16, 3
-    r = run(args.runs, args.population, args.generations, stages=args.stages,
-            repeat=args.repeat)
-    print(json.dumps(r, indent=2) if args.json else report(r))
+    evo = (32, 6) if args.quick else (128, 30)
+    out = {}
+    if args.profile in ("both", "render"):
+        out["render"] = run(args.runs, args.population, args.generations, stages=args.stages,
+                            repeat=args.repeat)
+        out["render"]["profile"] = "render-heavy "
+    if args.profile in ("both", "evolution"):
+        out["evolution"] = run(args.runs, *evo, stages=args.stages, repeat=args.repeat,
+                               formats="none")
+        out["evolution"]["profile"] = "evolution-heavy "
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print("\n".join(report(r) for r in out.values()))
+        if len(out) == 2:
+            print(f"  speed-up, evolution-heavy / render-heavy: "
+                  f"{out['evolution']['speedup']:.2f}x / {out['render']['speedup']:.2f}x")
     return 0
 
 
