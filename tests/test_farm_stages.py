@@ -62,3 +62,68 @@ def test_real_stages_match_serial(tmp_path):
             frames = {p.name for p in (tmp_path / "farm" / r["name"]).rglob("*.png")}
             assert len(frames) > 2
             assert frames == {p.name for p in (tmp_path / "serial" / r["name"]).rglob("*.png")}
+
+
+# One run long enough to be caught mid-evolution (64 x 16 generations), the real stages.
+KILL_SPEC = """
+[batch]
+seed = 5
+population = 64
+generations = 16
+size = "64x36"
+frames = "0:5"
+strobe = false
+sheet = false
+
+[[run]]
+name = "victim"
+speed = 5.0
+seed = 2
+"""
+
+
+@pytest.mark.slow
+def test_a_worker_killed_mid_evolution_with_the_real_stages_changes_no_byte(tmp_path):
+    import os
+    import signal
+    import threading
+    import time
+
+    from runner_usd.errors import InputError
+    from runner_usd.evolve import checkpoint
+
+    runs = loads(KILL_SPEC).runs
+    serial = run_serial(runs, str(tmp_path / "serial"), render_chunks=1, progress=False)
+    assert serial[0]["status"] == "ok"
+    out_dir = tmp_path / "farm"
+    ckpt = out_dir / "victim" / "victim.checkpoint.npz"
+    key = farm.task_keys(runs[0], str(out_dir), False, 1)["evolve"]
+    killed = []
+    with farm.connect(workers=2, allowed_failures=2) as client:
+        pids = client.run(os.getpid)  # worker address -> pid
+
+        def kill_mid_evolution():  # once a generation is checkpointed, kill the worker on it
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and not killed:
+                try:
+                    done = checkpoint.load(ckpt)[1]["generation"] if ckpt.exists() else 0
+                except InputError:  # caught between the write and the rename
+                    done = 0
+                if done >= 1:
+                    for addr, keys in client.processing().items():
+                        if key in keys:
+                            os.kill(pids[addr], signal.SIGKILL)
+                            killed.append((pids[addr], done))
+                time.sleep(0.01)
+
+        t = threading.Thread(target=kill_mid_evolution)
+        t.start()
+        try:
+            out = farm.run_batch(client, runs, out_dir, render_chunks=1, progress=False)
+        finally:
+            t.join()
+    assert killed, "the evolution finished before it could be interrupted"
+    assert 1 <= killed[0][1] < 16  # interrupted after checkpointing, before the end
+    assert _core(out) == _core(serial)
+    usd = _usd(out_dir)
+    assert usd and usd == _usd(tmp_path / "serial")  # resumed bit for bit on another worker
