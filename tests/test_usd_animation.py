@@ -304,3 +304,20 @@ def test_non_finite_cm_is_one_error_and_nothing_written(tmp_path):
     with pytest.raises(ParameterError, match="cm_target"):
         animation.write_animation(m, tmp_path / "bad.usda")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_review_and_read_animation_see_the_same_figure(tmp_path, motion2):
+    """One read path (runner_usd.usd.skel_read): a Z-up centimetre file read by the review and
+    by read_animation gives the same joint positions, in metres and Y up."""
+    from runner_usd.review.clip import read_clip
+    from runner_usd.usd.skel_read import read_skel
+
+    path = animation.write_animation(motion2, tmp_path / "run.usda", up_axis="Z",
+                                     meters_per_unit=0.01)
+    clip = read_clip(str(path))
+    back = animation.read_animation(path)
+    np.testing.assert_allclose(clip.positions, back.joint_positions(), atol=1e-6)
+    np.testing.assert_allclose(clip.positions, motion2.joint_positions(), atol=1e-5)
+    sk = read_skel(str(path))
+    assert sk.up_axis == "Z" and sk.meters_per_unit == 0.01
+    np.testing.assert_allclose(sk.axes @ [0, 0, 1], [0, 1, 0], atol=1e-12)  # file z is up

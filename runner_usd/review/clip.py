@@ -22,12 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError, ParameterError
+from ..errors import ParameterError
+from ..usd.skel_read import CM_CURRENT, CM_TARGET  # noqa: F401  (re-exported for readers)
 
 __all__ = ["Clip", "read_clip", "derive_cm", "parse_frames", "CM_CURRENT", "CM_TARGET", "side_of"]
 
-CM_CURRENT = "runner:cm:current"
-CM_TARGET = "runner:cm:target"
 _MAX_FRAMES = 1_000_000  # a sanity bound on a requested range
 
 
@@ -136,64 +135,11 @@ def parse_frames(text: str | None) -> tuple[float | None, float | None]:
     return out
 
 
-def _open(source):
-    from pxr import Tf, Usd
-
-    from .. import usd as _usd  # noqa: F401  registers RunnerGeneAPI before the stage opens
-
-    if not isinstance(source, str | os.PathLike):
-        return source, str(source.GetRootLayer().identifier)
-    path = os.fspath(source)
-    if not os.path.exists(path):
-        raise InputError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise InputError(f"{path}: is a folder, not a USD file")
-    try:
-        stage = Usd.Stage.Open(path, Usd.Stage.LoadAll)
-    except Tf.ErrorException as e:
-        first = [s.strip() for s in str(e).splitlines() if s.strip()]
-        why = first[-1] if first else "unreadable"
-        raise InputError(f"{path}: cannot be read as USD ({why[:200]})") from None
-    if stage is None:
-        raise InputError(f"{path}: cannot be read as USD")
-    return stage, path
-
-
-def _find_skeleton(stage, where):
-    from pxr import Usd, UsdSkel
-
-    dp = stage.GetDefaultPrim()
-    roots = [dp] if dp and dp.IsValid() else []
-    roots.append(stage.GetPseudoRoot())
-    for root in roots:
-        for prim in Usd.PrimRange(root):
-            if prim.IsA(UsdSkel.Skeleton):
-                return UsdSkel.Skeleton(prim)
-    kinds = sorted({p.GetTypeName() or "(untyped)" for p in stage.Traverse()})
-    found = ", ".join(kinds) if kinds else "no prims"
-    raise InputError(f"{where}: no UsdSkel Skeleton prim (found {found}); a review render "
-                     "needs a SkelRoot with a Skeleton")
-
-
-def _skel_root(skel):
-    from pxr import UsdSkel
-
-    p = skel.GetPrim().GetParent()
-    while p and p.IsValid() and not p.IsPseudoRoot():
-        if p.IsA(UsdSkel.Root):
-            return p
-        p = p.GetParent()
-    return None
-
-
 def _sample_times(stage, skel_query, start, end, fps, where) -> np.ndarray:
+    from ..usd.skel_read import time_range
+
     tcps = float(stage.GetTimeCodesPerSecond())
-    if stage.HasAuthoredTimeCodeRange():
-        a, b = float(stage.GetStartTimeCode()), float(stage.GetEndTimeCode())
-    else:
-        anim = skel_query.GetAnimQuery()
-        samples = list(anim.GetJointTransformTimeSamples()) if anim else []
-        a, b = (float(samples[0]), float(samples[-1])) if samples else (0.0, 0.0)
+    a, b = time_range(stage, skel_query)
     lo, hi = a, b
     a = a if start is None else start
     b = b if end is None else end
@@ -211,32 +157,6 @@ def _sample_times(stage, skel_query, start, end, fps, where) -> np.ndarray:
     return a + step * np.arange(n, dtype=np.float64)
 
 
-def _axis_matrix(up_axis: str, meters_per_unit: float) -> np.ndarray:
-    """Stage space → metres, Y-up, (4, 4) column-vector."""
-    c = np.eye(4)
-    if up_axis.upper() == "Z":
-        c[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # z up → y up, y → -z (right-handed)
-    c[:3, :3] *= meters_per_unit
-    return c
-
-
-def _runner_attributes(prims) -> dict:
-    out = {}
-    for prim in prims:
-        if prim is None:
-            continue
-        for attr in prim.GetAttributes():
-            name = attr.GetName()
-            if name.startswith("runner:") and name not in out and attr.HasAuthoredValue():
-                v = attr.Get()
-                if v is None:
-                    continue
-                if hasattr(v, "__len__") and not isinstance(v, str):
-                    v = [float(x) if isinstance(x, float) else x for x in v]
-                out[name] = v
-    return out
-
-
 def _scalar(meta: dict, *names) -> float | None:
     for n in names:
         v = meta.get(n)
@@ -249,13 +169,15 @@ def _scalar(meta: dict, *names) -> float | None:
 
 def _meta(attrs: dict, stage) -> dict:
     from .. import genes
+    from ..usd import schema
 
     gene = {}
-    for g in genes.GENES:
-        v = _scalar(attrs, f"runner:gene:{g.usd_name}")
+    for a in schema.GENE_ATTRS:
+        v = _scalar(attrs, a.name)
         if v is not None:
-            gene[g.name] = v
-    gene_hash = attrs.get("runner:geneHash") or attrs.get("runner:provenance:geneHash")
+            gene[a.key] = v
+    score = {a.key: a.name for a in schema.SCORE_ATTRS}
+    gene_hash = None
     if not gene_hash:
         cld = stage.GetRootLayer().customLayerData or {}
         runner = cld.get("runner", {}) if isinstance(cld, dict) else {}
@@ -266,34 +188,13 @@ def _meta(attrs: dict, stage) -> dict:
     meta.update(
         gene=gene, gene_hash=str(gene_hash) if gene_hash else None,
         speed=gene.get("speed"),
-        beta=_scalar(attrs, "runner:beta", "runner:gene:beta"),
-        eta=gene.get("eta", _scalar(attrs, "runner:eta")),
-        effort=_scalar(attrs, "runner:score:effort", "runner:score:energyRate"),
-        gamma=_scalar(attrs, "runner:score:gamma", "runner:score:connectivity"),
-        eval=_scalar(attrs, "runner:score:eval"),
+        beta=_scalar(attrs, schema.BETA_ATTR.name),
+        eta=gene.get("eta"),
+        effort=_scalar(attrs, score["effort"]),
+        gamma=_scalar(attrs, score["gamma"]),
+        eval=_scalar(attrs, score["eval"]),
     )
     return meta
-
-
-def _read_cm(prims, name, times, skel_prim, conv, xf_cache_cls):
-    for prim in prims:
-        if prim is None:
-            continue
-        attr = prim.GetAttribute(name)
-        if not attr or not attr.HasAuthoredValue():
-            continue
-        out = np.empty((len(times), 3))
-        for i, t in enumerate(times):
-            v = attr.Get(t)
-            if v is None or len(v) != 3:
-                raise InputError(f"{prim.GetPath()}.{name}: expected a 3-vector at time "
-                                 f"{t:g}, got {v!r}")
-            m = np.array(xf_cache_cls(t).GetLocalToWorldTransform(skel_prim)).T
-            out[i] = (conv @ m @ np.array([v[0], v[1], v[2], 1.0]))[:3]
-        if not np.isfinite(out).all():
-            raise InputError(f"{prim.GetPath()}.{name}: not finite")
-        return out
-    return None
 
 
 def derive_cm(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
@@ -357,71 +258,24 @@ def read_clip(source, frames: str | tuple | None = None, fps: float | None = Non
     ParameterError
         A bad frame range or fps.
     """
-    from pxr import Usd, UsdGeom, UsdSkel
+    from ..usd.skel_read import CM_CURRENT, CM_TARGET, read_skel
 
-    stage, where = _open(source)
     start, end = parse_frames(frames) if isinstance(frames, str | type(None)) else frames
-    skel = _find_skeleton(stage, where)
-    root = _skel_root(skel)
-    cache = UsdSkel.Cache()
-    if root is not None:
-        cache.Populate(UsdSkel.Root(root), Usd.PrimDefaultPredicate)
-    query = cache.GetSkelQuery(skel)
-    spath = skel.GetPrim().GetPath()
-    if not query:
-        raise InputError(f"{where}: {spath}: the Skeleton is not valid (check its joints, "
-                         "bindTransforms and restTransforms)")
-    order = [str(j) for j in query.GetJointOrder()]
-    if not order:
-        raise InputError(f"{where}: {spath}.joints: empty; a skeleton needs at least one joint")
-    parents = np.array(query.GetTopology().GetParentIndices(), dtype=np.int64)
-    times = _sample_times(stage, query, start, end, fps, where)
-
-    up = str(UsdGeom.GetStageUpAxis(stage))
-    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
-    if not math.isfinite(mpu) or mpu <= 0:
-        raise InputError(f"{where}: metersPerUnit = {mpu!r}; allowed: a number > 0")
-    conv = _axis_matrix(up, mpu)
-    xf = UsdGeom.XformCache()
-    J = len(order)
-    world = np.empty((len(times), J, 4, 4))
-    for i, t in enumerate(times):
-        xf.SetTime(Usd.TimeCode(float(t)))
-        m = query.ComputeJointWorldTransforms(xf)
-        if len(m) != J:
-            raise InputError(f"{where}: {spath}: {len(m)} joint transforms at time {t:g}, "
-                             f"expected {J} (the joints array)")
-        world[i] = np.asarray(m).transpose(0, 2, 1)  # Gf is row-vector: transpose
-    # Conjugate by the unit scale: translations in metres, rotations stay orthonormal.
-    unscale = np.diag([1.0 / mpu, 1.0 / mpu, 1.0 / mpu, 1.0])
-    world = conv[None, None] @ world @ unscale
-    if not np.isfinite(world).all():
-        f = int(np.argwhere(~np.isfinite(world).reshape(len(times), -1).all(1))[0, 0])
-        raise InputError(f"{where}: {spath}: joint transforms at time {times[f]:g} are not "
-                         "finite (NaN or inf in the animation)")
-
-    anim = query.GetAnimQuery()
-    prims = [anim.GetPrim() if anim else None, skel.GetPrim(), root]
-    attrs = _runner_attributes(prims)
-    meta = _meta(attrs, stage)
-    custom = {}
-    for prim in prims:  # gait info the writer keeps in customData["runner"] (period, metrics)
-        if prim is not None and isinstance(prim.GetCustomDataByKey("runner"), dict):
-            custom = {**prim.GetCustomDataByKey("runner"), **custom}
+    sk = read_skel(source, lambda st, q, where: _sample_times(st, q, start, end, fps, where))
+    stage, where, custom = sk.stage, sk.where, sk.custom
+    meta = _meta(sk.attrs, stage)
     period = custom.get("period")
-    meta.update(up_axis=up, meters_per_unit=mpu, custom=custom,
+    meta.update(up_axis=sk.up_axis, meters_per_unit=sk.meters_per_unit, custom=custom,
                 period=float(period) if isinstance(period, int | float) and period > 0
                 else None)
     if not meta["gene_hash"] and isinstance(custom.get("geneHash"), str):
         meta["gene_hash"] = custom["geneHash"]
     name = os.path.splitext(os.path.basename(where))[0] if os.path.sep in where or "." in where \
         else str(stage.GetDefaultPrim().GetName() or "clip")
-    clip = Clip(source=where, name=name or "clip", skeleton=str(spath), fps=float(
-        stage.GetTimeCodesPerSecond()), times=times,
-        joint_names=tuple(j.rsplit("/", 1)[-1] for j in order), parents=parents, world=world,
-        meta=meta)
-    cur = _read_cm(prims, CM_CURRENT, times, skel.GetPrim(), conv, UsdGeom.XformCache)
-    tar = _read_cm(prims, CM_TARGET, times, skel.GetPrim(), conv, UsdGeom.XformCache)
+    clip = Clip(source=where, name=name or "clip", skeleton=sk.skeleton, fps=sk.tcps,
+                times=sk.times, joint_names=sk.joint_names, parents=sk.parents, world=sk.world,
+                meta=meta)
+    cur, tar = sk.cm.get(CM_CURRENT), sk.cm.get(CM_TARGET)
     if cur is not None and tar is not None:
         clip.cm_source = "file"
     elif cur is not None:

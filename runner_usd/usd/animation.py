@@ -53,6 +53,7 @@ from ..motion import Motion
 from ..rotation import hemisphere_align, matrix_to_quat, quat_multiply
 from . import schema
 from . import stage as _stage
+from .skel_read import CM_CURRENT, CM_TARGET
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation",
@@ -61,7 +62,6 @@ __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TAR
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
 ROOT_MOTIONS = ("travel", "in_place")
 # Per-frame centre of mass: custom double3 on the Skeleton (CM_PRIM), Skeleton space, file units.
-CM_CURRENT, CM_TARGET = "runner:cm:current", "runner:cm:target"
 CM_PRIM = SKEL
 _CM_DOC = {
     CM_CURRENT: "Current centre of mass (eq 10) per frame, in the Skeleton's space and the "
@@ -490,73 +490,37 @@ def read_animation(path) -> Motion:
     -------
     Motion
     """
-    from pxr import Usd, UsdGeom, UsdSkel
+    from .skel_read import read_skel
 
-    st = _stage.open_stage(path)
-    roots = [p for p in st.Traverse() if p.IsA(UsdSkel.Root)]
-    if len(roots) != 1:
-        raise InputError(f"{path}: {len(roots)} SkelRoot prims; allowed: exactly one")
-    cache = UsdSkel.Cache()
-    cache.Populate(UsdSkel.Root(roots[0]), Usd.PrimDefaultPredicate)
-    skels = [p for p in Usd.PrimRange(roots[0]) if p.IsA(UsdSkel.Skeleton)]
-    if len(skels) != 1:
-        raise InputError(f"{path}: {roots[0].GetPath()}: {len(skels)} Skeletons; allowed: one")
-    sq = cache.GetSkelQuery(UsdSkel.Skeleton(skels[0]))
-    aq = sq.GetAnimQuery()
-    if not aq:
-        raise InputError(f"{path}: {skels[0].GetPath()}: no bound SkelAnimation")
-    topo = sq.GetTopology()
-    parents = tuple(int(p) for p in topo.GetParentIndices())
-    names = tuple(str(j).rsplit("/", 1)[-1] for j in sq.GetJointOrder())
-    start, end = st.GetStartTimeCode(), st.GetEndTimeCode()
-    F = int(round(end - start)) + 1
-    fps = st.GetTimeCodesPerSecond()
-    up = UsdGeom.GetStageUpAxis(st)
-    r, s = _stage.basis("Z" if up == UsdGeom.Tokens.z else "Y", UsdGeom.GetStageMetersPerUnit(st))
-    root_x = UsdGeom.Xformable(roots[0])
-    skel_x = UsdGeom.Xformable(skels[0])
-    cm_attrs = {}
-    for n in (CM_CURRENT, CM_TARGET):  # on the Skeleton (this writer) or the SkelAnimation
-        found = [a for a in (skels[0].GetAttribute(n), aq.GetPrim().GetAttribute(n))
-                 if a and a.HasValue()]
-        if found:
-            cm_attrs[n] = found[0]
-    cm_file = {n: np.zeros((F, 3)) for n in cm_attrs}
-    local = np.empty((F, len(names), 4, 4))
-    root_world = np.empty((F, 4, 4))
-    skel_world = np.empty((F, 4, 4))
-    for f in range(F):  # over frames: reading, not a hot path
-        t = start + f
-        local[f] = np.array(sq.ComputeJointLocalTransforms(t)).reshape(-1, 4, 4)
-        root_world[f] = np.array(root_x.ComputeLocalToWorldTransform(t))
-        skel_world[f] = np.array(skel_x.ComputeLocalToWorldTransform(t))
-        for n, a in cm_attrs.items():
-            cm_file[n][f] = a.Get(t)
-    local = np.swapaxes(local, -1, -2)  # Gf row vectors -> column vectors
-    root_world = np.swapaxes(root_world, -1, -2)
-    skel_world = np.swapaxes(skel_world, -1, -2)
-    cm = {}
-    for n, v in cm_file.items():  # Skeleton space -> world, then y up and metres
-        w = np.einsum("fij,fj->fi", skel_world[:, :3, :3], v) + skel_world[:, :3, 3]
-        cm[n] = (w @ r) / s
-        if not np.isfinite(cm[n]).all():
-            raise InputError(f"{path}: {cm_attrs[n].GetPath()}: NaN or infinite values; "
-                             "allowed: finite numbers")
-    local[:, 0] = root_world @ local[:, 0]  # the SkelRoot's travel into the root joint
-    rot3 = r.T @ local[..., :3, :3] @ r
-    trans = (local[..., :3, 3] @ r) / s
-    rest = np.array(sq.GetJointWorldBindTransforms()).reshape(-1, 4, 4)
+    sk = read_skel(_stage.open_stage(path))
+    if sk.anim is None:
+        raise InputError(f"{path}: {sk.skeleton}: no bound SkelAnimation")
+    parents = tuple(int(p) for p in sk.parents)
+    names = sk.joint_names
+    F = len(sk.times)
+    fps = sk.tcps
+    cm = sk.cm
+    # our files re-express every joint frame in the file's axes: back to the model's ones
+    back = np.eye(4)
+    back[:3, :3] = sk.axes.T
+    world = sk.world @ back
+    # local transforms from the world ones: the root's carries the SkelRoot's travel
+    local = world.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            local[:, j] = np.linalg.solve(world[:, p], world[:, j])
+    rot3 = local[..., :3, :3]
+    trans = local[..., :3, 3]
+    rest_t = sk.bind_world[:, :3, 3]  # positions: no frame to undo
     offsets = np.empty((len(names), 3))
-    rest_t = (rest[:, 3, :3] @ r) / s
     for j, p in enumerate(parents):
         offsets[j] = rest_t[j] - (rest_t[p] if p >= 0 else 0.0)
     q = hemisphere_align(matrix_to_quat(rot3), axis=0)
-    prim = aq.GetPrim()
-    info = prim.GetCustomDataByKey("runner") or {}
+    info = sk.custom
     gene = _genes.DEFAULT.copy()
     for a in schema.GENE_ATTRS:
-        v = prim.GetAttribute(a.name).Get() if prim.HasAttribute(a.name) else None
-        if v is not None:
+        v = sk.attrs.get(a.name)
+        if isinstance(v, int | float) and not isinstance(v, bool):
             gene[_genes.INDEX[a.key]] = float(v)
     times = np.arange(F) / fps
     period = float(info.get("period", times[-1] if F > 1 else 1.0))
@@ -567,7 +531,8 @@ def read_animation(path) -> Motion:
         phase=(times / period) % 1.0 if period > 0 else np.zeros(F),
         cm_target=cm.get(CM_TARGET, np.zeros((F, 3))),
         cm_current=cm.get(CM_CURRENT, np.zeros((F, 3))), gene=gene, period=period,
-        stride_length=float(info.get("strideLength", 0.0)) / s, looped=bool(info.get("looped", 0)),
+        stride_length=float(info.get("strideLength", 0.0)) * sk.meters_per_unit,
+        looped=bool(info.get("looped", 0)),
         cycles=int(info.get("cycles", 1)), mass=float(info.get("mass", gene[_genes.INDEX["mass"]])),
         extra={"source": str(path), "cm_in_file": np.array(len(cm) == 2)})
     if "l_ankle" in names and "r_ankle" in names:
