@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "replay": "replay",
     "blend": "blend",
     "ramp": "ramp",
+    "retarget": "retarget",
     "render": "render",
     "compare": "compare",
     "doctor": "doctor",

@@ -108,7 +108,8 @@ class Clip:
 
 
 def side_of(name: str) -> int:
-    n = name.rsplit(":", 1)[-1].lower()  # "mixamorig:LeftArm" -> "leftarm"
+    # "mixamorig:LeftArm" (or "mixamorig_LeftArm", as USD exporters write it) -> "leftarm"
+    n = name.rsplit(":", 1)[-1].lower().removeprefix("mixamorig_")
     if n.startswith(("l_", "l.", "left")) or n.endswith(("_l", ".l")):
         return -1
     if n.startswith(("r_", "r.", "right")) or n.endswith(("_r", ".r")):

@@ -26,7 +26,8 @@ import numpy as np
 from ..errors import InputError
 from . import stage as _stage
 
-__all__ = ["Skel", "read_skel", "open_any", "CM_CURRENT", "CM_TARGET"]
+__all__ = ["Skel", "read_skel", "open_any", "find_skeleton", "skel_root", "time_range",
+           "default_times", "CM_CURRENT", "CM_TARGET"]
 
 CM_CURRENT = "runner:cm:current"  # per-frame current centre of mass (eq 10), Skeleton space
 CM_TARGET = "runner:cm:target"  # per-frame target centre of mass (eq 9), Skeleton space
@@ -125,7 +126,7 @@ def open_any(source):
     return stage, path
 
 
-def _find_skeleton(stage, where):
+def find_skeleton(stage, where):
     from pxr import Usd, UsdSkel
 
     dp = stage.GetDefaultPrim()
@@ -141,7 +142,7 @@ def _find_skeleton(stage, where):
                      "a SkelRoot holding a Skeleton")
 
 
-def _skel_root(skel):
+def skel_root(skel):
     from pxr import UsdSkel
 
     p = skel.GetPrim().GetParent()
@@ -173,7 +174,7 @@ def _to_model(up_axis: str, meters_per_unit: float) -> tuple[np.ndarray, np.ndar
     joint's frame as the file authors it)."""
     r, s = _stage.basis("Z" if up_axis.upper() == "Z" else "Y", meters_per_unit)
     c = np.eye(4)
-    c[:3, :3] = r.T / s  # basis() maps model → file (row vectors); here the inverse, scaled
+    c[:3, :3] = r.T / s  # basis() gives R, model → file; here R⁻¹, scaled to metres
     return c, np.diag([s, s, s, 1.0])
 
 
@@ -194,8 +195,8 @@ def read_skel(source, times: Callable | None = None) -> Skel:
     from pxr import Usd, UsdGeom, UsdSkel
 
     stage, where = open_any(source)
-    skel = _find_skeleton(stage, where)
-    root = _skel_root(skel)
+    skel = find_skeleton(stage, where)
+    root = skel_root(skel)
     cache = UsdSkel.Cache()
     if root is not None:
         cache.Populate(UsdSkel.Root(root), Usd.PrimDefaultPredicate)

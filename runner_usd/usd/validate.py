@@ -212,7 +212,7 @@ def _check_animation(anim, skel_joints, start, end, bad) -> None:
             bad("timerange", attr.GetPath(),
                 f"{len(times)} samples for {int(round(end - start)) + 1} frames "
                 f"[{start:g}, {end:g}]; allowed: one sample per frame")
-        values = [attr.Get(t) for t in (times or [None])]
+        values = [attr.Get(t) for t in times] if times else [attr.Get()]  # a default only
         _check_values(name, attr.GetPath(), values, times, J, ajoints, bool(info.get("looped")),
                       bad)
     if len({tuple(v) for v in sample_sets.values()}) > 1:

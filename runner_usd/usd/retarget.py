@@ -1,0 +1,318 @@
+"""Retargeting: a runner_usd clip onto a studio's own UsdSkel rig.
+
+The output is a small layer that *references* the rig file (never modifying it) and adds a
+SkelAnimation for the rig's own Skeleton, bound through ``skel:animationSource``: every joint of
+the rig in its order, the rig's upAxis and metersPerUnit, the clip's frame rate.
+
+How a frame is made, all in the model's convention (metres, Y up):
+
+* **Rotations in world space, relative to each rest pose.** For a mapped joint, the source
+  joint's world rotation at the frame (relative to our rest pose, whose frames are the world's)
+  is applied to the rig joint's rest world rotation, after a rest alignment that turns the rig's
+  rest bone (joint → the joint of the next role down the chain) onto ours. So a T-pose, an
+  A-pose and any joint-axis convention all give the same motion.
+* **Unmapped joints** (twists, fingers, face, props) keep their rest local transform.
+* **Root motion** scales with the legs: the pelvis follows our pelvis times the ratio of the
+  rig's hip height to ours (a root joint on the ground above it travels forward with it), and
+  every other joint keeps its rest local translation (bone lengths unchanged).
+* **Feet pinned.** Each ankle's target is our ankle scaled the same way (so a planted foot stays
+  planted); an analytic two-bone IK on hip–knee–ankle reaches it, the knee bending in the plane
+  the retargeted pose puts it in, and the foot keeps the orientation the source gives it.
+* Quaternions are made hemisphere-continuous over the frames; a loop stays a loop.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..rotation import hemisphere_align, matrix_to_quat
+from . import bonemap
+from . import stage as _stage
+
+__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "CHAIN"]
+
+# role -> the role down the chain whose joint gives the bone's direction
+CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
+         "l_elbow": "l_wrist", "r_shoulder": "r_elbow", "r_elbow": "r_wrist", "l_hip": "l_knee",
+         "l_knee": "l_ankle", "l_ankle": "l_toe", "r_hip": "r_knee", "r_knee": "r_ankle",
+         "r_ankle": "r_toe"}
+
+
+@dataclass
+class Rig:
+    """A studio rig's Skeleton at rest.
+
+    Attributes
+    ----------
+    path : Path
+    default_prim : str
+        The rig file's defaultPrim (what the output references).
+    skeleton : str
+        The Skeleton's path below the default prim (``Skel`` for ``/Hero/Skel``).
+    joint_paths, joint_names : tuple of str
+    parents : (J,) int64
+    rest_local : (J, 4, 4) float64
+        restTransforms (file units and axes, column vectors).
+    bind_world : (J, 4, 4) float64
+        bindTransforms in the model's convention (positions in metres, Y up; frames as authored).
+    up_axis : str
+    meters_per_unit : float
+    """
+
+    path: Path
+    default_prim: str
+    skeleton: str
+    joint_paths: tuple
+    joint_names: tuple
+    parents: np.ndarray
+    rest_local: np.ndarray
+    bind_world: np.ndarray
+    up_axis: str
+    meters_per_unit: float
+
+
+def _matrices(gf) -> np.ndarray:
+    return np.asarray(gf, dtype=np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
+
+
+def read_rig(path) -> Rig:
+    """The rig file's first Skeleton: joints, parents, rest and bind transforms."""
+    from pxr import UsdGeom, UsdSkel
+
+    from .skel_read import find_skeleton, open_any
+
+    stage, where = open_any(path)
+    dp = stage.GetDefaultPrim()
+    if not dp:
+        raise InputError(f"{where}: no defaultPrim; allowed: a rig file whose defaultPrim "
+                         "holds its SkelRoot (it is what the retargeted layer references)")
+    skel = find_skeleton(stage, where)
+    sp = skel.GetPrim().GetPath()
+    if not sp.HasPrefix(dp.GetPath()):
+        raise InputError(f"{where}: {sp}: not below the defaultPrim {dp.GetPath()}")
+    joints = tuple(str(j) for j in (skel.GetJointsAttr().Get() or []))
+    if not joints:
+        raise InputError(f"{where}: {sp}.joints: empty")
+    topo = UsdSkel.Topology(joints)
+    ok, why = topo.Validate()
+    if not ok:
+        raise InputError(f"{where}: {sp}.joints: {why}")
+    parents = np.array(topo.GetParentIndices(), dtype=np.int64)
+    bind = skel.GetBindTransformsAttr().Get()
+    rest = skel.GetRestTransformsAttr().Get()
+    if bind is None or len(bind) != len(joints):
+        raise InputError(f"{where}: {sp}.bindTransforms: missing or not one per joint")
+    bind_file = _matrices(bind)
+    if rest is None or len(rest) != len(joints):  # derive the rest pose from the bind pose
+        rest_local = bind_file.copy()
+        for j, p in enumerate(parents):
+            if p >= 0:
+                rest_local[j] = np.linalg.solve(bind_file[p], bind_file[j])
+    else:
+        rest_local = _matrices(rest)
+    up = str(UsdGeom.GetStageUpAxis(stage))
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    c, u = _to_model(up, mpu)
+    return Rig(path=Path(where), default_prim=dp.GetName(),
+               skeleton=str(sp.MakeRelativePath(dp.GetPath())), joint_paths=joints,
+               joint_names=tuple(j.rsplit("/", 1)[-1] for j in joints), parents=parents,
+               rest_local=rest_local, bind_world=c @ bind_file @ u, up_axis=up,
+               meters_per_unit=mpu)
+
+
+def _to_model(up: str, mpu: float):
+    r, s = _stage.basis("Z" if up.upper() == "Z" else "Y", mpu)
+    c = np.eye(4)
+    c[:3, :3] = r.T / s
+    return c, np.diag([s, s, s, 1.0])
+
+
+def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking direction a onto direction b, (..., 3, 3)."""
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    v = np.cross(a, b)
+    c = np.sum(a * b, axis=-1)
+    k = np.zeros(v.shape[:-1] + (3, 3))
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    f = 1.0 / np.maximum(1.0 + c, 1e-12)
+    return np.eye(3) + k + (k @ k) * f[..., None, None]
+
+
+def _descendants(parents) -> list[list[int]]:
+    kids: list[list[int]] = [[] for _ in parents]
+    for j in range(len(parents) - 1, -1, -1):  # parents come first: children after
+        out = [j]
+        for i in range(j + 1, len(parents)):
+            if parents[i] in out:
+                out.append(i)
+        kids[j] = out
+    return kids
+
+
+def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
+    """Retarget a Motion (:func:`runner_usd.usd.animation.read_animation`) onto a rig.
+
+    Returns
+    -------
+    dict
+        ``rotations`` (F, J, 4) float32 x y z w and ``translations`` (F, J, 3) float32 local,
+        in the rig file's units and frames; ``world`` (F, J, 4, 4) in the model's convention;
+        ``scale`` (rig hip height / ours).
+    """
+    src_w = motion.world_matrices()  # (F, Js, 4, 4), our frames are the world's at rest
+    F = len(src_w)
+    names = motion.joint_names
+    src_rest = np.zeros((len(names), 3))
+    for j, p in enumerate(motion.parents):
+        src_rest[j] = motion.joint_offsets[j] + (src_rest[p] if p >= 0 else 0.0)
+    src_ix = {n: i for i, n in enumerate(names)}
+    J = len(rig.joint_names)
+    par = rig.parents
+    bind = rig.bind_world
+    bind_r, bind_p = bind[:, :3, :3], bind[:, :3, 3]
+    # rest alignment: the rig's rest bone onto ours, per mapped role (identity at chain ends)
+    align = {}
+    for role, j in mapping.items():
+        child = CHAIN.get(role)
+        if child in mapping and role in src_ix and child in src_ix:
+            align[role] = _align(bind_p[mapping[child]] - bind_p[j],
+                                 src_rest[src_ix[child]] - src_rest[src_ix[role]])
+    for role in mapping:  # chain ends turn with the bone above them
+        if role not in align:
+            up = bonemap.PARENT_ROLE.get(role)
+            align[role] = align.get(up, np.eye(3))
+    by_joint = {j: role for role, j in mapping.items()}
+    rest_local_r = np.linalg.solve(bind_r[np.maximum(par, 0)], bind_r)  # rest local, rig frames
+    rest_local_r[par < 0] = bind_r[par < 0]
+    rest_local_t = np.einsum("jab,jb->ja", np.transpose(bind_r[np.maximum(par, 0)], (0, 2, 1)),
+                             bind_p - bind_p[np.maximum(par, 0)])
+    rest_local_t[par < 0] = bind_p[par < 0]
+    k = float(bind_p[mapping["pelvis"], 1] / src_rest[src_ix["pelvis"], 1])
+    above_pelvis, a = set(), int(par[mapping["pelvis"]])
+    while a >= 0:
+        above_pelvis.add(a)
+        a = int(par[a])
+    R = np.empty((F, J, 3, 3))
+    P = np.empty((F, J, 3))
+    for j in range(J):  # parents first; over joints, every frame at once
+        p = par[j]
+        if j in by_joint and by_joint[j] in src_ix:
+            role = by_joint[j]
+            R[:, j] = src_w[:, src_ix[role], :3, :3] @ align[role] @ bind_r[j]
+        else:
+            R[:, j] = (R[:, p] if p >= 0 else np.eye(3)) @ rest_local_r[j]
+        if j == mapping["pelvis"]:
+            P[:, j] = k * src_w[:, src_ix["pelvis"], :3, 3]
+        elif p >= 0:
+            P[:, j] = P[:, p] + np.einsum("fab,b->fa", R[:, p], rest_local_t[j])
+        else:
+            P[:, j] = rest_local_t[j]
+            if j in above_pelvis:  # a ground root carries the travel, as engines expect
+                P[:, j, 0] = k * src_w[:, src_ix["pelvis"], 0, 3]
+    # the pelvis moved; joints above it (a ground root) stay, those below follow by FK above
+    subtree = _descendants(par)
+    for side in ("l", "r"):
+        h, kn, a = (mapping.get(f"{side}_{n}") for n in ("hip", "knee", "ankle"))
+        _two_bone(R, P, subtree, h, kn, a, k * src_w[:, src_ix[f"{side}_ankle"], :3, 3])
+    # back to local, in the rig file's units and frames
+    Rl = np.empty_like(R)
+    Tl = np.empty_like(P)
+    for j in range(J):
+        p = par[j]
+        if p < 0:
+            Rl[:, j], Tl[:, j] = R[:, j], P[:, j]
+        else:
+            Rl[:, j] = np.swapaxes(R[:, p], -1, -2) @ R[:, j]
+            Tl[:, j] = np.einsum("fba,fb->fa", R[:, p], P[:, j] - P[:, p])
+    c, u = _to_model(rig.up_axis, rig.meters_per_unit)
+    axes, s = c[:3, :3] / rig.meters_per_unit, 1.0 / rig.meters_per_unit  # R⁻¹, file units/m
+    roots = par < 0  # a root's transform is in skeleton space: back to the file's axes
+    Rl[:, roots] = axes.T @ Rl[:, roots]
+    Tl[:, roots] = np.einsum("ab,fjb->fja", axes.T, Tl[:, roots])
+    Tl *= s
+    q = hemisphere_align(matrix_to_quat(Rl), axis=0)
+    world = np.zeros((F, J, 4, 4))
+    world[..., :3, :3], world[..., :3, 3], world[..., 3, 3] = R, P, 1.0
+    return {"rotations": q.astype(np.float32), "translations": Tl.astype(np.float32),
+            "world": world, "scale": k}
+
+
+def _two_bone(R, P, subtree, hip, knee, ankle, target) -> None:
+    """Analytic two-bone IK in place: turn the hip's and the knee's subtrees rigidly so that the
+    ankle reaches ``target`` (F, 3), keeping the knee's bending plane and the foot's world
+    orientation."""
+    if hip is None or knee is None or ankle is None:
+        return
+    foot = R[:, ankle].copy()
+    H, K, A = P[:, hip], P[:, knee], P[:, ankle]
+    a = np.linalg.norm(K - H, axis=-1)
+    b = np.linalg.norm(A - K, axis=-1)
+    d_vec = target - H
+    d = np.clip(np.linalg.norm(d_vec, axis=-1), np.abs(a - b) + 1e-6, a + b - 1e-6)
+    u = d_vec / np.linalg.norm(d_vec, axis=-1, keepdims=True)
+    side = (K - H) - np.sum((K - H) * u, axis=-1, keepdims=True) * u  # the bending plane
+    n = np.linalg.norm(side, axis=-1, keepdims=True)
+    fallback = np.cross(u, [[0.0, 0.0, 1.0]])  # a straight leg: bend forward
+    side = np.where(n > 1e-9, side / np.maximum(n, 1e-12), fallback)
+    cos_h = np.clip((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0)
+    K_new = H + a[:, None] * (cos_h[:, None] * u + np.sqrt(1 - cos_h * cos_h)[:, None] * side)
+    _turn(R, P, subtree[hip], H, _align(K - H, K_new - H))
+    K2, A2 = P[:, knee], P[:, ankle]
+    T2 = K2 + b[:, None] * (target - K2) / np.linalg.norm(target - K2, axis=-1, keepdims=True)
+    _turn(R, P, subtree[knee], K2, _align(A2 - K2, T2 - K2))
+    Q = foot @ np.swapaxes(R[:, ankle], -1, -2)  # restore the foot's orientation
+    _turn(R, P, subtree[ankle], P[:, ankle].copy(), Q)
+
+
+def _turn(R, P, joints, pivot, Q) -> None:
+    for j in joints:
+        R[:, j] = Q @ R[:, j]
+        P[:, j] = pivot + np.einsum("fab,fb->fa", Q, P[:, j] - pivot)
+
+
+def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = False,
+                   source: str = "") -> Path:
+    """Write the retargeted animation as a layer over the rig (referenced, not modified)."""
+    from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
+
+    out = _stage.check_output(out, force)
+    stage, layer = _stage.new_stage()
+    root_path = Sdf.Path("/" + rig.default_prim)
+    root = stage.OverridePrim(root_path)
+    ref = os.path.relpath(rig.path.resolve(), Path(out).resolve().parent)
+    root.GetReferences().AddReference(Path(ref).as_posix())
+    skel_path = root_path.AppendPath(rig.skeleton)
+    anim_path = root_path.AppendChild("RunnerRetarget")
+    anim = UsdSkel.Animation.Define(stage, anim_path)
+    anim.CreateJointsAttr(Vt.TokenArray(list(rig.joint_paths)))
+    F, J = result["rotations"].shape[:2]
+    scales = Vt.Vec3hArray.FromNumpy(np.ones((J, 3), np.float16))
+    ta, ra, sa = anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()
+    with Sdf.ChangeBlock():
+        for f in range(F):  # all three at every frame, as our own writer does
+            layer.SetTimeSample(sa.GetPath(), float(f), scales)
+            layer.SetTimeSample(ta.GetPath(), float(f),
+                                Vt.Vec3fArray.FromNumpy(result["translations"][f]))
+            layer.SetTimeSample(ra.GetPath(), float(f),
+                                Vt.QuatfArray.FromNumpy(result["rotations"][f]))
+    skel = stage.OverridePrim(skel_path)
+    UsdSkel.BindingAPI.Apply(skel).CreateAnimationSourceRel().SetTargets([anim_path])
+    anim.GetPrim().SetCustomDataByKey("runner:retarget", {
+        "source": os.path.basename(source), "rig": Path(ref).as_posix(),
+        "rootScale": float(result["scale"])})
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(F - 1)
+    stage.SetTimeCodesPerSecond(float(fps))
+    stage.SetFramesPerSecond(float(fps))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if rig.up_axis == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, rig.meters_per_unit)
+    stage.SetDefaultPrim(root)
+    _ = Usd  # the stage API above
+    return _stage.export(layer, out, force=force)

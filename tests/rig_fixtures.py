@@ -1,0 +1,141 @@
+"""Fixture rigs, generated (no downloads): studio-like UsdSkel skeletons for retargeting tests.
+
+Each rig is the default body's skeleton re-proportioned, renamed to a convention, re-posed
+(T-pose or A-pose arms), with its own joint-axis convention (every joint's rest frame turned),
+extra joints (twists, fingers, a ground root) and the stage in other axes and units.
+
+* ``mixamo``: ``mixamorig:`` names, T-pose, Z up in centimetres, fingers and clavicles, 1.1×.
+* ``unreal``: Mannequin names, A-pose, a ``root`` joint on the ground above the pelvis, twist
+  joints, Y up in metres, legs 0.9× and the trunk 1.05×, joint frames turned.
+* ``rigify``: ``DEF-`` names, our rest pose, Z up in metres, joint frames turned, knees 5 cm
+  lower (a longer thigh on a shorter shank: the feet stay planted only through the IK).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from runner_usd.character import JOINTS, PARENTS, default_character
+from runner_usd.rotation import axis_angle, quat_to_matrix
+
+NAMES = {
+    "mixamo": {"pelvis": "mixamorig:Hips", "spine": "mixamorig:Spine", "neck": "mixamorig:Neck",
+               "head": "mixamorig:Head", "l_shoulder": "mixamorig:LeftArm",
+               "l_elbow": "mixamorig:LeftForeArm", "l_wrist": "mixamorig:LeftHand",
+               "r_shoulder": "mixamorig:RightArm", "r_elbow": "mixamorig:RightForeArm",
+               "r_wrist": "mixamorig:RightHand", "l_hip": "mixamorig:LeftUpLeg",
+               "l_knee": "mixamorig:LeftLeg", "l_ankle": "mixamorig:LeftFoot",
+               "l_toe": "mixamorig:LeftToeBase", "r_hip": "mixamorig:RightUpLeg",
+               "r_knee": "mixamorig:RightLeg", "r_ankle": "mixamorig:RightFoot",
+               "r_toe": "mixamorig:RightToeBase"},
+    "unreal": {"pelvis": "pelvis", "spine": "spine_01", "neck": "neck_01", "head": "head",
+               "l_shoulder": "upperarm_l", "l_elbow": "lowerarm_l", "l_wrist": "hand_l",
+               "r_shoulder": "upperarm_r", "r_elbow": "lowerarm_r", "r_wrist": "hand_r",
+               "l_hip": "thigh_l", "l_knee": "calf_l", "l_ankle": "foot_l", "l_toe": "ball_l",
+               "r_hip": "thigh_r", "r_knee": "calf_r", "r_ankle": "foot_r", "r_toe": "ball_r"},
+    "rigify": {"pelvis": "DEF-spine", "spine": "DEF-spine.001", "neck": "DEF-spine.004",
+               "head": "DEF-spine.006", "l_shoulder": "DEF-upper_arm.L",
+               "l_elbow": "DEF-forearm.L", "l_wrist": "DEF-hand.L", "r_shoulder": "DEF-upper_arm.R",
+               "r_elbow": "DEF-forearm.R", "r_wrist": "DEF-hand.R", "l_hip": "DEF-thigh.L",
+               "l_knee": "DEF-shin.L", "l_ankle": "DEF-foot.L", "l_toe": "DEF-toe.L",
+               "r_hip": "DEF-thigh.R", "r_knee": "DEF-shin.R", "r_ankle": "DEF-foot.R",
+               "r_toe": "DEF-toe.R"},
+}
+SETTINGS = {
+    "mixamo": dict(pose="T", up="Z", mpu=0.01, legs=1.1, trunk=1.1, turn=False,
+                   extra=[("LeftHandIndex1", "l_wrist", (0.08, 0, 0)),
+                          ("RightHandIndex1", "r_wrist", (0.08, 0, 0))]),
+    "unreal": dict(pose="A", up="Y", mpu=1.0, legs=0.9, trunk=1.05, turn=True, ground=True,
+                   extra=[("thigh_twist_01_l", "l_hip", (0, -0.2, 0)),
+                          ("thigh_twist_01_r", "r_hip", (0, -0.2, 0)),
+                          ("upperarm_twist_01_l", "l_shoulder", (0, -0.12, 0)),
+                          ("upperarm_twist_01_r", "r_shoulder", (0, -0.12, 0))]),
+    "rigify": dict(pose="rest", up="Z", mpu=1.0, legs=1.0, trunk=1.0, turn=True, extra=[],
+                   knee=-0.05),
+}
+
+
+def _positions(legs: float, trunk: float, pose: str, knee: float = 0.0) -> np.ndarray:
+    ch = default_character()
+    p = ch.rest_positions.copy()
+    leg = np.array([n.split("_", 1)[-1] in ("hip", "knee", "ankle", "toe") for n in JOINTS])
+    hip_y = p[ch.index("pelvis"), 1]
+    p[leg, :2] *= legs
+    p[~leg, 1] = legs * hip_y + trunk * (p[~leg, 1] - hip_y)
+    p[~leg, 0] *= trunk
+    for side in ("l", "r"):
+        p[ch.index(f"{side}_knee"), 1] += knee
+    if pose in ("T", "A"):  # arms out sideways from the shoulders: 90° (T) or 45° (A)
+        ang = np.radians(90.0 if pose == "T" else 45.0)
+        for side, sz in (("l", -1.0), ("r", 1.0)):
+            s = p[ch.index(f"{side}_shoulder")]
+            rot = quat_to_matrix(axis_angle(0, sz * ang))  # about x: the arm swings out in z
+            for n in ("elbow", "wrist"):
+                j = ch.index(f"{side}_{n}")
+                p[j] = s + rot @ (p[j] - s)
+    return p
+
+
+def build(kind: str, path) -> dict:
+    """Write the rig ``kind`` to ``path``; returns its joint names, parents and settings."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+
+    cfg = SETTINGS[kind]
+    names = NAMES[kind]
+    pos = _positions(cfg["legs"], cfg["trunk"], cfg["pose"], cfg.get("knee", 0.0))
+    joints = [names.get(n, f"{kind}_{n}") for n in JOINTS]
+    parents = list(PARENTS)
+    world = list(pos)
+    for name, role, off in cfg["extra"]:
+        joints.append(name)
+        parents.append(JOINTS.index(role))
+        world.append(pos[JOINTS.index(role)] + np.array(off) * cfg["legs"])
+    if cfg.get("ground"):  # a root joint on the ground under the pelvis
+        joints = ["root"] + joints
+        parents = [-1] + [p + 1 if p >= 0 else 0 for p in parents]
+        world = [np.zeros(3)] + world
+    world = np.array(world)
+    J = len(joints)
+    rng = np.random.default_rng(7)
+    frames = np.tile(np.eye(3), (J, 1, 1))
+    if cfg["turn"]:  # another joint-axis convention: each rest frame turned its own way
+        q = rng.normal(size=(J, 4))
+        frames = quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
+    # model (Y up, metres) -> file axes and units: R takes y to z for a Z-up stage
+    s = 1.0 / cfg["mpu"]
+    r = np.eye(3) if cfg["up"] == "Y" else np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    bind = np.tile(np.eye(4), (J, 1, 1))
+    bind[:, :3, :3] = r @ frames  # the frame's axes in file coordinates
+    bind[:, :3, 3] = (world @ r.T) * s
+    paths = []
+    for j in range(J):
+        chain = [joints[j]]
+        p = parents[j]
+        while p >= 0:
+            chain.append(joints[p])
+            p = parents[p]
+        # as USD exporters write them: ':', '-' and '.' are not allowed in path elements
+        paths.append("/".join(n.replace(":", "_").replace("-", "_").replace(".", "_")
+                              for n in reversed(chain)))
+    local = bind.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            local[j] = np.linalg.solve(bind[p], bind[j])
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if cfg["up"] == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, cfg["mpu"])
+    root = UsdSkel.Root.Define(stage, "/Hero")
+    stage.SetDefaultPrim(root.GetPrim())
+    skel = UsdSkel.Skeleton.Define(stage, "/Hero/Skel")
+    skel.CreateJointsAttr(Vt.TokenArray(paths))
+    skel.CreateJointNamesAttr(Vt.TokenArray(joints))
+
+    def gf(m):
+        return Vt.Matrix4dArray([Gf.Matrix4d(*m_.T.ravel().tolist()) for m_ in m])
+
+    skel.CreateBindTransformsAttr(gf(bind))
+    skel.CreateRestTransformsAttr(gf(local))
+    _ = Sdf
+    stage.GetRootLayer().Save()
+    return {"joints": tuple(p.rsplit("/", 1)[-1] for p in paths), "names": joints,
+            "parents": np.array(parents), "settings": cfg, "bind": bind, "rest": local}
