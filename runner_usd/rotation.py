@@ -51,20 +51,25 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) x y z w for rotation matrices (..., 3, 3) (Shepperd's method)."""
     m = np.asarray(m, dtype=np.float64)
-    tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
-    cands = np.stack([
-        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
-                  m[..., 1, 0] - m[..., 0, 1], 1 + tr], -1),
-        np.stack([1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2], m[..., 0, 1] + m[..., 1, 0],
-                  m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]], -1),
-        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 + m[..., 1, 1] - m[..., 0, 0] - m[..., 2, 2],
-                  m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]], -1),
-        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
-                  1 + m[..., 2, 2] - m[..., 0, 0] - m[..., 1, 1], m[..., 1, 0] - m[..., 0, 1]], -1),
-    ], axis=-2)
-    best = np.argmax(np.stack([tr, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], -1), axis=-1)
-    q = np.take_along_axis(cands, best[..., None, None], axis=-2)[..., 0, :]
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    shape = m.shape[:-2]
+    a = m.reshape(-1, 9).T  # one contiguous row per matrix entry: m00 m01 m02 m10 ... m22
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = (np.ascontiguousarray(x) for x in a)
+    tr = m00 + m11 + m22
+    c = np.empty((4, 4, len(tr)))  # candidate, component, matrix; filled without temporaries
+    sub, add = np.subtract, np.add
+    sub(m21, m12, out=c[0, 0]), sub(m02, m20, out=c[0, 1]), sub(m10, m01, out=c[0, 2])
+    add(tr, 1.0, out=c[0, 3])
+    add(m00, 1.0, out=c[1, 0]), sub(c[1, 0], m11, out=c[1, 0]), sub(c[1, 0], m22, out=c[1, 0])
+    add(m01, m10, out=c[1, 1]), add(m02, m20, out=c[1, 2]), sub(m21, m12, out=c[1, 3])
+    add(m01, m10, out=c[2, 0]), add(m11, 1.0, out=c[2, 1]), sub(c[2, 1], m00, out=c[2, 1])
+    sub(c[2, 1], m22, out=c[2, 1]), add(m12, m21, out=c[2, 2]), sub(m02, m20, out=c[2, 3])
+    add(m02, m20, out=c[3, 0]), add(m12, m21, out=c[3, 1]), add(m22, 1.0, out=c[3, 2])
+    sub(c[3, 2], m00, out=c[3, 2]), sub(c[3, 2], m11, out=c[3, 2]), sub(m10, m01, out=c[3, 3])
+    cands = c
+    best = np.argmax(np.stack([tr, m00, m11, m22]), axis=0)
+    q = cands[best, :, np.arange(len(tr))]  # (N, 4)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q.reshape(shape + (4,))
 
 
 def hemisphere_align(q: np.ndarray, axis: int = 0) -> np.ndarray:

@@ -12,6 +12,7 @@ import pytest
 import rig_fixtures
 
 from runner_usd import genes
+from runner_usd.character import default_character
 from runner_usd.model import simulate
 from runner_usd.review.clip import read_clip
 from runner_usd.usd import animation, bonemap, retarget
@@ -25,7 +26,7 @@ def work(tmp_path_factory):
     """run5.usda (two cycles of the default gene, looped) and the three rigs."""
     d = tmp_path_factory.mktemp("retarget")
     m = simulate(genes.default_gene()).motion(0, fps=24, cycles=2)
-    animation.write_animation(m, d / "run5.usda")
+    animation.write_animation(m, d / "run5.usda", character=default_character())
     rigs = {k: rig_fixtures.build(k, d / f"{k}.usda") for k in KINDS}
     return d, m, rigs
 
@@ -67,6 +68,9 @@ def test_the_animation_is_the_rigs_own_and_valid(work, outputs, kind):
         st.GetPrimAtPath(UsdSkel.BindingAPI(skel).GetAnimationSourceRel().GetTargets()[0]))
     assert list(anim.GetJointsAttr().Get()) == list(skel.GetJointsAttr().Get())  # every joint
     assert UsdSkel.Cache().GetSkelQuery(skel)  # a valid skeleton query, animation bound
+    # the clip keeps what made it: genes and body (RunnerGeneAPI) ride along
+    assert anim.GetPrim().GetAttribute("runner:gene:speed").Get() == m.gene[genes.INDEX["speed"]]
+    assert anim.GetPrim().GetAttribute("runner:character:name").Get() == "adult"
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -7,19 +7,19 @@ import importlib
 import json
 import sys
 
-HELP = ("run a benchmark (model, optimizers, realism, usd-write, render, farm) and print what it "
-        "measured")
+HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
+        "print what it measured")
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
   runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
+  runner-usd bench retarget       # 10,000 frames onto a 60-joint rig vs our writer
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5
   runner-usd bench farm --runs 8 --json
   runner-usd bench render --help  # each benchmark's own options"""
 
 # name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
 BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write",
-           "realism": "realism",
-           "render": "render", "farm": "farm"}
+           "realism": "realism", "retarget": "retarget", "render": "render", "farm": "farm"}
 
 
 def add_arguments(p):

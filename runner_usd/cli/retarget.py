@@ -48,8 +48,13 @@ def run(args) -> int:
     index = bonemap.check(mapping, rig.joint_names, rig.parents, where)
     motion = animation.read_animation(args.clip)
     result = retarget.retarget(motion, rig, index)
+    from ..usd import schema
+    from ..usd.skel_read import read_skel
+
+    names = {a.name for a in schema.ATTRIBUTES}
+    carried = {k: v for k, v in read_skel(args.clip).attrs.items() if k in names}
     out = retarget.write_retarget(result, rig, args.out, fps=motion.fps, force=args.force,
-                                  source=args.clip)
+                                  source=args.clip, runner_values=carried)
     if args.write_map:
         bonemap.save(args.write_map, mapping)
     summary = {"out": str(out), "rig": str(Path(args.to)), "frames": int(motion.num_frames),

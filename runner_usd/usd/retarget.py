@@ -278,8 +278,12 @@ def _turn(R, P, joints, pivot, Q) -> None:
 
 
 def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = False,
-                   source: str = "") -> Path:
-    """Write the retargeted animation as a layer over the rig (referenced, not modified)."""
+                   source: str = "", runner_values: dict | None = None) -> Path:
+    """Write the retargeted animation as a layer over the rig (referenced, not modified).
+
+    ``runner_values``: the source's RunnerGeneAPI values (genes, β, scores, provenance, body)
+    to carry over onto the new SkelAnimation, so the clip keeps what made it.
+    """
     from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
 
     out = _stage.check_output(out, force)
@@ -287,7 +291,6 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     root_path = Sdf.Path("/" + rig.default_prim)
     root = stage.OverridePrim(root_path)
     ref = os.path.relpath(rig.path.resolve(), Path(out).resolve().parent)
-    root.GetReferences().AddReference(Path(ref).as_posix())
     skel_path = root_path.AppendPath(rig.skeleton)
     anim_path = root_path.AppendChild("RunnerRetarget")
     anim = UsdSkel.Animation.Define(stage, anim_path)
@@ -302,6 +305,10 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
                                 Vt.Vec3fArray.FromNumpy(result["translations"][f]))
             layer.SetTimeSample(ra.GetPath(), float(f),
                                 Vt.QuatfArray.FromNumpy(result["rotations"][f]))
+    if runner_values:
+        from . import schema
+
+        schema.apply(anim.GetPrim(), dict(sorted(runner_values.items())))
     skel = stage.OverridePrim(skel_path)
     UsdSkel.BindingAPI.Apply(skel).CreateAnimationSourceRel().SetTargets([anim_path])
     anim.GetPrim().SetCustomDataByKey("runner:retarget", {
@@ -314,5 +321,8 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if rig.up_axis == "Z" else UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, rig.meters_per_unit)
     stage.SetDefaultPrim(root)
-    _ = Usd  # the stage API above
+    del stage, root, anim, skel  # the reference goes in last, on the layer alone: an in-memory
+    # stage would try to compose it relative to itself and warn that it cannot find the rig
+    layer.GetPrimAtPath(root_path).referenceList.Prepend(Sdf.Reference(Path(ref).as_posix()))
+    _ = Usd
     return _stage.export(layer, out, force=force)

@@ -1,0 +1,154 @@
+"""Benchmark: retargeting a long clip onto a 60-joint rig, against our own writer, side by side.
+
+A 10,000-frame clip of the default skeleton (:func:`runner_usd.bench.usd_write.sample_motion`,
+two feet planted in turn) is written by our writer (the baseline: the time a clip of those
+frames takes to reach a file), then retargeted onto a generated 60-joint rig (our 18 joints plus
+twists, fingers and a ground root, Z up in centimetres): read back, mapped, rotations
+transferred, feet pinned by IK, written as a layer over the rig. Reported: both times, their
+ratio (the goal is ≤ 3×) and the peak memory of the retarget (numpy's, by tracemalloc, and the
+process's resident peak).
+
+Run: ``runner-usd bench retarget [--frames 10000] [--quick] [--json]``.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run", "report", "main", "build_rig"]
+
+
+def build_rig(path, extra: int = 42) -> int:
+    """A rig of the default body with ``extra`` more joints (a ground root, twists, fingers),
+    Z up in centimetres, at ``path``; returns its joint count."""
+    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
+
+    from ..character import JOINTS, PARENTS, default_character
+
+    ch = default_character()
+    names, parents, pos = ["root"], [-1], [np.zeros(3)]
+    for j, n in enumerate(JOINTS):
+        names.append(n)
+        parents.append(PARENTS[j] + 1 if PARENTS[j] >= 0 else 0)
+        pos.append(ch.rest_positions[j])
+    hosts = ["l_wrist", "r_wrist", "l_hip", "r_hip", "l_shoulder", "r_shoulder", "spine", "neck"]
+    for k in range(extra - 1):  # chains of three under each host: fingers and twists
+        host = hosts[k % len(hosts)]
+        par = names.index(host) if k < len(hosts) else len(names) - len(hosts)
+        names.append(f"extra_{k:02d}")
+        parents.append(par)
+        pos.append(pos[par] + np.array([0.02, -0.02, 0.0]))
+    J = len(names)
+    s, r = 100.0, np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # cm, Z up
+    bind = np.tile(np.eye(4), (J, 1, 1))
+    bind[:, :3, :3] = r
+    bind[:, :3, 3] = (np.array(pos) @ r.T) * s
+    paths = []
+    for j in range(J):
+        chain, p = [names[j]], parents[j]
+        while p >= 0:
+            chain.append(names[p])
+            p = parents[p]
+        paths.append("/".join(reversed(chain)))
+    local = bind.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            local[j] = np.linalg.solve(bind[p], bind[j])
+    st = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(st, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(st, 0.01)
+    root = UsdSkel.Root.Define(st, "/Rig")
+    st.SetDefaultPrim(root.GetPrim())
+    sk = UsdSkel.Skeleton.Define(st, "/Rig/Skel")
+    sk.CreateJointsAttr(Vt.TokenArray(paths))
+
+    def gf(m):
+        return Vt.Matrix4dArray([Gf.Matrix4d(*x.T.ravel().tolist()) for x in m])
+
+    sk.CreateBindTransformsAttr(gf(bind))
+    sk.CreateRestTransformsAttr(gf(local))
+    st.GetRootLayer().Save()
+    return J
+
+
+def _retarget_once(d: Path) -> tuple[float, float, float, float]:
+    """Read the clip, retarget it, write the layer: (read, map + IK, write, total) seconds."""
+    from ..usd import animation, bonemap, retarget
+
+    t0 = time.perf_counter()
+    src = animation.read_animation(d / "clip.usdc")
+    t_read = time.perf_counter() - t0
+    rig = retarget.read_rig(d / "rig.usda")
+    mp, _ = bonemap.auto_map(rig.joint_names)
+    ix = bonemap.check(mp, rig.joint_names, rig.parents)
+    t1 = time.perf_counter()
+    res = retarget.retarget(src, rig, ix)
+    t_map = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    retarget.write_retarget(res, rig, d / "out.usdc", fps=src.fps, force=True)
+    t_write = time.perf_counter() - t1
+    return t_read, t_map, t_write, time.perf_counter() - t0
+
+
+def run(frames: int = 10000) -> dict:
+    """Measure our writer and the retarget of the same frames, one after the other."""
+    from ..usd import animation
+    from .usd_write import sample_motion
+
+    m = sample_motion(frames)
+    m.contact[:] = False
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        joints = build_rig(d / "rig.usda")
+        t0 = time.perf_counter()
+        animation.write_animation(m, d / "clip.usdc")
+        ours = time.perf_counter() - t0
+        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        times = _retarget_once(d)
+        tracemalloc.start()  # a second pass for memory: tracemalloc slows numpy down
+        _retarget_once(d)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t_read, t_map, t_write, total = times
+    return {"frames": int(frames), "rig_joints": int(joints), "source_joints": m.num_joints,
+            "ours_write_s": ours, "retarget_s": total, "read_s": t_read, "map_ik_s": t_map,
+            "write_s": t_write, "ratio": total / ours, "numpy_peak_mib": peak / 2**20,
+            "rss_peak_mib": max(rss0, rss1) / 1024, "rss_growth_mib": (rss1 - rss0) / 1024}
+
+
+def report(r: dict) -> str:
+    return "\n".join([
+        f"retarget: {r['frames']} frames of {r['source_joints']} joints onto a "
+        f"{r['rig_joints']}-joint rig (Z up, cm)",
+        f"  our writer, the same frames: {r['ours_write_s']:.2f} s",
+        f"  retarget: {r['retarget_s']:.2f} s (read {r['read_s']:.2f}, map + IK "
+        f"{r['map_ik_s']:.2f}, write {r['write_s']:.2f}) = {r['ratio']:.2f}x ours (goal <= 3x)",
+        f"  peak memory: numpy {r['numpy_peak_mib']:.0f} MiB (tracemalloc), process "
+        f"{r['rss_peak_mib']:.0f} MiB resident"])
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="runner-usd bench retarget",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--frames", type=int, default=10000, help="clip length (default 10000)")
+    p.add_argument("--quick", action="store_true", help="500 frames")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    a = p.parse_args(argv)
+    r = run(500 if a.quick else a.frames)
+    print(json.dumps(r, indent=2) if a.json else report(r))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
