@@ -186,3 +186,32 @@ def test_a_bad_map_is_one_line_and_nothing_written(work, tmp_path, cli_run, caps
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and needle in err, err
     assert not out.exists()
+
+
+def test_a_rig_is_a_body_with_its_own_legs(work):
+    from runner_usd import bodies
+
+    d, _, rigs = work
+    body = bodies.resolve(str(d / "rigify.usda"))  # --character RIG.usda reads the same way
+    pos = rigs["rigify"]["bind"][:, :3, 3]  # Z up, metres: the height is the z
+    names = rigs["rigify"]["joints"]
+    hip, knee = pos[names.index("DEF_thigh_L")], pos[names.index("DEF_shin_L")]
+    assert body.name == "rigify" and body.thigh == pytest.approx(np.linalg.norm(knee - hip))
+    assert body.thigh > body.shank  # the fixture's knees sit 5 cm low
+
+
+def test_evolve_delivers_onto_a_rig_in_one_step(work, tmp_path, cli_run, capsys):
+    from runner_usd.usd import gene_asset
+
+    d, _, _ = work
+    rig = str(d / "unreal.usda")
+    assert cli_run("evolve", ["--speed", "5", "--population", "48", "--generations", "8",
+                              "--deliver-on", rig, "--usd", str(tmp_path), "--name", "hero",
+                              "-q"]) == 0
+    out = tmp_path / "hero.unreal.usda"
+    assert out.exists() and validate(str(out)) == []
+    asset = gene_asset.read_gene_asset(tmp_path / "hero.gene.usda")
+    assert asset.character.name == "unreal"  # evolved with the rig's proportions
+    capsys.readouterr()
+    assert cli_run("evolve", ["--speed", "5", "--deliver-on", rig]) == 2  # needs --usd
+    assert "--usd" in capsys.readouterr().err

@@ -20,7 +20,8 @@ EXAMPLES = """\
   runner-usd evolve --speed 5 --free eta --set leg_length=1.0       # evolve eta, fix l
   runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop
   runner-usd evolve --speed 5 --population 4096 --workers 2          # generations split on Dask
-  runner-usd evolve --speed 3 --character child --usd shots/kid --name kid3  # another body"""
+  runner-usd evolve --speed 3 --character child --usd shots/kid --name kid3  # another body
+  runner-usd evolve --speed 5 --deliver-on rigs/hero.usd --usd shots/hero     # onto a rig"""
 
 
 def add_arguments(p) -> None:
@@ -61,6 +62,9 @@ def add_arguments(p) -> None:
     from . import add_character
 
     add_character(p)
+    p.add_argument("--deliver-on", metavar="RIG.usd", default=None,
+                   help="evolve with this UsdSkel rig's proportions and also write the run "
+                        "retargeted onto it, NAME.<rig>.usda in the --usd folder")
     from ..farm import add_cluster_arguments
 
     add_cluster_arguments(p, retries=False)
@@ -128,6 +132,8 @@ def _delivery_plan(args, spec):
     name = args.name or f"run_{spec.speed:g}ms_beta{spec.beta:g}".replace(".", "p")
     d = dl.Delivery(fps=args.fps, loop_cycles=args.loop_cycles).check()
     paths = dl.paths(args.usd, name, d)
+    if args.deliver_on is not None:
+        paths["rig"] = args.usd / f"{name}.{Path(args.deliver_on).name.split('.')[0]}.usda"
     if not args.force:
         for p in paths.values():
             if p.exists():
@@ -153,11 +159,36 @@ def _deliver(args, result, delivery):
                              delivery=delivery, character=result.body, force=args.force)
 
 
+def _onto_rig(args, animation_file, usd_paths):
+    """The delivered animation retargeted onto ``--deliver-on`` (runner_usd.usd.retarget)."""
+    from ..usd import animation, bonemap, retarget, schema
+    from ..usd.skel_read import read_skel
+
+    rig = retarget.read_rig(args.deliver_on)
+    mapping, _ = bonemap.auto_map(rig.joint_names)
+    ix = bonemap.check(mapping, rig.joint_names, rig.parents, f"{args.deliver_on}: bone map")
+    motion = animation.read_animation(animation_file)
+    names = {a.name for a in schema.ATTRIBUTES}
+    carried = {k: v for k, v in read_skel(animation_file).attrs.items() if k in names}
+    out = usd_paths["rig"]
+    return retarget.write_retarget(retarget.retarget(motion, rig, ix), rig, out,
+                                   fps=motion.fps, force=args.force,
+                                   source=str(animation_file), runner_values=carried)
+
+
 def run(args) -> int:
     from ..errors import OutputExistsError, ParameterError
     from ..evolve import EvolveSpec, evolve, load_evaluate
     from . import character_of
 
+    if args.deliver_on is not None:
+        if args.character is not None:
+            raise ParameterError("--deliver-on", args.deliver_on, "either --deliver-on or "
+                                 "--character (the rig gives the body)")
+        if args.usd is None:
+            raise ParameterError("--deliver-on", args.deliver_on, "with --usd DIR (where the "
+                                 "run and its retargeted layer go)")
+        args.character = args.deliver_on
     body = character_of(args)
     spec = EvolveSpec(speed=args.speed, beta=args.beta, population=args.population,
                       generations=args.generations, fixed=_fixed(args), free=tuple(args.free),
@@ -185,6 +216,8 @@ def run(args) -> int:
               f"({result.extra.get('model_reason')}); no USD written", file=sys.stderr)
         delivery = None
     written = _deliver(args, result, delivery) if result.feasible and delivery else {}
+    if written and args.deliver_on is not None:
+        written["rig"] = _onto_rig(args, written["animation"], usd_paths)
     if written:
         result.extra["files"] = {k: str(v) for k, v in sorted(written.items())}
     if out is not None:

@@ -34,7 +34,7 @@ from ..rotation import hemisphere_align, matrix_to_quat
 from . import bonemap
 from . import stage as _stage
 
-__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "CHAIN"]
+__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "body_from_rig", "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
@@ -326,3 +326,35 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     layer.GetPrimAtPath(root_path).referenceList.Prepend(Sdf.Reference(Path(ref).as_posix()))
     _ = Usd
     return _stage.export(layer, out, force=force)
+
+
+def body_from_rig(path, mapping: dict | None = None, mass: float = 70.0):
+    """A :class:`runner_usd.character.Character` with a rig's leg proportions.
+
+    The hip height (the pelvis joint's bind height) sets the stature by Winter's proportion
+    (:data:`runner_usd.character.HIP_HEIGHT`); thigh, shank and foot lengths are the rig's own
+    (hip–knee, knee–ankle and, with toes mapped, ankle–toe bind distances, averaged over the
+    sides); the rest follows Winter's (2009) tables. ``mapping``: a bone map (default: mapped
+    automatically by name).
+    """
+    from ..bodies import from_data
+    from ..character import ANKLE_SHARE, HIP_HEIGHT
+
+    rig = read_rig(path)
+    if mapping is None:
+        mapping, _ = bonemap.auto_map(rig.joint_names)
+    ix = bonemap.check(mapping, rig.joint_names, rig.parents, f"{path}: bone map")
+    p = rig.bind_world[:, :3, 3]
+
+    def length(a, b):
+        return float(np.mean([np.linalg.norm(p[ix[f"{s}_{b}"]] - p[ix[f"{s}_{a}"]])
+                              for s in ("l", "r")]))
+
+    segments = {"thigh": length("hip", "knee"), "shank": length("knee", "ankle")}
+    if "l_toe" in ix and "r_toe" in ix:
+        toe = np.mean([np.linalg.norm((p[ix[f"{s}_toe"]] - p[ix[f"{s}_ankle"]])[[0, 2]])
+                       for s in ("l", "r")])
+        segments["foot"] = float(toe / (1 - ANKLE_SHARE))
+    height = float(p[ix["pelvis"], 1] / HIP_HEIGHT)
+    return from_data({"name": Path(path).stem, "height": min(max(height, 0.5), 3.5),
+                      "mass": float(mass), "segments": segments}, str(path))
