@@ -22,7 +22,7 @@ A body is a :class:`runner_usd.character.Character`. It comes from
 
   or a ``body.json`` written by :meth:`Character.to_dict` (what gene assets store);
 * a **UsdSkel rig** (``.usd``, ``.usda``, ``.usdc``): its leg proportions through a bone map
-  (:func:`runner_usd.usd.retarget.body_from_rig`);
+  (:func:`runner_usd.usd.retarget.rig_body`);
 * or, in Python, a Character itself.
 
 Anthropometric scaling: segment lengths are Winter's (2009) fractions of height, masses his
@@ -259,11 +259,11 @@ def resolve(character, where: str = "", base: Path | None = None) -> Character:
         if base is not None and not p.is_absolute():
             p = Path(base) / p
         if p.suffix in (".usd", ".usda", ".usdc"):  # a rig: its proportions (needs usd-core,
-            from .usd.retarget import body_from_rig  # imported only for a USD file)
+            from .usd.retarget import rig_body  # imported only for a USD file)
 
             if not p.is_file():
                 raise InputError(f"{p}: no such rig file")
-            return body_from_rig(p)
+            return from_data(rig_body(p), str(p))
         if p.suffix in (".toml", ".json") or p.exists():
             return load_body(p)
         return preset(character, where)

@@ -34,7 +34,7 @@ from ..rotation import hemisphere_align, matrix_to_quat
 from . import bonemap
 from . import stage as _stage
 
-__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "body_from_rig", "CHAIN"]
+__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "rig_body", "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
@@ -328,16 +328,15 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     return _stage.export(layer, out, force=force)
 
 
-def body_from_rig(path, mapping: dict | None = None, mass: float = 70.0):
-    """A :class:`runner_usd.character.Character` with a rig's leg proportions.
+def rig_body(path, mapping: dict | None = None, mass: float = 70.0) -> dict:
+    """A body table (the keys of :mod:`runner_usd.bodies`) with a rig's leg proportions.
 
     The hip height (the pelvis joint's bind height) sets the stature by Winter's proportion
     (:data:`runner_usd.character.HIP_HEIGHT`); thigh, shank and foot lengths are the rig's own
     (hip–knee, knee–ankle and, with toes mapped, ankle–toe bind distances, averaged over the
     sides); the rest follows Winter's (2009) tables. ``mapping``: a bone map (default: mapped
-    automatically by name).
+    automatically by name). :func:`runner_usd.bodies.resolve` turns it into a Character.
     """
-    from ..bodies import from_data
     from ..character import ANKLE_SHARE, HIP_HEIGHT
 
     rig = read_rig(path)
@@ -356,5 +355,5 @@ def body_from_rig(path, mapping: dict | None = None, mass: float = 70.0):
                        for s in ("l", "r")])
         segments["foot"] = float(toe / (1 - ANKLE_SHARE))
     height = float(p[ix["pelvis"], 1] / HIP_HEIGHT)
-    return from_data({"name": Path(path).stem, "height": min(max(height, 0.5), 3.5),
-                      "mass": float(mass), "segments": segments}, str(path))
+    return {"name": Path(path).stem, "height": min(max(height, 0.5), 3.5), "mass": float(mass),
+            "segments": segments}
