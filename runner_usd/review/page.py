@@ -220,7 +220,9 @@ async function selftest(){
       if(v.readyState<1)await within(new Promise((ok,no)=>{
         v.onloadedmetadata=ok;v.onerror=()=>no(new Error('media error '+v.error.code));}),5000);
       r.duration=v.duration;await within(v.play(),5000);
-      const t0=v.currentTime;await new Promise(ok=>setTimeout(ok,400));r.advanced=v.currentTime>t0;
+      const t0=v.currentTime;  // playing: the clock moves (polled: a busy machine decodes late)
+      for(let k=0;k<20&&v.currentTime<=t0;k++)await new Promise(ok=>setTimeout(ok,200));
+      r.advanced=v.currentTime>t0;
       v.pause();
     }catch(e){r.error=String(e&&e.message||e);}
     out.videos.push(r);
