@@ -6,7 +6,8 @@ extra joints (twists, fingers, a ground root) and the stage in other axes and un
 
 * ``mixamo``: ``mixamorig:`` names, T-pose, Z up in centimetres, fingers and clavicles, 1.1×.
 * ``unreal``: Mannequin names, A-pose, a ``root`` joint on the ground above the pelvis, twist
-  joints, Y up in metres, legs 0.9× and the trunk 1.05×, joint frames turned.
+  joints, Y up in metres, legs 0.9× and the trunk 1.05×, joint frames turned, and a skinned
+  ``Body`` mesh (a box along every bone, bound to the bone's upper joint).
 * ``rigify``: ``DEF-`` names, our rest pose, Z up in metres, joint frames turned, knees 5 cm
   lower (a longer thigh on a shorter shank: the feet stay planted only through the IK).
 """
@@ -46,6 +47,7 @@ SETTINGS = {
                    extra=[("LeftHandIndex1", "l_wrist", (0.08, 0, 0)),
                           ("RightHandIndex1", "r_wrist", (0.08, 0, 0))]),
     "unreal": dict(pose="A", up="Y", mpu=1.0, legs=0.9, trunk=1.05, turn=True, ground=True,
+                   skin=True,
                    extra=[("thigh_twist_01_l", "l_hip", (0, -0.2, 0)),
                           ("thigh_twist_01_r", "r_hip", (0, -0.2, 0)),
                           ("upperarm_twist_01_l", "l_shoulder", (0, -0.12, 0)),
@@ -74,6 +76,43 @@ def _positions(legs: float, trunk: float, pose: str, knee: float = 0.0) -> np.nd
                 j = ch.index(f"{side}_{n}")
                 p[j] = s + rot @ (p[j] - s)
     return p
+
+
+def _skin(stage, joints, parents, half: float) -> None:
+    """/Hero/Body: a box around every bone (upper joint → joint), rigidly bound to the upper
+    joint (UsdSkel jointIndices / jointWeights, one influence per point)."""
+    from pxr import Gf, UsdGeom, UsdSkel, Vt
+
+    pts, counts, idx, ji = [], [], [], []
+    for j, p in enumerate(parents):
+        if p < 0:
+            continue
+        a, b = joints[p], joints[j]
+        d = b - a
+        if np.linalg.norm(d) < 1e-6:
+            continue
+        u = d / np.linalg.norm(d)
+        v = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 else [1.0, 0.0, 0.0])
+        v /= np.linalg.norm(v)
+        w = np.cross(u, v)
+        base = len(pts)
+        for end in (a, b):
+            for sv, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                pts.append(end + half * (sv * v + sw * w))
+        for q in ((0, 1, 2, 3), (4, 7, 6, 5), (0, 4, 5, 1), (1, 5, 6, 2), (2, 6, 7, 3),
+                  (3, 7, 4, 0)):
+            counts.append(4)
+            idx += [base + k for k in q]
+        ji += [p] * 8
+    mesh = UsdGeom.Mesh.Define(stage, "/Hero/Body")
+    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, x)) for x in pts]))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(idx))
+    b = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    b.CreateSkeletonRel().SetTargets(["/Hero/Skel"])
+    b.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray(ji))
+    b.CreateJointWeightsPrimvar(False, 1).Set(Vt.FloatArray([1.0] * len(ji)))
+    b.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
 
 
 def build(kind: str, path) -> dict:
@@ -135,6 +174,8 @@ def build(kind: str, path) -> dict:
 
     skel.CreateBindTransformsAttr(gf(bind))
     skel.CreateRestTransformsAttr(gf(local))
+    if cfg.get("skin"):
+        _skin(stage, bind[:, :3, 3], parents, 0.035 * s)
     _ = Sdf
     stage.GetRootLayer().Save()
     return {"joints": tuple(p.rsplit("/", 1)[-1] for p in paths), "names": joints,

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 
 import numpy as np
 import pytest
@@ -215,3 +216,38 @@ def test_evolve_delivers_onto_a_rig_in_one_step(work, tmp_path, cli_run, capsys)
     capsys.readouterr()
     assert cli_run("evolve", ["--speed", "5", "--deliver-on", rig]) == 2  # needs --usd
     assert "--usd" in capsys.readouterr().err
+
+
+def test_a_skinned_rig_is_deformed_and_rendered(work, outputs, tmp_path):
+    """The Unreal fixture has a skinned Body mesh: read back deformed (every box follows its
+    bone) and drawn by the review in place of the mannequin."""
+    from runner_usd.review.render import render_clip
+    from runner_usd.review.scene import ReviewScene
+
+    _, _, rigs = work
+    clip = read_clip(str(outputs["unreal"]))
+    assert len(clip.meshes) == 1 and clip.meshes[0]["path"] == "/Hero/Body"
+    pts = clip.meshes[0]["points"]
+    assert pts.shape[0] == clip.num_frames and len(clip.meshes[0]["faces"]) > 0
+    bones = [(p, j) for j, p in enumerate(rigs["unreal"]["parents"]) if p >= 0]
+    roots = {j for j, p in enumerate(rigs["unreal"]["parents"]) if p < 0}
+    for b, (p, j) in enumerate(bones):
+        if p in roots:  # bound to the ground root: the pelvis moves away from it
+            continue
+        mid = 0.5 * (clip.positions[:, p] + clip.positions[:, j])
+        np.testing.assert_allclose(pts[:, 8 * b:8 * b + 8].mean(1), mid, atol=1e-4)
+    from runner_usd.review.render import render_frame
+
+    scene = ReviewScene(clip, aspect=16 / 9)  # the rig's mesh replaces the mannequin
+    shown = render_frame(scene, 3, 160, 90)
+    assert not any(n.mesh.is_visible for n in scene.bone_nodes)
+    assert len(scene.skin_nodes) == 1 and scene.skin_nodes[0].mesh.is_visible
+    scene.set_figure_visible(False)
+    plate = render_frame(scene, 3, 160, 90)
+    assert (np.abs(shown.astype(int) - plate.astype(int)).max(-1) > 30).sum() > 50  # drawn
+    bare = ReviewScene(read_clip(str(outputs["rigify"])), aspect=16 / 9)  # no mesh: mannequin
+    bare.pose(3)
+    assert bare.skin_nodes == [] and all(n.mesh.is_visible for n in bare.bone_nodes)
+    r = render_clip(str(outputs["unreal"]), str(tmp_path), frames="3:3", size=(160, 90),
+                    progress=False)
+    assert all(os.path.exists(f) for f in r["files"]["frames"])

@@ -63,6 +63,8 @@ class Clip:
     cm_source : str
         ``"file"`` when both series are read from the file, ``"file current, target
         approximated"`` when the file has only the current CM, ``"joints"`` when derived.
+    meshes : list of dict
+        The skeleton's skinned meshes, deformed (:attr:`runner_usd.usd.skel_read.Skel.meshes`).
     """
 
     source: str
@@ -77,6 +79,7 @@ class Clip:
     cm_current: np.ndarray | None = None
     cm_target: np.ndarray | None = None
     cm_source: str = "joints"
+    meshes: list = field(default_factory=list)
 
     @property
     def num_frames(self) -> int:
@@ -275,7 +278,7 @@ def read_clip(source, frames: str | tuple | None = None, fps: float | None = Non
         else str(stage.GetDefaultPrim().GetName() or "clip")
     clip = Clip(source=where, name=name or "clip", skeleton=sk.skeleton, fps=sk.tcps,
                 times=sk.times, joint_names=sk.joint_names, parents=sk.parents, world=sk.world,
-                meta=meta)
+                meta=meta, meshes=sk.meshes)
     cur, tar = sk.cm.get(CM_CURRENT), sk.cm.get(CM_TARGET)
     if cur is not None and tar is not None:
         clip.cm_source = "file"

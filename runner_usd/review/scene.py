@@ -29,6 +29,7 @@ CAMERAS = ("side", "three-quarter")
 # Base colours, linear RGB.
 COLORS = {-1: (0.10, 0.28, 0.80), 1: (0.85, 0.30, 0.08), 0: (0.72, 0.72, 0.70)}
 _BG = (0.80, 0.84, 0.88)  # background (sky), linear
+_SKIN = (0.62, 0.55, 0.50)  # a skinned mesh's colour, linear
 _YFOV = math.radians(30.0)  # camera vertical field of view
 _GROUND_TILE = 60.0  # m, ground mesh length; moved in whole 10 m steps to follow the runner
 _GROUND_WIDTH = (-12.0, 8.0)  # m, lateral extent (camera side is +)
@@ -285,6 +286,14 @@ class ReviewScene:
         for b in self.bones:
             mesh = pyrender.Mesh.from_trimesh(_capsule(b.length, b.radius), material=mats[b.side])
             self.bone_nodes.append(self.scene.add(mesh, name=f"bone_{b.child}"))
+        # A rig's own skinned meshes, deformed as the file says, replace the mannequin.
+        self.skin = list(getattr(clip, "meshes", []) or [])
+        self.skin_nodes: list = [None] * len(self.skin)
+        self._skin_material = pyrender.MetallicRoughnessMaterial(
+            baseColorFactor=(*_SKIN, 1.0), metallicFactor=0.0, roughnessFactor=0.7)
+        if self.skin:
+            for node in self.bone_nodes:
+                node.mesh.is_visible = False
         self.ground_node = self.scene.add(pyrender.Mesh.from_trimesh(_ground_mesh(), smooth=False),
                                           name="ground")
         cam = pyrender.PerspectiveCamera(yfov=_YFOV, aspectRatio=aspect, znear=0.05, zfar=200.0)
@@ -348,7 +357,24 @@ class ReviewScene:
     def set_figure_visible(self, visible: bool) -> None:
         """Show or hide the figure (hidden: a clean plate of ground and shadow-free set)."""
         for node in self.bone_nodes:
-            node.mesh.is_visible = bool(visible)
+            node.mesh.is_visible = bool(visible) and not self.skin
+        self._skin_visible = bool(visible)
+        for node in self.skin_nodes:
+            if node is not None:
+                node.mesh.is_visible = bool(visible)
+
+    def _pose_skin(self, i: int) -> None:
+        """Each skinned mesh at frame ``i``: a new mesh node (its points change every frame)."""
+        import pyrender
+        import trimesh
+
+        for k, m in enumerate(self.skin):
+            if self.skin_nodes[k] is not None:
+                self.scene.remove_node(self.skin_nodes[k])
+            tm = trimesh.Trimesh(m["points"][i], m["faces"], process=False)
+            mesh = pyrender.Mesh.from_trimesh(tm, material=self._skin_material, smooth=True)
+            mesh.is_visible = getattr(self, "_skin_visible", True)
+            self.skin_nodes[k] = self.scene.add(mesh, name=f"skin_{k}")
 
     def pose(self, i: int) -> None:
         """Move the figure, camera, shadow light and ground to frame ``i``."""
@@ -359,6 +385,8 @@ class ReviewScene:
         for node, poses in zip(self.spot_nodes, self.spot_poses, strict=True):
             sp(node, poses[i])
         sp(self.ground_node, self.ground_poses[i])
+        if self.skin:
+            self._pose_skin(i)
 
 
 def strobe_poses(clip: Clip, count: int = 8, travel: bool = False):

@@ -71,6 +71,10 @@ class Skel:
         :data:`CM_CURRENT` / :data:`CM_TARGET` → (F, 3) float64 world positions, where authored.
     anim : str or None
         Prim path of the bound SkelAnimation.
+    meshes : list of dict
+        The Skeleton's skinned meshes, deformed at every time code: ``path``, ``faces``
+        (T, 3) int32 triangles and ``points`` (F, V, 3) float64 world positions (linear blend
+        skinning of UsdSkel's joint influences and skinning transforms).
     """
 
     stage: object
@@ -89,6 +93,7 @@ class Skel:
     custom: dict = field(default_factory=dict)
     cm: dict = field(default_factory=dict)
     anim: str | None = None
+    meshes: list = field(default_factory=list)
 
     @property
     def joint_names(self) -> tuple:
@@ -236,6 +241,7 @@ def read_skel(source, times: Callable | None = None) -> Skel:
                          "finite (NaN or inf in the animation)")
     bind = np.asarray(query.GetJointWorldBindTransforms()).reshape(-1, 4, 4).transpose(0, 2, 1)
     bind = conv[None] @ bind @ unconv
+    meshes = _skinned_meshes(cache, root, skel, query, t, skel_world, conv)
     anim = query.GetAnimQuery()
     prims = [anim.GetPrim() if anim else None, skel.GetPrim(), root]
     attrs = _runner_attributes(prims)
@@ -252,7 +258,58 @@ def read_skel(source, times: Callable | None = None) -> Skel:
                 parents=parents, tcps=float(stage.GetTimeCodesPerSecond()), times=t,
                 world=world, bind_world=bind, up_axis=up, meters_per_unit=mpu,
                 axes=conv[:3, :3] / mpu, attrs=attrs,
-                custom=custom, cm=cm, anim=str(anim.GetPrim().GetPath()) if anim else None)
+                custom=custom, cm=cm, anim=str(anim.GetPrim().GetPath()) if anim else None,
+                meshes=meshes)
+
+
+def _triangles(counts, indices) -> np.ndarray:
+    """Fan triangulation of a mesh's faces, (T, 3) int32."""
+    tris, at = [], 0
+    for c in counts:
+        tris += [(indices[at], indices[at + k], indices[at + k + 1]) for k in range(1, c - 1)]
+        at += c
+    return np.array(tris, dtype=np.int32).reshape(-1, 3)
+
+
+def _skinned_meshes(cache, root, skel, query, times, skel_world, conv) -> list[dict]:
+    """Each skinned Mesh bound to ``skel``, deformed at ``times`` (linear blend skinning)."""
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    if root is None:
+        return []
+    binding = cache.ComputeSkelBinding(UsdSkel.Root(root), skel, Usd.PrimDefaultPredicate)
+    out = []
+    for sq in (binding.GetSkinningTargets() if binding else []):
+        prim = sq.GetPrim()
+        if not prim.IsA(UsdGeom.Mesh) or not sq.HasJointInfluences():
+            continue
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64)
+        counts = mesh.GetFaceVertexCountsAttr().Get() or []
+        faces = _triangles(list(counts), list(mesh.GetFaceVertexIndicesAttr().Get() or []))
+        idx, wts = sq.ComputeJointInfluences()
+        n = sq.GetNumInfluencesPerComponent()
+        if len(pts) == 0 or idx is None or len(idx) != len(pts) * n:
+            continue  # constant (rigid) influences are left to the mannequin
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1, n)
+        wts = np.asarray(wts, dtype=np.float64).reshape(-1, n)
+        geom = np.asarray(sq.GetGeomBindTransform()).T
+        mapper = sq.GetJointMapper()
+        ph = np.c_[pts, np.ones(len(pts))] @ geom.T  # (V, 4) in skeleton bind space
+        frames = np.empty((len(times), len(pts), 3))
+        for i, tc in enumerate(times):  # over time codes: reading, not a hot path
+            xf = query.ComputeSkinningTransforms(Usd.TimeCode(float(tc)))
+            if mapper and not mapper.IsIdentity():  # the mesh names its own joint order
+                skinned = sq.ComputeSkinnedPoints(xf, mesh.GetPointsAttr().Get(), float(tc))
+                p = np.c_[np.asarray(skinned, dtype=np.float64), np.ones(len(pts))]
+            else:
+                s = np.asarray(xf).transpose(0, 2, 1)  # (J, 4, 4), column vectors
+                p = np.zeros((len(pts), 4))
+                for k in range(n):  # linear blend skinning, influence by influence
+                    p += wts[:, k, None] * np.einsum("vab,vb->va", s[idx[:, k]], ph)
+            frames[i] = (p @ (conv @ skel_world[i]).T)[:, :3]
+        out.append({"path": str(prim.GetPath()), "faces": faces, "points": frames})
+    return out
 
 
 def _runner_attributes(prims) -> dict:
