@@ -13,6 +13,8 @@ Sources:
   [FG96] Farley & González 1996, J Biomech 29:181–186; [MC90] McMahon & Cheng 1990, J Biomech
   23 Suppl 1:65–78 (leg stiffness nearly constant with speed).
   [N98] Novacheck 1998, Gait & Posture 7:77–95 (trunk and knee kinematics).
+  [F17] Fukuchi, Fukuchi & Duarte 2017, PeerJ 5:e3298 (running kinematics, 2.5–4.5 m/s: peak
+  stance knee flexion about 40–47°).
 """
 
 from __future__ import annotations
@@ -31,13 +33,14 @@ METRICS = {
     "leg_stiffness": ("leg stiffness", "kN/m", "FG96, MC90"),
     "trunk_lean": ("trunk lean (+ forward)", "deg", "N98"),
     "knee_flexion_touchdown": ("knee flexion at touchdown", "deg", "N98"),
+    "knee_flexion_stance": ("peak knee flexion in stance", "deg", "N98, F17"),
 }
 
 # speed (m/s) -> metric -> (low, high). 2 m/s, a slow jog, continues the 3 m/s trend of the same
 # sources (longer contacts, lower cadence and force); leg stiffness, trunk lean and knee flexion
-# at touchdown are bands for all speeds.
+# at touchdown and in stance are bands for all speeds.
 _ALL = {"leg_stiffness": (7.0, 20.0), "trunk_lean": (2.0, 15.0),
-        "knee_flexion_touchdown": (10.0, 30.0)}
+        "knee_flexion_touchdown": (10.0, 30.0), "knee_flexion_stance": (35.0, 50.0)}
 RANGES = {
     2.0: {"contact_time": (0.28, 0.36), "step_frequency": (150, 170),
           "peak_vertical_force": (2.0, 2.6), "duty_factor": (0.35, 0.45),
@@ -83,7 +86,8 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
 
     The gait metrics come from its 240 fps Motion (:func:`runner_usd.gait.metrics`); leg
     stiffness is the spring constant κ (the hopper's leg force is κ·Δl, eq 2); the knee flexion
-    at touchdown is read from the Motion's knee rotation at the first frame of a contact.
+    at touchdown is read from the Motion's knee rotation at the first frame of a contact, the
+    peak in stance over the contact frames.
     """
     from . import genes as G
     from .gait import metrics
@@ -97,4 +101,7 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     q = m.joint_rotations[first, knee]  # x y z w, a rotation about z
     out["knee_flexion_touchdown"] = float(np.degrees(2 * np.arctan2(np.linalg.norm(q[:3]),
                                                                     abs(q[3]))))
+    qs = m.joint_rotations[:, knee][c]  # the left knee while its foot is down
+    flex = 2 * np.arctan2(np.linalg.norm(qs[:, :3], axis=1), np.abs(qs[:, 3]))
+    out["knee_flexion_stance"] = float(np.degrees(flex.max())) if len(flex) else 0.0
     return out
