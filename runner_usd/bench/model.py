@@ -90,6 +90,89 @@ def report(res: dict) -> str:
     return "\n".join(lines)
 
 
+_CHILD = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from runner_usd.bench.model import run
+print(json.dumps(run((int(sys.argv[2]),), single_reps=1, repeats=int(sys.argv[3]))["rows"][0]))
+"""
+
+
+def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
+    """This checkout's model and ``commit``'s side by side, at one batch size.
+
+    ``commit`` is checked out into a temporary git worktree; each round runs its ``bench
+    model`` and ours in fresh processes one after the other (interleaved, best of ``rounds``),
+    so both see the same machine. Needs this package to be a git checkout.
+
+    Returns
+    -------
+    dict
+        ``commit``, ``batch``, ``ours`` and ``theirs`` (gene-cycles/s), ``ratio``.
+    """
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from ..errors import InputError
+
+    here = Path(__file__).resolve().parents[2]
+    if not (here / ".git").exists():
+        raise InputError(f"{here}: not a git checkout; --against needs the repository")
+    best = {"ours": 0.0, "theirs": 0.0}
+    with tempfile.TemporaryDirectory(prefix="runner-usd-baseline-") as tmp:
+        wt = Path(tmp) / "baseline"
+        r = subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", str(wt),
+                            commit], capture_output=True, text=True)
+        if r.returncode:
+            raise InputError(f"git worktree add {commit}: {r.stderr.strip().splitlines()[-1]}")
+        try:
+            for _ in range(rounds):
+                for who, path in (("theirs", wt), ("ours", here)):
+                    out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(batch),
+                                          "1"], capture_output=True, text=True, cwd=path)
+                    if out.returncode:
+                        raise InputError(f"bench model at {path}: "
+                                         f"{out.stderr.strip().splitlines()[-1]}")
+                    row = json.loads(out.stdout.strip().splitlines()[-1])
+                    best[who] = max(best[who], row["gene_cycles_per_s"])
+        finally:
+            subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(wt)],
+                           capture_output=True)
+    return {"commit": commit, "batch": batch, **best, "ratio": best["ours"] / best["theirs"]}
+
+
+def roofline(batch: int = 4096, rate: float | None = None) -> dict:
+    """A memory-bound ceiling for this machine, measured rather than assumed.
+
+    A gene-cycle's result is its Simulation arrays (grid and node arrays: leg and arm angles,
+    the trunk, the CM, the phase-node accelerations); writing and reading them once at the
+    machine's copy bandwidth (numpy, measured here on 256 MiB) bounds the rate from above:
+    ``gene_cycles_per_s`` = bandwidth / (2 × bytes per gene). Against a measured ``rate``,
+    ``effective_passes`` says how many such passes the model makes in effect (its distance
+    from that ceiling: the room a fused or compiled kernel has).
+    """
+    X = population(batch)
+    sim = simulate(X)
+    nbytes = sum(a.nbytes for a in (sim.angles, sim.Z, sim.X, sim.cm, sim.target, sim.grid_t,
+                                    sim.node_acc, sim.node_dt, sim.node_vacc, sim.node_knee))
+    per_gene = nbytes / batch
+    a = np.ones(2**25)  # 256 MiB
+    b = np.empty_like(a)
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        np.copyto(b, a)
+        best = min(best, time.perf_counter() - t)
+    bandwidth = 2 * a.nbytes / best  # bytes read + written per second
+    ceiling = bandwidth / (2 * per_gene)
+    return {"bytes_per_gene": per_gene, "bandwidth_gb_s": bandwidth / 1e9,
+            "gene_cycles_per_s": ceiling,
+            "effective_passes": None if not rate else ceiling / rate}
+
+
 def main(argv=None) -> int:
     import argparse
     import json
@@ -100,6 +183,11 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=2, help="best of N runs (default 2)")
     p.add_argument("--quick", action="store_true", help="a minute's check: batches 1 and 256")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    p.add_argument("--against", metavar="COMMIT", default=None,
+                   help="also run COMMIT's model side by side at batch 4096 (a git worktree), "
+                        "e.g. 3fbbdca")
+    p.add_argument("--roofline", action="store_true",
+                   help="also estimate the memory-bound ceiling on this machine")
     a = p.parse_args(argv)
     try:
         sizes = tuple(int(v) for v in ("1,256" if a.quick else a.sizes).split(","))
@@ -108,5 +196,22 @@ def main(argv=None) -> int:
     if min(sizes) < 1 or a.repeats < 1:
         p.error("--sizes and --repeats must be >= 1")
     r = run(sizes, single_reps=8 if a.quick else 32, repeats=1 if a.quick else a.repeats)
-    print(json.dumps(r, indent=2, default=float) if a.json else report(r))
+    if a.against:
+        r["against"] = against(a.against, rounds=1 if a.quick else 3)
+    if a.roofline:
+        rate = r["against"]["ours"] if "against" in r else r["rows"][-1]["gene_cycles_per_s"]
+        r["roofline"] = roofline(rate=rate)
+    text = report(r)
+    if "against" in r:
+        c = r["against"]
+        text += (f"\n  against {c['commit']} at batch {c['batch']} (side by side, fresh "
+                 f"processes, best of rounds): ours {c['ours']:.0f} gene-cycles/s, theirs "
+                 f"{c['theirs']:.0f}: {c['ratio']:.2f}x")
+    if "roofline" in r:
+        f = r["roofline"]
+        text += (f"\n  memory-bound ceiling: {f['bandwidth_gb_s']:.1f} GB/s copy bandwidth / "
+                 f"(read + write {f['bytes_per_gene'] / 1024:.0f} KiB per gene once) = "
+                 f"{f['gene_cycles_per_s']:.0f} gene-cycles/s; the model makes "
+                 f"{f['effective_passes']:.0f} such passes in effect")
+    print(json.dumps(r, indent=2, default=float) if a.json else text)
     return 0
