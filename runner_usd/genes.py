@@ -20,6 +20,7 @@ from .errors import ParameterError
 
 __all__ = [
     "scaled_default",
+    "for_body",
     "Gene",
     "GENES",
     "NAMES",
@@ -140,6 +141,14 @@ def scaled_default(leg_length: float, mass: float) -> np.ndarray:
         d[INDEX[n]] *= k
     d[INDEX["stiffness"]] *= w / k
     return np.clip(d, LOW, HIGH)
+
+
+def for_body(gene, body) -> np.ndarray:
+    """``gene`` with the leg length and mass of ``body`` (a Character), the rest unchanged."""
+    g = np.array(gene, dtype=np.float64)
+    g[..., INDEX["leg_length"]] = body.spring_length
+    g[..., INDEX["mass"]] = body.mass
+    return g
 
 
 def as_batch(genes) -> np.ndarray:

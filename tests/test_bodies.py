@@ -215,3 +215,29 @@ def test_the_default_gene_is_the_default_bodys_own():
     assert g[genes.INDEX["swing_start_y"]] == pytest.approx(k * genes.DEFAULT[
         genes.INDEX["swing_start_y"]])
     assert g[genes.INDEX["landing_angle"]] == genes.DEFAULT[genes.INDEX["landing_angle"]]
+
+
+def test_replay_and_blend_can_run_the_genes_on_another_body(child_run, tmp_path, cli_run):
+    from pxr import Usd
+
+    from runner_usd.usd import gene_asset
+
+    src = str(child_run / "kid.gene.usda")
+    # fixture: written here, bighead.toml: the child with a heavier head (same legs and mass)
+    (tmp_path / "bighead.toml").write_text('preset = "child"\n[mass_fractions]\nhead = 0.14\n')
+    body = bodies.load_body(tmp_path / "bighead.toml")
+    out = tmp_path / "bighead.usda"
+    assert cli_run("replay", [src, "--character", str(tmp_path / "bighead.toml"), "--out",
+                              str(out), "-q"]) == 0
+    stage = Usd.Stage.Open(str(out))
+    anim = stage.GetPrimAtPath("/Runner/Skel/Anim")
+    assert anim.GetAttribute("runner:character:hash").Get() == body.content_hash()
+    assert out.read_bytes() != (child_run / "kid.usda").read_bytes()  # another body's motion
+    # on a body whose legs the genes do not fit, no steady run: exit 1, nothing written
+    assert cli_run("replay", [src, "--character", "adult", "--out", str(tmp_path / "a.usda"),
+                              "-q"]) == 1
+    assert not (tmp_path / "a.usda").exists()
+    blended = tmp_path / "b.gene.usda"
+    assert cli_run("blend", [src, src, "-w", "0.5", "--character", str(tmp_path / "bighead.toml"),
+                             "--out", str(blended), "-q"]) == 0
+    assert gene_asset.read_gene_asset(blended).character == body

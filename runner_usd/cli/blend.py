@@ -37,6 +37,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
                         help="evaluation function (default runner_usd.fitness:evaluate)")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
+    parser.add_argument("--character", default=None, metavar="NAME|FILE",
+                        help="score and record the blend on this body (default: the inputs' own)")
 
 
 def run(args) -> int:
@@ -50,6 +52,12 @@ def run(args) -> int:
     stage.check_output(args.out, args.force)
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
     body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
+    if args.character is not None:  # the genes on another body: its leg and mass
+        from ..genes import for_body
+        from . import character_of
+
+        body = character_of(args)
+        a.gene, b.gene = for_body(a.gene, body), for_body(b.gene, body)
     gene = blend_genes(a.gene, b.gene, w)
     beta = (1 - w) * a.beta + w * b.beta
     try:

@@ -31,6 +31,8 @@ def add_arguments(parser) -> None:
                         help="frames per second (default: A's recorded fps, usually 24)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing file")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
+    parser.add_argument("--character", default=None, metavar="NAME|FILE",
+                        help="run the ramp on this body (default: the inputs' own)")
 
 
 def run(args) -> int:
@@ -47,6 +49,12 @@ def run(args) -> int:
         raise ParameterError("--fps", args.fps, "[1, 1000] frames per second")
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
     body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
+    if args.character is not None:  # the genes on another body: its leg and mass
+        from ..genes import for_body
+        from . import character_of
+
+        body = character_of(args)
+        a.gene, b.gene = for_body(a.gene, body), for_body(b.gene, body)
     dl, _ = delivery.read_delivery_options(args.a)
     fps = float(args.fps) if args.fps is not None else float(dl.fps)
     try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2

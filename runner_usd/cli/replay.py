@@ -14,6 +14,8 @@ EXAMPLES = """  runner-usd replay out/run5.gene.usda --force      # writes out/r
   runner-usd replay run5.gene.usda --out z.usda --up-axis Z --meters-per-unit 0.01
   runner-usd replay run5.gene.usda --loop 8 --out run5.loop.usda --json
 
+  runner-usd replay run5.gene.usda --character child --out kid.usda   # the gene on another body
+
 the options default to those recorded in the gene asset when it was written; changing one
 changes the bytes (not the motion)"""
 
@@ -32,6 +34,9 @@ def add_arguments(parser) -> None:
                         help="write a looping run of N cycles (value clips) instead")
     parser.add_argument("--force", action="store_true", help="overwrite existing files")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
+    parser.add_argument("--character", default=None, metavar="NAME|FILE",
+                        help="run the genes on this body (its leg length and mass) instead of "
+                             "the recorded one: a preset, a body file or a rig; recorded too")
 
 
 def default_output(gene_path: Path, fmt: str, loop: bool = False) -> Path:
@@ -59,8 +64,15 @@ def run(args) -> int:
         raise ParameterError("--loop", args.loop, "an integer >= 1")
 
     from ..model import simulate
+    from . import character_of
 
-    sim = simulate(asset.gene[None, :], character=asset.character)  # the body it recorded
+    body, gene = asset.character, asset.gene
+    if args.character is not None:  # the same genes on another body: its leg and mass
+        from ..genes import for_body
+
+        body = character_of(args)
+        gene = for_body(gene, body)
+    sim = simulate(gene[None, :], character=body)  # the body it recorded, or the one asked
     if not bool(sim.feasible[0]):
         print(f"runner-usd replay: {src}: the gene is infeasible "
               f"({sim.reason_names()[0]}); nothing written", file=sys.stderr)
@@ -68,7 +80,7 @@ def run(args) -> int:
     motion = sim.motion(0, fps=dl.fps, cycles=1 if args.loop else dl.cycles)
     opts = delivery.animation_options(dl, beta=asset.beta, scores=asset.scores or None,
                                       provenance=delivery.writer_provenance(asset.provenance),
-                                      metrics=metrics or None, character=asset.character)
+                                      metrics=metrics or None, character=body)
     if args.loop:
         opts.pop("root_motion")
         files = loop.write_loop(motion, out, cycles=args.loop, force=args.force, **opts)
