@@ -216,7 +216,7 @@ def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
             P[:, j] = rest_local_t[j]
             if j in above_pelvis:  # a ground root carries the travel, as engines expect
                 P[:, j, 0] = k * src_w[:, src_ix["pelvis"], 0, 3]
-    # the pelvis moved; joints above it (a ground root) stay, those below follow by FK above
+    # the feet: each leg's subtree turned rigidly so that the ankle lands where ours does
     subtree = _descendants(par)
     for side in ("l", "r"):
         h, kn, a = (mapping.get(f"{side}_{n}") for n in ("hip", "knee", "ankle"))
