@@ -117,7 +117,7 @@ def _skin(stage, joints, parents, half: float) -> None:
 
 def build(kind: str, path) -> dict:
     """Write the rig ``kind`` to ``path``; returns its joint names, parents and settings."""
-    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
 
     cfg = SETTINGS[kind]
     names = NAMES[kind]
@@ -176,7 +176,6 @@ def build(kind: str, path) -> dict:
     skel.CreateRestTransformsAttr(gf(local))
     if cfg.get("skin"):
         _skin(stage, bind[:, :3, 3], parents, 0.035 * s)
-    _ = Sdf
     stage.GetRootLayer().Save()
     return {"joints": tuple(p.rsplit("/", 1)[-1] for p in paths), "names": joints,
             "parents": np.array(parents), "settings": cfg, "bind": bind, "rest": local}

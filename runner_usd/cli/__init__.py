@@ -96,6 +96,22 @@ def character_of(args):
     return resolve(getattr(args, "character", None), "--character")
 
 
+def assets_body(args, *assets):
+    """The body gene assets run on: their own (they must agree, one line otherwise), or
+    ``--character``'s, whose leg length and mass then replace the assets' genes in place."""
+    from ..usd.gene_asset import common_body
+
+    body = common_body(*assets)
+    if getattr(args, "character", None) is None:
+        return body
+    from ..genes import for_body
+
+    body = character_of(args)
+    for a in assets:
+        a.gene = for_body(a.gene, body)
+    return body
+
+
 def _setup_logging(args) -> None:
     level = logging.ERROR if args.quiet else (logging.INFO if args.verbose == 1 else
                                               logging.DEBUG if args.verbose > 1 else

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
 HELP = "blend two gene assets into a new one (paper §6); infeasible blends are reported"
 EXAMPLES = """  runner-usd blend slow.gene.usda fast.gene.usda --weight 0.5 --out mid.gene.usda
@@ -51,13 +51,7 @@ def run(args) -> int:
         raise ParameterError("--weight", w, "[0, 1]")
     stage.check_output(args.out, args.force)
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
-    body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
-    if args.character is not None:  # the genes on another body: its leg and mass
-        from ..genes import for_body
-        from . import character_of
-
-        body = character_of(args)
-        a.gene, b.gene = for_body(a.gene, body), for_body(b.gene, body)
+    body = assets_body(args, a, b)  # one body (or --character's), or one line and exit 2
     gene = blend_genes(a.gene, b.gene, w)
     beta = (1 - w) * a.beta + w * b.beta
     try:

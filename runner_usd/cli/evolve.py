@@ -161,19 +161,10 @@ def _deliver(args, result, delivery):
 
 def _onto_rig(args, animation_file, usd_paths):
     """The delivered animation retargeted onto ``--deliver-on`` (runner_usd.usd.retarget)."""
-    from ..usd import animation, bonemap, retarget, schema
-    from ..usd.skel_read import read_skel
+    from ..usd import retarget
 
-    rig = retarget.read_rig(args.deliver_on)
-    mapping, _ = bonemap.auto_map(rig.joint_names)
-    ix = bonemap.check(mapping, rig.joint_names, rig.parents, f"{args.deliver_on}: bone map")
-    motion = animation.read_animation(animation_file)
-    names = {a.name for a in schema.ATTRIBUTES}
-    carried = {k: v for k, v in read_skel(animation_file).attrs.items() if k in names}
-    out = usd_paths["rig"]
-    return retarget.write_retarget(retarget.retarget(motion, rig, ix), rig, out,
-                                   fps=motion.fps, force=args.force,
-                                   source=str(animation_file), runner_values=carried)
+    return retarget.retarget_file(animation_file, args.deliver_on, usd_paths["rig"],
+                                  where=f"{args.deliver_on}: bone map", force=args.force)["out"]
 
 
 def run(args) -> int:

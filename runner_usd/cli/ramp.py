@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
 HELP = "a run whose gene moves from A to B over K gait cycles (e.g. 3 -> 7 m/s), seams blended"
 EXAMPLES = """  runner-usd ramp slow.gene.usda fast.gene.usda --cycles 8 --out ramp.usda
@@ -48,13 +48,7 @@ def run(args) -> int:
     if args.fps is not None and not (np.isfinite(args.fps) and 1 <= args.fps <= 1000):
         raise ParameterError("--fps", args.fps, "[1, 1000] frames per second")
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
-    body = gene_asset.common_body(a, b)  # one body, or one line and exit 2
-    if args.character is not None:  # the genes on another body: its leg and mass
-        from ..genes import for_body
-        from . import character_of
-
-        body = character_of(args)
-        a.gene, b.gene = for_body(a.gene, body), for_body(b.gene, body)
+    body = assets_body(args, a, b)  # one body (or --character's), or one line and exit 2
     dl, _ = delivery.read_delivery_options(args.a)
     fps = float(args.fps) if args.fps is not None else float(dl.fps)
     try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2

@@ -31,44 +31,28 @@ def run(args) -> int:
     from pathlib import Path
 
     from ..errors import OutputExistsError
-    from ..usd import animation, bonemap, retarget, stage
+    from ..usd import bonemap, retarget
 
-    stage.check_output(args.out, args.force)
     if args.write_map and Path(args.write_map).exists() and not args.force:
         raise OutputExistsError(Path(args.write_map))
-    rig = retarget.read_rig(args.to)
-    if args.map:
-        mapping = bonemap.load(args.map)
-        report = {"mapped": dict(mapping), "unmapped": [r for r in bonemap.ROLES
-                                                        if r not in mapping], "ambiguous": {}}
-        where = args.map
-    else:
-        mapping, report = bonemap.auto_map(rig.joint_names)
-        where = f"{args.to}: automatic bone map"
-    index = bonemap.check(mapping, rig.joint_names, rig.parents, where)
-    motion = animation.read_animation(args.clip)
-    result = retarget.retarget(motion, rig, index)
-    from ..usd import schema
-    from ..usd.skel_read import read_skel
-
-    names = {a.name for a in schema.ATTRIBUTES}
-    carried = {k: v for k, v in read_skel(args.clip).attrs.items() if k in names}
-    out = retarget.write_retarget(result, rig, args.out, fps=motion.fps, force=args.force,
-                                  source=args.clip, runner_values=carried)
+    mapping = bonemap.load(args.map) if args.map else None
+    r = retarget.retarget_file(args.clip, args.to, args.out, mapping=mapping,
+                               where=args.map or "", force=args.force)
+    report = r["report"]
     if args.write_map:
-        bonemap.save(args.write_map, mapping)
-    summary = {"out": str(out), "rig": str(Path(args.to)), "frames": int(motion.num_frames),
-               "joints": len(rig.joint_names), "root_scale": float(result["scale"]), **report}
+        bonemap.save(args.write_map, r["mapping"])
+    summary = {"out": str(r["out"]), "rig": str(Path(args.to)), "frames": r["frames"],
+               "joints": r["joints"], "root_scale": r["root_scale"], **report}
     if args.json:
         print(json.dumps(summary, indent=2, sort_keys=True))
     elif not args.quiet:
         print(f"mapped {len(report['mapped'])} roles: " + ", ".join(
-            f"{r}={j}" for r, j in report["mapped"].items()))
+            f"{k}={j}" for k, j in report["mapped"].items()))
         if report["unmapped"]:
             print("unmapped: " + ", ".join(report["unmapped"]))
-        for r, js in report["ambiguous"].items():
-            print(f"ambiguous: {r}: {', '.join(js)} (took {js[0]})", file=sys.stderr)
-        print(f"wrote {out} ({motion.num_frames} frames, {len(rig.joint_names)} joints)")
+        for k, js in report["ambiguous"].items():
+            print(f"ambiguous: {k}: {', '.join(js)} (took {js[0]})", file=sys.stderr)
+        print(f"wrote {r['out']} ({r['frames']} frames, {r['joints']} joints)")
     return EXIT_OK
 
 

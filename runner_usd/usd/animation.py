@@ -56,7 +56,7 @@ from . import stage as _stage
 from .skel_read import CM_CURRENT, CM_TARGET
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
-           "joint_paths", "build_layer", "write_animation", "read_animation",
+           "joint_paths", "build_layer", "write_animation", "read_animation", "motion_of",
            "in_place", "custom_value", "file_arrays", "author_samples", "AUTHORING"]
 
 ROOT, SKEL, ANIM, BODY = "Runner", "Skel", "Anim", "Body"  # prim names
@@ -492,7 +492,12 @@ def read_animation(path) -> Motion:
     """
     from .skel_read import read_skel
 
-    sk = read_skel(_stage.open_stage(path))
+    return motion_of(read_skel(_stage.open_stage(path)), path)
+
+
+def motion_of(sk, path="") -> Motion:
+    """The Motion of an evaluated skeleton (:func:`runner_usd.usd.skel_read.read_skel`), for
+    readers that also want the rest of what the file holds (its attributes) from one read."""
     if sk.anim is None:
         raise InputError(f"{path}: {sk.skeleton}: no bound SkelAnimation")
     parents = tuple(int(p) for p in sk.parents)

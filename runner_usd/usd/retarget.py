@@ -34,7 +34,8 @@ from ..rotation import hemisphere_align, matrix_to_quat
 from . import bonemap
 from . import stage as _stage
 
-__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "rig_body", "CHAIN"]
+__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "retarget_file", "rig_body",
+           "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
@@ -84,7 +85,7 @@ def read_rig(path) -> Rig:
     """The rig file's first Skeleton: joints, parents, rest and bind transforms."""
     from pxr import UsdGeom, UsdSkel
 
-    from .skel_read import find_skeleton, open_any
+    from .skel_read import find_skeleton, open_any, to_model
 
     stage, where = open_any(path)
     dp = stage.GetDefaultPrim()
@@ -117,19 +118,12 @@ def read_rig(path) -> Rig:
         rest_local = _matrices(rest)
     up = str(UsdGeom.GetStageUpAxis(stage))
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
-    c, u = _to_model(up, mpu)
+    c, u = to_model(up, mpu)
     return Rig(path=Path(where), default_prim=dp.GetName(),
                skeleton=str(sp.MakeRelativePath(dp.GetPath())), joint_paths=joints,
                joint_names=tuple(j.rsplit("/", 1)[-1] for j in joints), parents=parents,
                rest_local=rest_local, bind_world=c @ bind_file @ u, up_axis=up,
                meters_per_unit=mpu)
-
-
-def _to_model(up: str, mpu: float):
-    r, s = _stage.basis("Z" if up.upper() == "Z" else "Y", mpu)
-    c = np.eye(4)
-    c[:3, :3] = r.T / s
-    return c, np.diag([s, s, s, 1.0])
 
 
 def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -231,7 +225,9 @@ def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
         else:
             Rl[:, j] = np.swapaxes(R[:, p], -1, -2) @ R[:, j]
             Tl[:, j] = np.einsum("fba,fb->fa", R[:, p], P[:, j] - P[:, p])
-    c, u = _to_model(rig.up_axis, rig.meters_per_unit)
+    from .skel_read import to_model
+
+    c, _ = to_model(rig.up_axis, rig.meters_per_unit)
     axes, s = c[:3, :3] / rig.meters_per_unit, 1.0 / rig.meters_per_unit  # R⁻¹, file units/m
     roots = par < 0  # a root's transform is in skeleton space: back to the file's axes
     Rl[:, roots] = axes.T @ Rl[:, roots]
@@ -284,7 +280,7 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     ``runner_values``: the source's RunnerGeneAPI values (genes, β, scores, provenance, body)
     to carry over onto the new SkelAnimation, so the clip keeps what made it.
     """
-    from pxr import Sdf, Usd, UsdGeom, UsdSkel, Vt
+    from pxr import Sdf, UsdGeom, UsdSkel, Vt
 
     out = _stage.check_output(out, force)
     stage, layer = _stage.new_stage()
@@ -324,8 +320,46 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     del stage, root, anim, skel  # the reference goes in last, on the layer alone: an in-memory
     # stage would try to compose it relative to itself and warn that it cannot find the rig
     layer.GetPrimAtPath(root_path).referenceList.Prepend(Sdf.Reference(Path(ref).as_posix()))
-    _ = Usd
     return _stage.export(layer, out, force=force)
+
+
+def retarget_file(clip, rig_path, out, *, mapping: dict | None = None, where: str = "",
+                  force: bool = False) -> dict:
+    """Retarget a clip file onto a rig file and write the layer: the whole command, once.
+
+    The clip is read once (its motion and its RunnerGeneAPI values, which the layer carries);
+    ``mapping`` is a bone map (default: mapped by name), checked against the rig (one line on
+    a bad one, before anything is written).
+
+    Returns
+    -------
+    dict
+        ``out`` (Path), ``rig``, ``mapping``, ``report`` (:func:`bonemap.auto_map`'s),
+        ``frames``, ``joints``, ``root_scale``.
+    """
+    from . import schema
+    from .animation import motion_of
+    from .skel_read import read_skel
+
+    _stage.check_output(out, force)
+    rig = read_rig(rig_path)
+    if mapping is None:
+        mapping, report = bonemap.auto_map(rig.joint_names)
+        where = where or f"{rig_path}: automatic bone map"
+    else:
+        report = {"mapped": dict(mapping), "ambiguous": {},
+                  "unmapped": [r for r in bonemap.ROLES if r not in mapping]}
+    index = bonemap.check(mapping, rig.joint_names, rig.parents, where or "bone map")
+    sk = read_skel(_stage.open_stage(clip))
+    motion = motion_of(sk, clip)
+    names = {a.name for a in schema.ATTRIBUTES}
+    carried = {k: v for k, v in sk.attrs.items() if k in names}
+    result = retarget(motion, rig, index)
+    path = write_retarget(result, rig, out, fps=motion.fps, force=force, source=str(clip),
+                          runner_values=carried)
+    return {"out": path, "rig": rig, "mapping": mapping, "report": report,
+            "frames": int(motion.num_frames), "joints": len(rig.joint_names),
+            "root_scale": float(result["scale"])}
 
 
 def rig_body(path, mapping: dict | None = None, mass: float = 70.0) -> dict:

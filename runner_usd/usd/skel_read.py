@@ -27,7 +27,7 @@ from ..errors import InputError
 from . import stage as _stage
 
 __all__ = ["Skel", "read_skel", "open_any", "find_skeleton", "skel_root", "time_range",
-           "default_times", "CM_CURRENT", "CM_TARGET"]
+           "default_times", "to_model", "CM_CURRENT", "CM_TARGET"]
 
 CM_CURRENT = "runner:cm:current"  # per-frame current centre of mass (eq 10), Skeleton space
 CM_TARGET = "runner:cm:target"  # per-frame target centre of mass (eq 9), Skeleton space
@@ -173,7 +173,7 @@ def time_range(stage, query) -> tuple[float, float]:
     return (float(samples[0]), float(samples[-1])) if samples else (0.0, 0.0)
 
 
-def _to_model(up_axis: str, meters_per_unit: float) -> tuple[np.ndarray, np.ndarray]:
+def to_model(up_axis: str, meters_per_unit: float) -> tuple[np.ndarray, np.ndarray]:
     """(4, 4) file → model change of basis C (axes and units), and the unit scale U⁻¹ that a
     transform is conjugated with: W becomes C·W·U⁻¹ (positions in model metres and axes, each
     joint's frame as the file authors it)."""
@@ -220,7 +220,7 @@ def read_skel(source, times: Callable | None = None) -> Skel:
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
     if not math.isfinite(mpu) or mpu <= 0:
         raise InputError(f"{where}: metersPerUnit = {mpu!r}; allowed: a number > 0")
-    conv, unconv = _to_model(up, mpu)
+    conv, unconv = to_model(up, mpu)
     xf = UsdGeom.XformCache()
     J = len(order)
     world = np.empty((len(t), J, 4, 4))
