@@ -20,6 +20,9 @@ A body is a :class:`runner_usd.character.Character`. It comes from
       [mass_fractions]     # optional, by segment (l_/r_ pairs by their common name); the
       head = 0.08          # others are rescaled so that all still sum to 1
 
+      [joint_names]        # optional: what files call the joints, by role
+      l_knee = "calf_l"    # (runner_usd.roles; the others keep their role's name)
+
   or a ``body.json`` written by :meth:`Character.to_dict` (what gene assets store);
 * a **UsdSkel rig** (``.usd``, ``.usda``, ``.usdc``): its leg proportions through a bone map
   (:func:`runner_usd.usd.retarget.rig_body`);
@@ -62,6 +65,7 @@ from .character import (
     human,
 )
 from .errors import InputError, ParameterError
+from .roles import ROLES, check_names
 
 __all__ = ["PRESETS", "preset", "load_body", "from_data", "resolve", "describe"]
 
@@ -116,7 +120,8 @@ def _number(d: dict, key: str, where: str, low: float, high: float, unit: str) -
 
 
 _LENGTHS = {"thigh": ("hip", "knee"), "shank": ("knee", "ankle")}
-_BODY_KEYS = ("name", "preset", "height", "mass", "leg_scale", "segments", "mass_fractions")
+_BODY_KEYS = ("name", "preset", "height", "mass", "leg_scale", "segments", "mass_fractions",
+              "joint_names")
 
 
 def from_data(d, where: str = "", default_name: str = "body") -> Character:
@@ -143,7 +148,25 @@ def from_data(d, where: str = "", default_name: str = "body") -> Character:
     lengths = d.get("segments")
     if lengths is not None:
         body = _with_lengths(body, lengths, where)
+    if "joint_names" in d:
+        body = _with_names(body, d["joint_names"], where)
     return body
+
+
+def _with_names(body: Character, table, where: str) -> Character:
+    """The body with its joints called as ``table`` (role -> name) says; other roles keep
+    their own names."""
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: joint_names: must be a table of role = joint name")
+    for role in table:
+        if role not in ROLES:
+            raise ParameterError(f"joint_names.{role}", table[role], "a role: "
+                                 + ", ".join(ROLES), where)
+    names = tuple(table.get(r, r) for r in ROLES)
+    why = check_names(names, f"{where}: joint_names")
+    if why:
+        raise InputError(why)
+    return body.with_joint_names(names)
 
 
 def _mass_fractions(table, segments, where: str) -> tuple:
@@ -178,7 +201,7 @@ def _with_lengths(body: Character, table, where: str) -> Character:
         raise ParameterError(f"segments.{unknown[0]}", table[unknown[0]],
                              "one of thigh, shank, foot", where)
     p = body.rest_positions.copy()
-    ix = body.index
+    ix = body.joint
     for side in ("l", "r"):
         hip, knee, ankle, toe = (ix(f"{side}_{n}") for n in ("hip", "knee", "ankle", "toe"))
         thigh = _number(table, "thigh", where, 0.05, 2.0, "m")
@@ -199,6 +222,8 @@ def _with_lengths(body: Character, table, where: str) -> Character:
 
 
 def _from_full(d: dict, where: str) -> Character:
+    if "joint_names" in d:
+        _with_names(default_character(), d["joint_names"], where)  # checks the names
     try:
         body = Character.from_dict(d)
     except (KeyError, TypeError, ValueError) as e:

@@ -3,7 +3,8 @@
 Axes follow the project convention: x forward (running direction), y up, z lateral (+z is the
 runner's right, so that x, y, z is right-handed). Lengths in metres, masses in kilograms.
 
-The 11 joints of Figure 1 are named as a rigger expects::
+The 11 joints of Figure 1 are named as a rigger expects (these names are the joints' roles,
+:mod:`runner_usd.roles`; a character may call its joints otherwise, ``joint_names``)::
 
     pelvis ─ spine ─ neck ─ (head)                 trunk, neck
            │       ├ l_shoulder ─ l_elbow ─ (l_wrist)
@@ -30,6 +31,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import roles
+from .roles import PARENT_ROLE, ROLES
+
 __all__ = ["Segment", "Character", "human", "default_character", "JOINTS", "PARENTS",
            "SPRING_RATIO", "ANKLE_SHARE", "HIP_HEIGHT"]
 
@@ -43,24 +47,10 @@ HIP_HEIGHT = 0.530  # 1
 # The ankle's place along the foot, heel to toe tip, as a share of its length (Winter Fig. 4.1).
 ANKLE_SHARE = 0.25  # 1
 
-JOINTS: tuple[str, ...] = (
-    "pelvis", "spine", "neck", "head",
-    "l_shoulder", "l_elbow", "l_wrist",
-    "r_shoulder", "r_elbow", "r_wrist",
-    "l_hip", "l_knee", "l_ankle", "l_toe",
-    "r_hip", "r_knee", "r_ankle", "r_toe",
-)
-_P = {n: i for i, n in enumerate(JOINTS)}
-PARENTS: tuple[int, ...] = tuple(
-    -1 if n == "pelvis" else _P[p]
-    for n, p in [
-        ("pelvis", None), ("spine", "pelvis"), ("neck", "spine"), ("head", "neck"),
-        ("l_shoulder", "spine"), ("l_elbow", "l_shoulder"), ("l_wrist", "l_elbow"),
-        ("r_shoulder", "spine"), ("r_elbow", "r_shoulder"), ("r_wrist", "r_elbow"),
-        ("l_hip", "pelvis"), ("l_knee", "l_hip"), ("l_ankle", "l_knee"), ("l_toe", "l_ankle"),
-        ("r_hip", "pelvis"), ("r_knee", "r_hip"), ("r_ankle", "r_knee"), ("r_toe", "r_ankle"),
-    ]
-)
+# The default joint names are the roles (runner_usd.roles), in role order.
+JOINTS: tuple[str, ...] = ROLES
+_P = {n: roles.index(n) for n in ROLES}
+PARENTS: tuple[int, ...] = tuple(-1 if r == "pelvis" else _P[PARENT_ROLE[r]] for r in ROLES)
 # The 11 joints of Figure 1 (the ones the model drives).
 MODEL_JOINTS: tuple[str, ...] = (
     "pelvis", "spine", "neck", "l_shoulder", "l_elbow", "r_shoulder", "r_elbow",
@@ -165,6 +155,10 @@ class Character:
     rest_positions : (J, 3) float64
         World joint positions in the rest pose (standing, arms down), m. Joint frames are aligned
         with the world at rest, so the bind/rest rotations are identities.
+    joint_names : tuple of str, length J
+        What the joints are called (default: their roles). Joint j plays role
+        ``runner_usd.roles.ROLES[j]``; the model finds joints by role (:meth:`joint`), so other
+        names change what files call the joints, not the motion.
     """
 
     name: str
@@ -172,8 +166,8 @@ class Character:
     mass: float
     rest_positions: np.ndarray
     segments: tuple = SEGMENTS
+    joint_names: tuple = JOINTS
 
-    joint_names = JOINTS
     parents = PARENTS
 
     @property
@@ -182,27 +176,34 @@ class Character:
 
     def to_dict(self) -> dict:
         """The body as plain JSON data: name, height (m), mass (kg), rest joint positions (m)
-        by joint name, and the segment table (mass fraction, centre of mass and radius of
-        gyration as fractions of segment length). :meth:`from_dict` inverts it exactly."""
-        return {
+        by joint name, the segment table (mass fraction, centre of mass and radius of gyration
+        as fractions of segment length) and, when the joints are not called by their roles,
+        ``joint_names`` (role -> name). :meth:`from_dict` inverts it exactly."""
+        names = self.joint_names
+        d = {
             "name": self.name, "height": float(self.height), "mass": float(self.mass),
             "joints": {n: [float(v) for v in self.rest_positions[i]]
-                       for i, n in enumerate(JOINTS)},
-            "segments": [{"name": g.name, "proximal": JOINTS[g.proximal],
-                          "distal": JOINTS[g.distal], "mass_fraction": float(g.mass_fraction),
+                       for i, n in enumerate(names)},
+            "segments": [{"name": g.name, "proximal": names[g.proximal],
+                          "distal": names[g.distal], "mass_fraction": float(g.mass_fraction),
                           "com": float(g.com_fraction), "gyration": float(g.gyration)}
                          for g in self.segments],
         }
+        if names != JOINTS:
+            d["joint_names"] = dict(zip(ROLES, names, strict=True))
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> Character:
         """The body of :meth:`to_dict` (no checks: :func:`runner_usd.bodies.from_data` checks)."""
-        pos = np.array([d["joints"][n] for n in JOINTS], dtype=np.float64)
-        segs = tuple(Segment(g["name"], _P[g["proximal"]], _P[g["distal"]],
+        names = tuple(d["joint_names"][r] for r in ROLES) if "joint_names" in d else JOINTS
+        at = {n: i for i, n in enumerate(names)}
+        pos = np.array([d["joints"][n] for n in names], dtype=np.float64)
+        segs = tuple(Segment(g["name"], at[g["proximal"]], at[g["distal"]],
                              float(g["mass_fraction"]), float(g["com"]), float(g["gyration"]))
                      for g in d["segments"])
         return cls(name=str(d["name"]), height=float(d["height"]), mass=float(d["mass"]),
-                   rest_positions=pos, segments=segs)
+                   rest_positions=pos, segments=segs, joint_names=names)
 
     def to_json(self) -> str:
         """:meth:`to_dict` as canonical JSON (sorted keys, shortest float repr): the bytes that
@@ -226,8 +227,28 @@ class Character:
     def __hash__(self) -> int:
         return hash(self.to_json())
 
-    def index(self, joint: str) -> int:
-        return _P[joint]
+    def joint(self, role: str) -> int:
+        """The index of the joint that plays ``role`` (a name of :data:`runner_usd.roles.ROLES`)."""
+        return _P[role]
+
+    def index(self, name: str) -> int:
+        """The index of the joint called ``name`` in this character."""
+        return self.joint_names.index(name)
+
+    @property
+    def roles(self) -> dict[str, str]:
+        """Role -> this character's joint name."""
+        return dict(zip(ROLES, self.joint_names, strict=True))
+
+    def with_joint_names(self, names) -> Character:
+        """The same body with its joints called ``names`` (a role -> name mapping, or one name
+        per role in role order); the motion it runs is the same."""
+        if isinstance(names, dict):
+            names = tuple(names.get(r, r) for r in ROLES)
+        why = roles.check_names(names)
+        if why:
+            raise ValueError(why)
+        return replace(self, joint_names=tuple(names))
 
     @property
     def local_offsets(self) -> np.ndarray:
@@ -313,7 +334,8 @@ class Character:
         return p0 + (p1 - p0) * a["com"][:, None]
 
     def inertia_about(self, joint: str, axis: int) -> float:
-        """Moment of inertia of everything distal to ``joint`` about an axis through it, at rest.
+        """Moment of inertia of everything distal to the joint of role ``joint`` about an axis
+        through it, at rest.
 
         Used as I_i in E_r (eq 14). Point masses at the segment centres plus each segment's own
         inertia m·(ρ·L)² (parallel-axis theorem), for this character's mass.
@@ -321,6 +343,7 @@ class Character:
         Parameters
         ----------
         joint : str
+            A role (:data:`runner_usd.roles.ROLES`).
         axis : int
             0, 1 or 2 for the world x, y or z axis through the joint.
 

@@ -57,7 +57,7 @@ def metrics(motion: Motion) -> dict[str, float]:
     yp = motion.root_translation[:, 1]
     acc = (yp[2:] - 2 * yp[1:-1] + yp[:-2]) / (dt * dt)
     peak_force = float(np.max(1.0 + acc / _G)) if len(acc) else 1.0
-    spine = motion.joint_names.index("spine")
+    spine = motion.joint("spine")
     q = motion.joint_rotations[:n, spine]
     # forward pitch of the trunk's up axis: rotate (0, 1, 0) and read its x
     x, yq, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]

@@ -30,6 +30,7 @@ class Motion:
     times : (F,) float64
         Sample times, s, starting at 0.
     joint_names : tuple of str, length J
+        What the skeleton calls its joints.
     parents : tuple of int, length J
         Parent index of each joint (-1 for the root, the pelvis).
     joint_offsets : (J, 3) float64
@@ -66,6 +67,9 @@ class Motion:
         Body mass, kg.
     extra : dict of str to array
         Optional data: e.g. ``average_velocity`` for in-place motions.
+    joint_roles : tuple of str, length J, or ()
+        The role of each joint (:data:`runner_usd.roles.ROLES`); () when the joint names are
+        the roles (a skeleton read from a file that records no body).
     """
 
     fps: float
@@ -88,6 +92,7 @@ class Motion:
     cycles: int
     mass: float
     extra: dict = field(default_factory=dict)
+    joint_roles: tuple = ()
 
     @property
     def num_frames(self) -> int:
@@ -96,6 +101,14 @@ class Motion:
     @property
     def num_joints(self) -> int:
         return len(self.joint_names)
+
+    def joint(self, role: str) -> int:
+        """The index of the joint that plays ``role`` (ValueError when none does)."""
+        return (self.joint_roles or self.joint_names).index(role)
+
+    def has_joints(self, *roles: str) -> bool:
+        """Whether a joint plays each of ``roles``."""
+        return all(r in (self.joint_roles or self.joint_names) for r in roles)
 
     def local_matrices(self) -> np.ndarray:
         """Local joint transforms, (F, J, 4, 4) float64, column-vector convention."""
@@ -159,5 +172,6 @@ class Motion:
         kw["cycles"] = int(kw["cycles"])
         kw["looped"] = bool(kw["looped"])
         kw["joint_names"] = tuple(str(x) for x in kw["joint_names"])
+        kw["joint_roles"] = tuple(str(x) for x in kw.get("joint_roles", ()))
         kw["parents"] = tuple(int(x) for x in kw["parents"])
         return cls(**kw, extra=extra)

@@ -314,7 +314,8 @@ def stitch(cycles: list[Motion], fps: float, character=None, crossfade: bool = T
     mode = np.where(take_b, _nearest_before(M, kb, ub), _nearest_before(M, ka, ua))
 
     out = Motion(
-        fps=float(fps), times=t, joint_names=m0.joint_names, parents=m0.parents,
+        fps=float(fps), times=t, joint_names=m0.joint_names, joint_roles=m0.joint_roles,
+        parents=m0.parents,
         joint_offsets=m0.joint_offsets.copy(), root_translation=root, joint_rotations=q,
         feet=np.zeros((F, 2, 3)), contact=contact.astype(bool), mode=mode.astype(np.int8),
         phase=phase, cm_target=cmt, cm_current=np.zeros((F, 3)), gene=m0.gene.copy(),
@@ -324,9 +325,8 @@ def stitch(cycles: list[Motion], fps: float, character=None, crossfade: bool = T
                "seam_windows": np.stack([S[1:K] - L[1:], S[1:K]], axis=-1).reshape(-1, 2),
                "blend_weight": s, "cycle": np.where(take_b, kb, ka).astype(np.int64)})
     pos = out.joint_positions()
-    names = m0.joint_names
-    if "l_ankle" in names and "r_ankle" in names:
-        out.feet = pos[:, [names.index("l_ankle"), names.index("r_ankle")]]
+    if out.has_joints("l_ankle", "r_ankle"):
+        out.feet = pos[:, [out.joint("l_ankle"), out.joint("r_ankle")]]
     masses = np.array([seg.mass_fraction for seg in character.segments])
     out.cm_current = np.einsum("s,fsk->fk", masses, character.segment_com(pos))  # eq 10
     return out

@@ -95,7 +95,7 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     m = sim.motion(i, fps=240)
     out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
     out["leg_stiffness"] = float(sim.genes[i, G.INDEX["stiffness"]]) / 1000.0
-    knee = m.joint_names.index("l_knee")
+    knee = m.joint("l_knee")
     c = m.contact[:, 0]
     first = int(np.argmax(c[1:] & ~c[:-1]) + 1) if (c[1:] & ~c[:-1]).any() else 0
     q = m.joint_rotations[first, knee]  # x y z w, a rotation about z

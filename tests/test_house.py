@@ -88,3 +88,16 @@ def test_no_module_uses_another_modules_private_names():
                     and node.value.id in modules and node.attr.startswith("_") \
                     and not node.attr.startswith("__"):
                 raise AssertionError(f"{path}:{node.lineno}: {node.value.id}.{node.attr}")
+
+
+def test_the_model_finds_joints_by_role_not_by_name():
+    # Joint names are what files call joints (Character.joint_names may be a studio's); the
+    # model and its metrics look joints up by role: Character.joint / Motion.joint.
+    import re
+
+    by_name = re.compile(r"joint_names\.index\(|\bindex\(\s*f?[\"']|=\s*\w+\.index\s*(#.*)?$")
+    files = [*sorted((PACKAGE / "model").glob("*.py")),
+             *(PACKAGE / n for n in ("gait.py", "realism.py", "fitness.py", "ramp.py"))]
+    offenders = [f"{p.name}:{i}" for p in files
+                 for i, line in enumerate(p.read_text().splitlines(), 1) if by_name.search(line)]
+    assert offenders == []

@@ -65,7 +65,7 @@ def upper_body(character, scale: np.ndarray, mass: np.ndarray) -> UpperBody:
         Body mass, kg.
     """
     P = character.rest_positions
-    ix = character.index
+    ix = character.joint  # joints by role
     seg = {s.name: s for s in character.segments}
     com = character.segment_com(P)
     seg_ix = {s.name: k for k, s in enumerate(character.segments)}

@@ -20,6 +20,7 @@ from .. import genes as G
 from ..character import Character, default_character
 from ..errors import ParameterError
 from ..motion import Motion
+from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
 from . import balance, legs
 from .steps import Steps, free_steps, steady_steps
@@ -106,7 +107,7 @@ def _geometry(character: Character, genes: np.ndarray) -> Geometry:
     m = genes[:, G.INDEX["mass"]]
     s = character.scaled_to_leg(l)
     P = character.rest_positions
-    ix = character.index
+    ix = character.joint  # joints by role
     toe = (P[ix("l_toe")] - P[ix("l_ankle")])[:2]
     return Geometry(
         scale=s, thigh=s * character.thigh, shank=s * character.shank,
@@ -667,7 +668,7 @@ def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times
                   looped, cycles, clip_period) -> Motion:
     ch = sim.character
     J = ch.num_joints
-    ix = ch.index
+    ix = ch.joint  # joints by role
     F = len(times)
     phi, d = kin["phi"][0], kin["d"][0]
     thigh_a, shank_a, knee = legs.leg_angles(phi, d, geo.thigh[0], geo.shank[0])
@@ -703,7 +704,7 @@ def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times
         .astype(np.int8), phase=kin["t_local"][0] / P, cm_target=cm_target,
         cm_current=np.zeros((F, 3)), gene=sim.genes[i].copy(), period=clip_period,
         stride_length=float(st.stride[0]), looped=bool(looped), cycles=int(cycles),
-        mass=float(geo.mass[0]))
+        mass=float(geo.mass[0]), joint_roles=ROLES)
     motion.joint_offsets[0] = root[0] * 0 + ch.rest_positions[0] * geo.scale[0]
     # eq 10 at the frames, from the posed skeleton itself.
     com = ch.segment_com(motion.joint_positions())

@@ -65,6 +65,9 @@ class Clip:
         approximated"`` when the file has only the current CM, ``"joints"`` when derived.
     meshes : list of dict
         The skeleton's skinned meshes, deformed (:attr:`runner_usd.usd.skel_read.Skel.meshes`).
+    joint_roles : tuple of str
+        Each joint's role where the file records its body (:attr:`runner_usd.usd.skel_read.Skel.
+        joint_roles`), else (): :meth:`index` then finds roles by name.
     """
 
     source: str
@@ -80,6 +83,7 @@ class Clip:
     cm_target: np.ndarray | None = None
     cm_source: str = "joints"
     meshes: list = field(default_factory=list)
+    joint_roles: tuple = ()
 
     @property
     def num_frames(self) -> int:
@@ -100,14 +104,16 @@ class Clip:
         return self.positions[:, int(np.argmax(self.parents < 0))]
 
     def side(self, j: int) -> int:
-        """-1 for a left limb joint, +1 for a right one, 0 for the mid-line (by name)."""
-        return side_of(self.joint_names[j])
+        """-1 for a left limb joint, +1 for a right one, 0 for the mid-line (by role or name)."""
+        return side_of((self.joint_roles or self.joint_names)[j])
 
     def index(self, name: str) -> int | None:
-        try:
-            return self.joint_names.index(name)
-        except ValueError:
-            return None
+        """The joint that plays role ``name`` (where the file records roles) or is called
+        ``name``; None if none."""
+        for names in (self.joint_roles, self.joint_names):
+            if name in names:
+                return names.index(name)
+        return None
 
 
 def side_of(name: str) -> int:
@@ -278,7 +284,7 @@ def read_clip(source, frames: str | tuple | None = None, fps: float | None = Non
         else str(stage.GetDefaultPrim().GetName() or "clip")
     clip = Clip(source=where, name=name or "clip", skeleton=sk.skeleton, fps=sk.tcps,
                 times=sk.times, joint_names=sk.joint_names, parents=sk.parents, world=sk.world,
-                meta=meta, meshes=sk.meshes)
+                meta=meta, meshes=sk.meshes, joint_roles=sk.joint_roles)
     cur, tar = sk.cm.get(CM_CURRENT), sk.cm.get(CM_TARGET)
     if cur is not None and tar is not None:
         clip.cm_source = "file"

@@ -93,7 +93,7 @@ def bones(clip: Clip) -> list[Bone]:
         if p < 0:
             continue
         length = float(np.median(np.linalg.norm(pos[:, c] - pos[:, p], axis=-1)))
-        name = clip.joint_names[c].lower()
+        name = (clip.joint_roles or clip.joint_names)[c].lower()
         frac = next((f for w, f in _RADII if w in name), 0.030)
         side = clip.side(c) or clip.side(int(p))
         # The bone from the trunk to a limb's first joint (hip, shoulder) belongs to the trunk.

@@ -539,8 +539,10 @@ def motion_of(sk, path="") -> Motion:
         stride_length=float(info.get("strideLength", 0.0)) * sk.meters_per_unit,
         looped=bool(info.get("looped", 0)),
         cycles=int(info.get("cycles", 1)), mass=float(info.get("mass", gene[_genes.INDEX["mass"]])),
-        extra={"source": str(path), "cm_in_file": np.array(len(cm) == 2)})
-    if "l_ankle" in names and "r_ankle" in names:
+        extra={"source": str(path), "cm_in_file": np.array(len(cm) == 2)},
+        joint_roles=sk.joint_roles)
+    if m.has_joints("l_ankle", "r_ankle"):
         pos = m.joint_positions()
-        m.feet = pos[:, [names.index("l_ankle"), names.index("r_ankle")]]
+        m.feet = pos[:, [m.joint("l_ankle"), m.joint("r_ankle")]]
     return m
+

@@ -1,8 +1,9 @@
 """Bone maps: which joint of a studio's rig plays which role of our runner.
 
 A bone map is a JSON object ``{"role": "joint name", ...}`` (a file a studio can version and
-edit). Roles are our joint names (:data:`ROLES`): the pelvis, both hips, knees and ankles are
-required; the spine chain, neck and head, the arms and the toes are optional. :func:`auto_map`
+edit). Roles are those of :mod:`runner_usd.roles` (our default joint names): the pelvis, both
+hips, knees and ankles are required; the spine chain, neck and head, the arms and the toes are
+optional. :func:`auto_map`
 maps a rig by joint names for the common conventions — our own, Unreal's Mannequin, Mixamo as
 exported to USD (``mixamorig:`` prefixes), Blender Rigify's deform bones (``DEF-``) and Maya
 HumanIK — and reports what it mapped, what it could not, and where two names compete.
@@ -16,19 +17,9 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from ..roles import PARENT_ROLE, REQUIRED, ROLES
 
 __all__ = ["ROLES", "REQUIRED", "PARENT_ROLE", "auto_map", "check", "load", "save"]
-
-REQUIRED = ("pelvis", "l_hip", "r_hip", "l_knee", "r_knee", "l_ankle", "r_ankle")
-OPTIONAL = ("spine", "neck", "head", "l_shoulder", "l_elbow", "l_wrist", "r_shoulder",
-            "r_elbow", "r_wrist", "l_toe", "r_toe")
-ROLES = REQUIRED + OPTIONAL
-# A role's joint must lie below the joint of this role (when both are mapped).
-PARENT_ROLE = {"spine": "pelvis", "neck": "spine", "head": "neck", "l_hip": "pelvis",
-               "r_hip": "pelvis", "l_knee": "l_hip", "r_knee": "r_hip", "l_ankle": "l_knee",
-               "r_ankle": "r_knee", "l_toe": "l_ankle", "r_toe": "r_ankle",
-               "l_shoulder": "spine", "r_shoulder": "spine", "l_elbow": "l_shoulder",
-               "r_elbow": "r_shoulder", "l_wrist": "l_elbow", "r_wrist": "r_elbow"}
 
 # role -> candidate names (lower case, namespace stripped), by convention: ours, Unreal
 # Mannequin, Mixamo / HumanIK (the same names), Rigify deform bones.

@@ -16,6 +16,7 @@ space.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from . import schema
 from . import stage as _stage
 
 __all__ = ["Skel", "read_skel", "open_any", "find_skeleton", "skel_root", "time_range",
@@ -98,6 +100,20 @@ class Skel:
     @property
     def joint_names(self) -> tuple:
         return tuple(j.rsplit("/", 1)[-1] for j in self.joint_paths)
+
+    @property
+    def joint_roles(self) -> tuple:
+        """The role of each joint (:data:`runner_usd.roles.ROLES`) from the body the file
+        records (its ``joint_names``), or () when it records none or calls the joints by their
+        roles."""
+        body_attr = next(a.name for a in schema.CHARACTER_ATTRS if a.key == "body")
+        try:
+            by_role = json.loads(self.attrs.get(body_attr) or "{}").get("joint_names") or {}
+        except (json.JSONDecodeError, AttributeError):
+            return ()
+        role_of = {n: r for r, n in by_role.items()}
+        names = self.joint_names
+        return tuple(role_of[n] for n in names) if all(n in role_of for n in names) else ()
 
 
 def open_any(source):
