@@ -8,6 +8,10 @@ transferred, feet pinned by IK, written as a layer over the rig. Reported: both 
 ratio (the goal is ≤ 3×) and the peak memory of the retarget (numpy's, by tracemalloc, and the
 process's resident peak).
 
+Both are timed alternately in one run, best of three each (the usual reading of a timing: the
+least disturbed). The retarget is the command's own path
+(:func:`runner_usd.usd.retarget.retarget_file`), with its steps timed inside.
+
 Run: ``runner-usd bench retarget [--frames 10000] [--quick] [--json]``.
 """
 
@@ -79,27 +83,21 @@ def build_rig(path, extra: int = 42) -> int:
     return J
 
 
-def _retarget_once(d: Path) -> tuple[float, float, float, float]:
-    """Read the clip, retarget it, write the layer: (read, map + IK, write, total) seconds."""
-    from ..usd import animation, bonemap, retarget
+def _retarget_once(d: Path) -> dict:
+    """The retarget command's path (:func:`runner_usd.usd.retarget.retarget_file`): read the
+    clip, map by name, retarget, write the layer; seconds per step and in all."""
+    from ..usd import retarget
 
+    steps: dict = {}
     t0 = time.perf_counter()
-    src = animation.read_animation(d / "clip.usdc")
-    t_read = time.perf_counter() - t0
-    rig = retarget.read_rig(d / "rig.usda")
-    mp, _ = bonemap.auto_map(rig.joint_names)
-    ix = bonemap.check(mp, rig.joint_names, rig.parents)
-    t1 = time.perf_counter()
-    res = retarget.retarget(src, rig, ix)
-    t_map = time.perf_counter() - t1
-    t1 = time.perf_counter()
-    retarget.write_retarget(res, rig, d / "out.usdc", fps=src.fps, force=True)
-    t_write = time.perf_counter() - t1
-    return t_read, t_map, t_write, time.perf_counter() - t0
+    retarget.retarget_file(d / "clip.usdc", d / "rig.usda", d / "out.usdc", force=True,
+                           timings=steps)
+    return {**steps, "total": time.perf_counter() - t0}
 
 
-def run(frames: int = 10000) -> dict:
-    """Measure our writer and the retarget of the same frames, one after the other."""
+def run(frames: int = 10000, repeats: int = 3) -> dict:
+    """Measure our writer and the retarget of the same frames, alternately, best of
+    ``repeats`` each."""
     from ..usd import animation
     from .usd_write import sample_motion
 
@@ -108,20 +106,28 @@ def run(frames: int = 10000) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         joints = build_rig(d / "rig.usda")
-        t0 = time.perf_counter()
-        animation.write_animation(m, d / "clip.usdc")
-        ours = time.perf_counter() - t0
+
+        def ours() -> float:
+            t0 = time.perf_counter()
+            animation.write_animation(m, d / "clip.usdc", force=True)
+            return time.perf_counter() - t0
+
+        ours_s, rt = [], []
+        for _ in range(repeats):  # alternate, so that both see the same machine
+            ours_s.append(ours())
+            rt.append(_retarget_once(d))
+        best = min(rt, key=lambda r: r["total"])
         rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        times = _retarget_once(d)
-        tracemalloc.start()  # a second pass for memory: tracemalloc slows numpy down
+        tracemalloc.start()  # a separate pass for memory: tracemalloc slows numpy down
         _retarget_once(d)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    t_read, t_map, t_write, total = times
+    ours_best = min(ours_s)
     return {"frames": int(frames), "rig_joints": int(joints), "source_joints": m.num_joints,
-            "ours_write_s": ours, "retarget_s": total, "read_s": t_read, "map_ik_s": t_map,
-            "write_s": t_write, "ratio": total / ours, "numpy_peak_mib": peak / 2**20,
+            "repeats": int(repeats), "ours_write_s": ours_best, "retarget_s": best["total"],
+            "read_s": best["read"], "map_ik_s": best["map_ik"], "write_s": best["write"],
+            "ratio": best["total"] / ours_best, "numpy_peak_mib": peak / 2**20,
             "rss_peak_mib": max(rss0, rss1) / 1024, "rss_growth_mib": (rss1 - rss0) / 1024}
 
 
@@ -129,9 +135,10 @@ def report(r: dict) -> str:
     return "\n".join([
         f"retarget: {r['frames']} frames of {r['source_joints']} joints onto a "
         f"{r['rig_joints']}-joint rig (Z up, cm)",
-        f"  our writer, the same frames: {r['ours_write_s']:.2f} s",
-        f"  retarget: {r['retarget_s']:.2f} s (read {r['read_s']:.2f}, map + IK "
-        f"{r['map_ik_s']:.2f}, write {r['write_s']:.2f}) = {r['ratio']:.2f}x ours (goal <= 3x)",
+        f"  our writer, the same frames: {r['ours_write_s']:.3f} s (best of {r['repeats']})",
+        f"  retarget (the command's path, best of {r['repeats']}): {r['retarget_s']:.3f} s "
+        f"(read {r['read_s']:.3f}, map + IK {r['map_ik_s']:.3f}, write {r['write_s']:.3f}) "
+        f"= {r['ratio']:.2f}x ours (goal <= 3x)",
         f"  peak memory: numpy {r['numpy_peak_mib']:.0f} MiB (tracemalloc), process "
         f"{r['rss_peak_mib']:.0f} MiB resident"])
 

@@ -492,7 +492,7 @@ def read_animation(path) -> Motion:
     """
     from .skel_read import read_skel
 
-    return motion_of(read_skel(_stage.open_stage(path)), path)
+    return motion_of(read_skel(_stage.open_stage(path), meshes=False), path)
 
 
 def motion_of(sk, path="") -> Motion:
@@ -505,17 +505,13 @@ def motion_of(sk, path="") -> Motion:
     F = len(sk.times)
     fps = sk.tcps
     cm = sk.cm
-    # our files re-express every joint frame in the file's axes: back to the model's ones
-    back = np.eye(4)
-    back[:3, :3] = sk.axes.T
-    world = sk.world @ back
-    # local transforms from the world ones: the root's carries the SkelRoot's travel
-    local = world.copy()
-    for j, p in enumerate(parents):
-        if p >= 0:
-            local[:, j] = np.linalg.solve(world[:, p], world[:, j])
-    rot3 = local[..., :3, :3]
-    trans = local[..., :3, 3]
+    world = sk.model_world
+    # local rotations from the world ones (rigid joints: the parent's inverse is its transpose);
+    # the root's translation is its world one and carries the SkelRoot's travel
+    par = np.array(parents)
+    kid = par >= 0
+    rot3 = world[..., :3, :3].copy()
+    rot3[:, kid] = np.swapaxes(world[:, par[kid], :3, :3], -1, -2) @ world[:, kid, :3, :3]
     rest_t = sk.bind_world[:, :3, 3]  # positions: no frame to undo
     offsets = np.empty((len(names), 3))
     for j, p in enumerate(parents):
@@ -531,7 +527,7 @@ def motion_of(sk, path="") -> Motion:
     period = float(info.get("period", times[-1] if F > 1 else 1.0))
     m = Motion(
         fps=float(fps), times=times, joint_names=names, parents=parents, joint_offsets=offsets,
-        root_translation=trans[:, 0].copy(), joint_rotations=q, feet=np.zeros((F, 2, 3)),
+        root_translation=world[:, 0, :3, 3].copy(), joint_rotations=q, feet=np.zeros((F, 2, 3)),
         contact=np.zeros((F, 2), bool), mode=np.zeros(F, np.int8),
         phase=(times / period) % 1.0 if period > 0 else np.zeros(F),
         cm_target=cm.get(CM_TARGET, np.zeros((F, 3))),
@@ -542,7 +538,6 @@ def motion_of(sk, path="") -> Motion:
         extra={"source": str(path), "cm_in_file": np.array(len(cm) == 2)},
         joint_roles=sk.joint_roles)
     if m.has_joints("l_ankle", "r_ankle"):
-        pos = m.joint_positions()
-        m.feet = pos[:, [m.joint("l_ankle"), m.joint("r_ankle")]]
+        m.feet = world[:, [m.joint("l_ankle"), m.joint("r_ankle")]][..., :3, 3]
     return m
 

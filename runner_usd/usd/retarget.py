@@ -24,18 +24,22 @@ How a frame is made, all in the model's convention (metres, Y up):
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..character import ANKLE_SHARE, HIP_HEIGHT
 from ..errors import InputError
 from ..rotation import hemisphere_align, matrix_to_quat
-from . import bonemap
+from . import bonemap, schema
 from . import stage as _stage
+from .animation import author_samples
+from .skel_read import find_skeleton, open_any, read_skel, to_model
 
-__all__ = ["Rig", "read_rig", "retarget", "write_retarget", "retarget_file", "rig_body",
-           "CHAIN"]
+__all__ = ["Rig", "read_rig", "retarget", "retarget_world", "write_retarget", "retarget_file",
+           "rig_body", "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
@@ -84,8 +88,6 @@ def _matrices(gf) -> np.ndarray:
 def read_rig(path) -> Rig:
     """The rig file's first Skeleton: joints, parents, rest and bind transforms."""
     from pxr import UsdGeom, UsdSkel
-
-    from .skel_read import find_skeleton, open_any, to_model
 
     stage, where = open_any(path)
     dp = stage.GetDefaultPrim()
@@ -139,38 +141,54 @@ def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + (k @ k) * f[..., None, None]
 
 
-def _descendants(parents) -> list[list[int]]:
-    kids: list[list[int]] = [[] for _ in parents]
-    for j in range(len(parents) - 1, -1, -1):  # parents come first: children after
-        out = [j]
-        for i in range(j + 1, len(parents)):
-            if parents[i] in out:
-                out.append(i)
-        kids[j] = out
-    return kids
-
-
 def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
-    """Retarget a Motion (:func:`runner_usd.usd.animation.read_animation`) onto a rig.
+    """Retarget a Motion (e.g. :func:`runner_usd.usd.animation.read_animation`'s) onto a rig.
+
+    Returns
+    -------
+    dict
+        As :func:`retarget_world`.
+    """
+    rest = np.zeros((motion.num_joints, 3))
+    for j, p in enumerate(motion.parents):
+        rest[j] = motion.joint_offsets[j] + (rest[p] if p >= 0 else 0.0)
+    return retarget_world(motion.world_matrices(), rest, motion.joint_roles or motion.joint_names,
+                          rig, mapping)
+
+
+def retarget_world(src_w: np.ndarray, src_rest: np.ndarray, roles, rig: Rig,
+                   mapping: dict[str, int]) -> dict:
+    """Retarget source world transforms onto a rig: the whole transfer.
+
+    Only what moves is computed per frame: world transforms of the mapped joints and the
+    joints above them. Every other joint keeps its rest local transform, and so do all local
+    translations but the pelvis's and a root's above it (the IK turns whole subtrees rigidly,
+    which leaves the locals inside them unchanged).
+
+    Parameters
+    ----------
+    src_w : (F, Js, 4, 4) float64
+        The source's joint world transforms, model convention (metres, Y up; joint frames the
+        world's at rest, as in our files: :attr:`runner_usd.usd.skel_read.Skel.model_world`).
+    src_rest : (Js, 3) float64
+        The source joints' rest world positions, m.
+    roles : sequence of str, length Js
+        Each source joint's role (:data:`runner_usd.roles.ROLES`).
+    rig, mapping
+        The rig and its checked bone map (role -> rig joint index).
 
     Returns
     -------
     dict
         ``rotations`` (F, J, 4) float32 x y z w and ``translations`` (F, J, 3) float32 local,
-        in the rig file's units and frames; ``world`` (F, J, 4, 4) in the model's convention;
-        ``scale`` (rig hip height / ours).
+        in the rig file's units and frames; ``scale`` (rig hip height / ours).
     """
-    src_w = motion.world_matrices()  # (F, Js, 4, 4), our frames are the world's at rest
     F = len(src_w)
-    names = motion.joint_names
-    src_rest = np.zeros((len(names), 3))
-    for j, p in enumerate(motion.parents):
-        src_rest[j] = motion.joint_offsets[j] + (src_rest[p] if p >= 0 else 0.0)
-    src_ix = {n: i for i, n in enumerate(names)}
+    src_ix = {r: i for i, r in enumerate(roles)}  # role -> source joint
     J = len(rig.joint_names)
     par = rig.parents
-    bind = rig.bind_world
-    bind_r, bind_p = bind[:, :3, :3], bind[:, :3, 3]
+    up = np.maximum(par, 0)
+    bind_r, bind_p = rig.bind_world[:, :3, :3], rig.bind_world[:, :3, 3]
     # rest alignment: the rig's rest bone onto ours, per mapped role (identity at chain ends)
     align = {}
     for role, j in mapping.items():
@@ -180,64 +198,84 @@ def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
                                  src_rest[src_ix[child]] - src_rest[src_ix[role]])
     for role in mapping:  # chain ends turn with the bone above them
         if role not in align:
-            up = bonemap.PARENT_ROLE.get(role)
-            align[role] = align.get(up, np.eye(3))
-    by_joint = {j: role for role, j in mapping.items()}
-    rest_local_r = np.linalg.solve(bind_r[np.maximum(par, 0)], bind_r)  # rest local, rig frames
-    rest_local_r[par < 0] = bind_r[par < 0]
-    rest_local_t = np.einsum("jab,jb->ja", np.transpose(bind_r[np.maximum(par, 0)], (0, 2, 1)),
-                             bind_p - bind_p[np.maximum(par, 0)])
-    rest_local_t[par < 0] = bind_p[par < 0]
-    k = float(bind_p[mapping["pelvis"], 1] / src_rest[src_ix["pelvis"], 1])
-    above_pelvis, a = set(), int(par[mapping["pelvis"]])
+            align[role] = align.get(bonemap.PARENT_ROLE.get(role), np.eye(3))
+    by_joint = {j: role for role, j in mapping.items() if role in src_ix}
+    rest_r = np.linalg.solve(bind_r[up], bind_r)  # rest local rotations, rig frames
+    rest_r[par < 0] = bind_r[par < 0]
+    rest_t = np.einsum("jba,jb->ja", bind_r[up], bind_p - bind_p[up])
+    rest_t[par < 0] = bind_p[par < 0]
+    pelvis = mapping["pelvis"]
+    k = float(bind_p[pelvis, 1] / src_rest[src_ix["pelvis"], 1])
+    travel = k * src_w[:, src_ix["pelvis"], :3, 3]
+    above_pelvis, a = [], int(par[pelvis])
     while a >= 0:
-        above_pelvis.add(a)
+        above_pelvis.append(a)
         a = int(par[a])
-    R = np.empty((F, J, 3, 3))
-    P = np.empty((F, J, 3))
-    for j in range(J):  # parents first; over joints, every frame at once
-        p = par[j]
-        if j in by_joint and by_joint[j] in src_ix:
+    moving = set()  # the mapped joints and every joint above one
+    for j in by_joint:
+        while j >= 0 and j not in moving:
+            moving.add(j)
+            j = int(par[j])
+    R: dict[int, np.ndarray] = {}  # world rotations (F, 3, 3) and positions (F, 3), model axes
+    P: dict[int, np.ndarray] = {}
+    for j in sorted(moving):  # parents first
+        p = int(par[j])
+        if j in by_joint:
             role = by_joint[j]
-            R[:, j] = src_w[:, src_ix[role], :3, :3] @ align[role] @ bind_r[j]
+            R[j] = src_w[:, src_ix[role], :3, :3] @ (align[role] @ bind_r[j])
         else:
-            R[:, j] = (R[:, p] if p >= 0 else np.eye(3)) @ rest_local_r[j]
-        if j == mapping["pelvis"]:
-            P[:, j] = k * src_w[:, src_ix["pelvis"], :3, 3]
+            R[j] = R[p] @ rest_r[j] if p >= 0 else np.broadcast_to(rest_r[j], (F, 3, 3))
+        if j == pelvis:
+            P[j] = travel
         elif p >= 0:
-            P[:, j] = P[:, p] + np.einsum("fab,b->fa", R[:, p], rest_local_t[j])
+            P[j] = P[p] + R[p] @ rest_t[j]
         else:
-            P[:, j] = rest_local_t[j]
+            P[j] = np.broadcast_to(rest_t[j], (F, 3)).copy()
             if j in above_pelvis:  # a ground root carries the travel, as engines expect
-                P[:, j, 0] = k * src_w[:, src_ix["pelvis"], 0, 3]
-    # the feet: each leg's subtree turned rigidly so that the ankle lands where ours does
-    subtree = _descendants(par)
+                P[j][:, 0] = travel[:, 0]
+    # the feet: each leg turned rigidly so that the ankle lands where ours does
+    kids = _children(par, moving)
     for side in ("l", "r"):
-        h, kn, a = (mapping.get(f"{side}_{n}") for n in ("hip", "knee", "ankle"))
-        _two_bone(R, P, subtree, h, kn, a, k * src_w[:, src_ix[f"{side}_ankle"], :3, 3])
-    # back to local, in the rig file's units and frames
-    Rl = np.empty_like(R)
-    Tl = np.empty_like(P)
-    for j in range(J):
-        p = par[j]
-        if p < 0:
-            Rl[:, j], Tl[:, j] = R[:, j], P[:, j]
-        else:
-            Rl[:, j] = np.swapaxes(R[:, p], -1, -2) @ R[:, j]
-            Tl[:, j] = np.einsum("fba,fb->fa", R[:, p], P[:, j] - P[:, p])
-    from .skel_read import to_model
-
+        h, kn, an = (mapping.get(f"{side}_{n}") for n in ("hip", "knee", "ankle"))
+        _two_bone(R, P, kids, h, kn, an, k * src_w[:, src_ix[f"{side}_ankle"], :3, 3])
     c, _ = to_model(rig.up_axis, rig.meters_per_unit)
     axes, s = c[:3, :3] / rig.meters_per_unit, 1.0 / rig.meters_per_unit  # R⁻¹, file units/m
     roots = par < 0  # a root's transform is in skeleton space: back to the file's axes
-    Rl[:, roots] = axes.T @ Rl[:, roots]
-    Tl[:, roots] = np.einsum("ab,fjb->fja", axes.T, Tl[:, roots])
-    Tl *= s
-    q = hemisphere_align(matrix_to_quat(Rl), axis=0)
-    world = np.zeros((F, J, 4, 4))
-    world[..., :3, :3], world[..., :3, 3], world[..., 3, 3] = R, P, 1.0
-    return {"rotations": q.astype(np.float32), "translations": Tl.astype(np.float32),
-            "world": world, "scale": k}
+    # at rest everywhere, then the joints that move
+    rest_file = rest_r.copy()
+    rest_file[roots] = axes.T @ rest_r[roots]
+    q = np.empty((F, J, 4), np.float32)
+    q[:] = matrix_to_quat(rest_file).astype(np.float32)
+    t = np.empty((F, J, 3), np.float32)
+    t_rest = rest_t.copy()
+    t_rest[roots] = rest_t[roots] @ axes  # axes.T @ t, row-wise
+    t[:] = (t_rest * s).astype(np.float32)
+    cols = sorted(by_joint)
+    local = np.empty((F, len(cols), 3, 3))
+    for n, j in enumerate(cols):
+        p = int(par[j])
+        local[:, n] = R[j] if p < 0 else np.swapaxes(R[p], -1, -2) @ R[j]
+        if p < 0:
+            local[:, n] = axes.T @ local[:, n]
+    q[:, cols] = hemisphere_align(matrix_to_quat(local), axis=0)
+    for j in [pelvis, *above_pelvis]:
+        p = int(par[j])
+        tl = P[j] if p < 0 else np.einsum("fba,fb->fa", R[p], P[j] - P[p])
+        t[:, j] = (tl @ axes if p < 0 else tl) * s
+    return {"rotations": q, "translations": t, "scale": k}
+
+
+def _children(parents, keep) -> dict[int, list[int]]:
+    """Each kept joint's kept descendants, itself first (parents precede children)."""
+    out: dict[int, list[int]] = {j: [j] for j in keep}
+    for j in sorted(keep, reverse=True):
+        p = int(parents[j])
+        while p >= 0:
+            if p in out:
+                out[p].extend(out[j])
+                break
+            p = int(parents[p])
+    return out
 
 
 def _two_bone(R, P, subtree, hip, knee, ankle, target) -> None:
@@ -246,8 +284,8 @@ def _two_bone(R, P, subtree, hip, knee, ankle, target) -> None:
     orientation."""
     if hip is None or knee is None or ankle is None:
         return
-    foot = R[:, ankle].copy()
-    H, K, A = P[:, hip], P[:, knee], P[:, ankle]
+    foot = R[ankle].copy()
+    H, K, A = P[hip], P[knee], P[ankle]
     a = np.linalg.norm(K - H, axis=-1)
     b = np.linalg.norm(A - K, axis=-1)
     d_vec = target - H
@@ -259,18 +297,18 @@ def _two_bone(R, P, subtree, hip, knee, ankle, target) -> None:
     side = np.where(n > 1e-9, side / np.maximum(n, 1e-12), fallback)
     cos_h = np.clip((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0)
     K_new = H + a[:, None] * (cos_h[:, None] * u + np.sqrt(1 - cos_h * cos_h)[:, None] * side)
-    _turn(R, P, subtree[hip], H, _align(K - H, K_new - H))
-    K2, A2 = P[:, knee], P[:, ankle]
+    _turn(R, P, subtree[hip], H.copy(), _align(K - H, K_new - H))
+    K2, A2 = P[knee], P[ankle]
     T2 = K2 + b[:, None] * (target - K2) / np.linalg.norm(target - K2, axis=-1, keepdims=True)
-    _turn(R, P, subtree[knee], K2, _align(A2 - K2, T2 - K2))
-    Q = foot @ np.swapaxes(R[:, ankle], -1, -2)  # restore the foot's orientation
-    _turn(R, P, subtree[ankle], P[:, ankle].copy(), Q)
+    _turn(R, P, subtree[knee], K2.copy(), _align(A2 - K2, T2 - K2))
+    Q = foot @ np.swapaxes(R[ankle], -1, -2)  # restore the foot's orientation
+    _turn(R, P, subtree[ankle], P[ankle].copy(), Q)
 
 
 def _turn(R, P, joints, pivot, Q) -> None:
     for j in joints:
-        R[:, j] = Q @ R[:, j]
-        P[:, j] = pivot + np.einsum("fab,fb->fa", Q, P[:, j] - pivot)
+        R[j] = Q @ R[j]
+        P[j] = pivot + np.einsum("fab,fb->fa", Q, P[j] - pivot)
 
 
 def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = False,
@@ -292,18 +330,10 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     anim = UsdSkel.Animation.Define(stage, anim_path)
     anim.CreateJointsAttr(Vt.TokenArray(list(rig.joint_paths)))
     F, J = result["rotations"].shape[:2]
-    scales = Vt.Vec3hArray.FromNumpy(np.ones((J, 3), np.float16))
-    ta, ra, sa = anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()
-    with Sdf.ChangeBlock():
-        for f in range(F):  # all three at every frame, as our own writer does
-            layer.SetTimeSample(sa.GetPath(), float(f), scales)
-            layer.SetTimeSample(ta.GetPath(), float(f),
-                                Vt.Vec3fArray.FromNumpy(result["translations"][f]))
-            layer.SetTimeSample(ra.GetPath(), float(f),
-                                Vt.QuatfArray.FromNumpy(result["rotations"][f]))
+    anim.CreateTranslationsAttr(), anim.CreateRotationsAttr(), anim.CreateScalesAttr()
+    author_samples(layer, anim_path, F, result["translations"], result["rotations"],
+                   np.ones((F, J, 3), np.float16))  # our writer's samples, the same way
     if runner_values:
-        from . import schema
-
         schema.apply(anim.GetPrim(), dict(sorted(runner_values.items())))
     skel = stage.OverridePrim(skel_path)
     UsdSkel.BindingAPI.Apply(skel).CreateAnimationSourceRel().SetTargets([anim_path])
@@ -324,12 +354,15 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
 
 
 def retarget_file(clip, rig_path, out, *, mapping: dict | None = None, where: str = "",
-                  force: bool = False) -> dict:
+                  force: bool = False, timings: dict | None = None) -> dict:
     """Retarget a clip file onto a rig file and write the layer: the whole command, once.
 
     The clip is read once (its motion and its RunnerGeneAPI values, which the layer carries);
     ``mapping`` is a bone map (default: mapped by name), checked against the rig (one line on
     a bad one, before anything is written).
+
+    ``timings``: a dict that receives the seconds of each step (``read``, ``map_ik``,
+    ``write``), for the benchmark.
 
     Returns
     -------
@@ -337,10 +370,7 @@ def retarget_file(clip, rig_path, out, *, mapping: dict | None = None, where: st
         ``out`` (Path), ``rig``, ``mapping``, ``report`` (:func:`bonemap.auto_map`'s),
         ``frames``, ``joints``, ``root_scale``.
     """
-    from . import schema
-    from .animation import motion_of
-    from .skel_read import read_skel
-
+    clock = time.perf_counter()
     _stage.check_output(out, force)
     rig = read_rig(rig_path)
     if mapping is None:
@@ -350,15 +380,23 @@ def retarget_file(clip, rig_path, out, *, mapping: dict | None = None, where: st
         report = {"mapped": dict(mapping), "ambiguous": {},
                   "unmapped": [r for r in bonemap.ROLES if r not in mapping]}
     index = bonemap.check(mapping, rig.joint_names, rig.parents, where or "bone map")
-    sk = read_skel(_stage.open_stage(clip))
-    motion = motion_of(sk, clip)
+    sk = read_skel(_stage.open_stage(clip), meshes=False, cm=False)
+    if sk.anim is None:
+        raise InputError(f"{clip}: {sk.skeleton}: no bound SkelAnimation")
     names = {a.name for a in schema.ATTRIBUTES}
     carried = {k: v for k, v in sk.attrs.items() if k in names}
-    result = retarget(motion, rig, index)
-    path = write_retarget(result, rig, out, fps=motion.fps, force=force, source=str(clip),
+    steps = [time.perf_counter()]
+    result = retarget_world(sk.model_world, sk.bind_world[:, :3, 3],
+                            sk.joint_roles or sk.joint_names, rig, index)
+    steps.append(time.perf_counter())
+    path = write_retarget(result, rig, out, fps=sk.tcps, force=force, source=str(clip),
                           runner_values=carried)
+    steps.append(time.perf_counter())
+    if timings is not None:
+        timings.update(read=steps[0] - clock, map_ik=steps[1] - steps[0],
+                       write=steps[2] - steps[1])
     return {"out": path, "rig": rig, "mapping": mapping, "report": report,
-            "frames": int(motion.num_frames), "joints": len(rig.joint_names),
+            "frames": len(sk.times), "joints": len(rig.joint_names),
             "root_scale": float(result["scale"])}
 
 
@@ -371,8 +409,6 @@ def rig_body(path, mapping: dict | None = None, mass: float = 70.0) -> dict:
     sides); the rest follows Winter's (2009) tables. ``mapping``: a bone map (default: mapped
     automatically by name). :func:`runner_usd.bodies.resolve` turns it into a Character.
     """
-    from ..character import ANKLE_SHARE, HIP_HEIGHT
-
     rig = read_rig(path)
     if mapping is None:
         mapping, _ = bonemap.auto_map(rig.joint_names)

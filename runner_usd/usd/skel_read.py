@@ -21,6 +21,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -100,6 +101,17 @@ class Skel:
     @property
     def joint_names(self) -> tuple:
         return tuple(j.rsplit("/", 1)[-1] for j in self.joint_paths)
+
+    @cached_property
+    def model_world(self) -> np.ndarray:
+        """:attr:`world` with each joint frame in the model's axes too (our writers express
+        joint frames in the file's axes), (F, J, 4, 4) float64: what a Motion's
+        :meth:`~runner_usd.motion.Motion.world_matrices` gives."""
+        if np.array_equal(self.axes, np.eye(3)):
+            return self.world
+        back = np.eye(4)
+        back[:3, :3] = self.axes.T
+        return self.world @ back
 
     @property
     def joint_roles(self) -> tuple:
@@ -199,7 +211,8 @@ def to_model(up_axis: str, meters_per_unit: float) -> tuple[np.ndarray, np.ndarr
     return c, np.diag([s, s, s, 1.0])
 
 
-def read_skel(source, times: Callable | None = None) -> Skel:
+def read_skel(source, times: Callable | None = None, meshes: bool = True,
+              cm: bool = True) -> Skel:
     """Evaluate the first Skeleton of a USD file at the time codes asked for.
 
     Parameters
@@ -207,6 +220,11 @@ def read_skel(source, times: Callable | None = None) -> Skel:
     source : str, os.PathLike or pxr.Usd.Stage
     times : callable, optional
         ``times(stage, skel_query, where) -> (F,) time codes``; default :func:`default_times`.
+    meshes : bool
+        Deform the skinned meshes too (what a render draws); False leaves :attr:`Skel.meshes`
+        empty for readers of the joints alone (motion, retarget), whose time it would dominate.
+    cm : bool
+        Read the centre-of-mass series (:attr:`Skel.cm`); False leaves it empty.
 
     Raises
     ------
@@ -250,14 +268,15 @@ def read_skel(source, times: Callable | None = None) -> Skel:
         world[i] = np.asarray(m).transpose(0, 2, 1)  # Gf is row-vector: transpose
         skel_world[i] = np.asarray(xf.GetLocalToWorldTransform(skel.GetPrim())).T
     # positions in metres and the model's axes; rotations stay orthonormal
-    world = conv[None, None] @ world @ unconv
+    if not (np.array_equal(conv, np.eye(4)) and np.array_equal(unconv, np.eye(4))):
+        world = conv[None, None] @ world @ unconv  # (Y up in metres needs none)
     if not np.isfinite(world).all():
         f = int(np.argwhere(~np.isfinite(world).reshape(len(t), -1).all(1))[0, 0])
         raise InputError(f"{where}: {spath}: joint transforms at time {t[f]:g} are not "
                          "finite (NaN or inf in the animation)")
     bind = np.asarray(query.GetJointWorldBindTransforms()).reshape(-1, 4, 4).transpose(0, 2, 1)
     bind = conv[None] @ bind @ unconv
-    meshes = _skinned_meshes(cache, root, skel, query, t, skel_world, conv)
+    meshes = _skinned_meshes(cache, root, skel, query, t, skel_world, conv) if meshes else []
     anim = query.GetAnimQuery()
     prims = [anim.GetPrim() if anim else None, skel.GetPrim(), root]
     attrs = _runner_attributes(prims)
@@ -265,8 +284,8 @@ def read_skel(source, times: Callable | None = None) -> Skel:
     for prim in prims:
         if prim is not None and isinstance(prim.GetCustomDataByKey("runner"), dict):
             custom = {**prim.GetCustomDataByKey("runner"), **custom}
-    cm = {}
-    for name in (CM_CURRENT, CM_TARGET):
+    series, cm = (CM_CURRENT, CM_TARGET) if cm else (), {}
+    for name in series:
         v = _read_cm(prims, name, t, skel_world, conv)
         if v is not None:
             cm[name] = v
@@ -352,13 +371,14 @@ def _read_cm(prims, name, times, skel_world, conv):
         attr = prim.GetAttribute(name)
         if not attr or not attr.HasAuthoredValue():
             continue
-        out = np.empty((len(times), 3))
+        out = np.ones((len(times), 4))
         for i, t in enumerate(times):
             v = attr.Get(t)
             if v is None or len(v) != 3:
                 raise InputError(f"{prim.GetPath()}.{name}: expected a 3-vector at time "
                                  f"{t:g}, got {v!r}")
-            out[i] = (conv @ skel_world[i] @ np.array([v[0], v[1], v[2], 1.0]))[:3]
+            out[i, :3] = v
+        out = np.einsum("ab,fbc,fc->fa", conv, skel_world, out)[:, :3]
         if not np.isfinite(out).all():
             raise InputError(f"{prim.GetPath()}.{name}: NaN or infinite values; allowed: "
                              "finite numbers")
