@@ -18,6 +18,7 @@ import numpy as np
 
 from runner_usd.character import JOINTS, PARENTS, default_character
 from runner_usd.rotation import axis_angle, quat_to_matrix
+from runner_usd.usd.rig import write_rig
 
 NAMES = {
     "mixamo": {"pelvis": "mixamorig:Hips", "spine": "mixamorig:Spine", "neck": "mixamorig:Neck",
@@ -117,8 +118,6 @@ def _skin(stage, joints, parents, half: float) -> None:
 
 def build(kind: str, path) -> dict:
     """Write the rig ``kind`` to ``path``; returns its joint names, parents and settings."""
-    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
-
     cfg = SETTINGS[kind]
     names = NAMES[kind]
     pos = _positions(cfg["legs"], cfg["trunk"], cfg["pose"], cfg.get("knee", 0.0))
@@ -140,42 +139,11 @@ def build(kind: str, path) -> dict:
     if cfg["turn"]:  # another joint-axis convention: each rest frame turned its own way
         q = rng.normal(size=(J, 4))
         frames = quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
-    # model (Y up, metres) -> file axes and units: R takes y to z for a Z-up stage
-    s = 1.0 / cfg["mpu"]
-    r = np.eye(3) if cfg["up"] == "Y" else np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
-    bind = np.tile(np.eye(4), (J, 1, 1))
-    bind[:, :3, :3] = r @ frames  # the frame's axes in file coordinates
-    bind[:, :3, 3] = (world @ r.T) * s
-    paths = []
-    for j in range(J):
-        chain = [joints[j]]
-        p = parents[j]
-        while p >= 0:
-            chain.append(joints[p])
-            p = parents[p]
-        # as USD exporters write them: ':', '-' and '.' are not allowed in path elements
-        paths.append("/".join(n.replace(":", "_").replace("-", "_").replace(".", "_")
-                              for n in reversed(chain)))
-    local = bind.copy()
-    for j, p in enumerate(parents):
-        if p >= 0:
-            local[j] = np.linalg.solve(bind[p], bind[j])
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if cfg["up"] == "Z" else UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, cfg["mpu"])
-    root = UsdSkel.Root.Define(stage, "/Hero")
-    stage.SetDefaultPrim(root.GetPrim())
-    skel = UsdSkel.Skeleton.Define(stage, "/Hero/Skel")
-    skel.CreateJointsAttr(Vt.TokenArray(paths))
-    skel.CreateJointNamesAttr(Vt.TokenArray(joints))
-
-    def gf(m):
-        return Vt.Matrix4dArray([Gf.Matrix4d(*m_.T.ravel().tolist()) for m_ in m])
-
-    skel.CreateBindTransformsAttr(gf(bind))
-    skel.CreateRestTransformsAttr(gf(local))
+    out = write_rig(path, joints, parents, world, frames, up_axis=cfg["up"],
+                    meters_per_unit=cfg["mpu"], root="/Hero")
+    paths, bind, local = out["paths"], out["bind"], out["rest"]
     if cfg.get("skin"):
-        _skin(stage, bind[:, :3, 3], parents, 0.035 * s)
-    stage.GetRootLayer().Save()
+        _skin(out["stage"], bind[:, :3, 3], parents, 0.035 / cfg["mpu"])
+        out["stage"].GetRootLayer().Save()
     return {"joints": tuple(p.rsplit("/", 1)[-1] for p in paths), "names": joints,
             "parents": np.array(parents), "settings": cfg, "bind": bind, "rest": local}

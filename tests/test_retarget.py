@@ -16,7 +16,8 @@ from runner_usd import genes
 from runner_usd.character import default_character
 from runner_usd.model import simulate
 from runner_usd.review.clip import read_clip
-from runner_usd.usd import animation, bonemap, retarget
+from runner_usd.usd import animation, bonemap
+from runner_usd.usd.rig import read_rig
 from runner_usd.usd.validate import validate
 
 KINDS = ("mixamo", "unreal", "rigify")
@@ -126,7 +127,7 @@ def test_feet_stay_planted_above_the_ground_and_knees_bend_forward(work, outputs
         hip, knee = clip.positions[:, ix[f"{side}_hip"]], clip.positions[:, ix[f"{side}_knee"]]
         assert np.all((knee - 0.5 * (hip + ankle))[:, 0] > -1e-3)  # knees bend forward
     # the figure travels as the source does, scaled by the legs
-    k = retarget.read_rig(d / f"{kind}.usda").bind_world[ix["pelvis"], 1, 3] / m.joint_offsets[0, 1]
+    k = read_rig(d / f"{kind}.usda").bind_world[ix["pelvis"], 1, 3] / m.joint_offsets[0, 1]
     travel = clip.positions[-1, ix["pelvis"], 0] - clip.positions[0, ix["pelvis"], 0]
     assert travel == pytest.approx(k * (src[-1, 0, 0] - src[0, 0, 0]), rel=1e-5)
 

@@ -33,9 +33,8 @@ __all__ = ["run", "report", "main", "build_rig"]
 def build_rig(path, extra: int = 42) -> int:
     """A rig of the default body with ``extra`` more joints (a ground root, twists, fingers),
     Z up in centimetres, at ``path``; returns its joint count."""
-    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
-
     from ..character import JOINTS, PARENTS, default_character
+    from ..usd.rig import write_rig
 
     ch = default_character()
     names, parents, pos = ["root"], [-1], [np.zeros(3)]
@@ -50,37 +49,8 @@ def build_rig(path, extra: int = 42) -> int:
         names.append(f"extra_{k:02d}")
         parents.append(par)
         pos.append(pos[par] + np.array([0.02, -0.02, 0.0]))
-    J = len(names)
-    s, r = 100.0, np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # cm, Z up
-    bind = np.tile(np.eye(4), (J, 1, 1))
-    bind[:, :3, :3] = r
-    bind[:, :3, 3] = (np.array(pos) @ r.T) * s
-    paths = []
-    for j in range(J):
-        chain, p = [names[j]], parents[j]
-        while p >= 0:
-            chain.append(names[p])
-            p = parents[p]
-        paths.append("/".join(reversed(chain)))
-    local = bind.copy()
-    for j, p in enumerate(parents):
-        if p >= 0:
-            local[j] = np.linalg.solve(bind[p], bind[j])
-    st = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(st, UsdGeom.Tokens.z)
-    UsdGeom.SetStageMetersPerUnit(st, 0.01)
-    root = UsdSkel.Root.Define(st, "/Rig")
-    st.SetDefaultPrim(root.GetPrim())
-    sk = UsdSkel.Skeleton.Define(st, "/Rig/Skel")
-    sk.CreateJointsAttr(Vt.TokenArray(paths))
-
-    def gf(m):
-        return Vt.Matrix4dArray([Gf.Matrix4d(*x.T.ravel().tolist()) for x in m])
-
-    sk.CreateBindTransformsAttr(gf(bind))
-    sk.CreateRestTransformsAttr(gf(local))
-    st.GetRootLayer().Save()
-    return J
+    write_rig(path, names, parents, np.array(pos), up_axis="Z", meters_per_unit=0.01)
+    return len(names)
 
 
 def _retarget_once(d: Path) -> dict:

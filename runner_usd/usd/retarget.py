@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,96 +35,16 @@ from ..rotation import hemisphere_align, matrix_to_quat
 from . import bonemap, schema
 from . import stage as _stage
 from .animation import author_samples
-from .skel_read import find_skeleton, open_any, read_skel, to_model
+from .rig import Rig, read_rig
+from .skel_read import read_skel, to_model
 
-__all__ = ["Rig", "read_rig", "retarget", "retarget_world", "write_retarget", "retarget_file",
-           "rig_body", "CHAIN"]
+__all__ = ["retarget", "retarget_world", "write_retarget", "retarget_file", "rig_body", "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
          "l_elbow": "l_wrist", "r_shoulder": "r_elbow", "r_elbow": "r_wrist", "l_hip": "l_knee",
          "l_knee": "l_ankle", "l_ankle": "l_toe", "r_hip": "r_knee", "r_knee": "r_ankle",
          "r_ankle": "r_toe"}
-
-
-@dataclass
-class Rig:
-    """A studio rig's Skeleton at rest.
-
-    Attributes
-    ----------
-    path : Path
-    default_prim : str
-        The rig file's defaultPrim (what the output references).
-    skeleton : str
-        The Skeleton's path below the default prim (``Skel`` for ``/Hero/Skel``).
-    joint_paths, joint_names : tuple of str
-    parents : (J,) int64
-    rest_local : (J, 4, 4) float64
-        restTransforms (file units and axes, column vectors).
-    bind_world : (J, 4, 4) float64
-        bindTransforms in the model's convention (positions in metres, Y up; frames as authored).
-    up_axis : str
-    meters_per_unit : float
-    """
-
-    path: Path
-    default_prim: str
-    skeleton: str
-    joint_paths: tuple
-    joint_names: tuple
-    parents: np.ndarray
-    rest_local: np.ndarray
-    bind_world: np.ndarray
-    up_axis: str
-    meters_per_unit: float
-
-
-def _matrices(gf) -> np.ndarray:
-    return np.asarray(gf, dtype=np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
-
-
-def read_rig(path) -> Rig:
-    """The rig file's first Skeleton: joints, parents, rest and bind transforms."""
-    from pxr import UsdGeom, UsdSkel
-
-    stage, where = open_any(path)
-    dp = stage.GetDefaultPrim()
-    if not dp:
-        raise InputError(f"{where}: no defaultPrim; allowed: a rig file whose defaultPrim "
-                         "holds its SkelRoot (it is what the retargeted layer references)")
-    skel = find_skeleton(stage, where)
-    sp = skel.GetPrim().GetPath()
-    if not sp.HasPrefix(dp.GetPath()):
-        raise InputError(f"{where}: {sp}: not below the defaultPrim {dp.GetPath()}")
-    joints = tuple(str(j) for j in (skel.GetJointsAttr().Get() or []))
-    if not joints:
-        raise InputError(f"{where}: {sp}.joints: empty")
-    topo = UsdSkel.Topology(joints)
-    ok, why = topo.Validate()
-    if not ok:
-        raise InputError(f"{where}: {sp}.joints: {why}")
-    parents = np.array(topo.GetParentIndices(), dtype=np.int64)
-    bind = skel.GetBindTransformsAttr().Get()
-    rest = skel.GetRestTransformsAttr().Get()
-    if bind is None or len(bind) != len(joints):
-        raise InputError(f"{where}: {sp}.bindTransforms: missing or not one per joint")
-    bind_file = _matrices(bind)
-    if rest is None or len(rest) != len(joints):  # derive the rest pose from the bind pose
-        rest_local = bind_file.copy()
-        for j, p in enumerate(parents):
-            if p >= 0:
-                rest_local[j] = np.linalg.solve(bind_file[p], bind_file[j])
-    else:
-        rest_local = _matrices(rest)
-    up = str(UsdGeom.GetStageUpAxis(stage))
-    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
-    c, u = to_model(up, mpu)
-    return Rig(path=Path(where), default_prim=dp.GetName(),
-               skeleton=str(sp.MakeRelativePath(dp.GetPath())), joint_paths=joints,
-               joint_names=tuple(j.rsplit("/", 1)[-1] for j in joints), parents=parents,
-               rest_local=rest_local, bind_world=c @ bind_file @ u, up_axis=up,
-               meters_per_unit=mpu)
 
 
 def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:

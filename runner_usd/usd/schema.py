@@ -125,14 +125,15 @@ CHARACTER_ATTRS: tuple[Attr, ...] = (
          "same body exactly when their hashes are equal. Unit: none (hex digest).", "character"),
     Attr("body", "runner:character:body", "string",
          "The body itself as canonical JSON (runner_usd.character.Character.to_dict: rest "
-         "joint positions in metres, height, mass in kg, segment mass fractions): what replay "
-         "runs the gene on. Unit: none (JSON).", "character"),
+         "joint positions in metres, height, mass in kg, segment mass fractions, and the "
+         "joints' names by role where they are not the roles): what replay runs the gene on. "
+         "Unit: none (JSON).", "character"),
 )
 ATTRIBUTES: tuple[Attr, ...] = (*GENE_ATTRS, BETA_ATTR, *SCORE_ATTRS, *PROVENANCE_ATTRS,
                                 *CHARACTER_ATTRS)
 
 _SCHEMA_DOC = (
-    "The genes, emotion parameter beta, scores and provenance of one runner_usd run "
+    "The genes, emotion parameter beta, scores, provenance and body of one runner_usd run "
     "(Kang et al., 'An Efficient Control over Human Running Animation with Extension of Planar "
     "Hopper Model'). Applied on a SkelAnimation that the gene produced, or on the prim of a gene "
     "asset. Every value is an ordinary attribute, readable without this schema.")
