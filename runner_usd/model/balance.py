@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
+
 __all__ = ["UpperBody", "upper_body", "arm_angles", "upper_moment", "simulate", "Rule",
            "ARM_SWING", "ARM_BALANCE", "ELBOW_FLEXION", "NECK_COMPENSATION", "MAX_LEAN"]
 
@@ -297,63 +299,31 @@ class Rule:
         sel = None if idx is None else np.asarray(idx, dtype=np.int64)
 
         def cols(a):
-            return a if sel is None else a[..., sel]
+            return a if sel is None else np.ascontiguousarray(a[..., sel])
 
         A1, A2, Px, Pz = (cols(a) for a in (self.A1, self.A2, self.Px, self.Pz))
         consts = [cols(a) for a in (self.cx, self.cy, self.cz, self.whx, self.why, self.Q)]
         n_end = cols(self.n_end)
-        s0 = np.asarray(state0, dtype=np.float64)
         N1, Bs = self.n1, len(n_end)
-        # The state as Z_0 and its last two backward differences (h cancels in eq 12).
-        z, x = s0[:, 0].copy(), s0[:, 3].copy()
-        dz1, dz2 = s0[:, 0] - s0[:, 1], s0[:, 1] - s0[:, 2]
-        dx1, dx2 = s0[:, 3] - s0[:, 4], s0[:, 4] - s0[:, 5]
         # Individuals still running at step n (n < n_end): a prefix of the batch.
         running = np.searchsorted(-n_end, -np.arange(N1), side="left")
-        n_run = int(n_end[0]) if Bs else 0
         if keep:
             Zt, Xt = (self.Z, self.X) if sel is None else (np.empty((N1, Bs)), np.empty((N1, Bs)))
-        k_views = -1
-        for n in range(n_run):  # over time; the population moves together
-            if keep:
-                Zt[n], Xt[n] = z, x
-            k = running[n]
-            if k != k_views:  # views of the running prefix, renewed when it shrinks
-                zk, xk, d1, d2, e1, e2 = (a[:k] for a in (z, x, dz1, dz2, dx1, dx2))
-                cxk, cyk, czk, whx, why, q = (a[:k] for a in consts)
-                k_views = k
-            # Upper body's Σ m·p (eq 10) in the trunk frame: arms and head turn with Z.
-            bz = ARM_BALANCE * zk
-            cb, sb = np.cos(bz), np.sin(bz)
-            hz = NECK_COMPENSATION * zk
-            ch, sh = np.cos(hz), np.sin(hz)
-            a1, a2 = A1[n, :k], A2[n, :k]
-            ux = cxk + cb * a1 - sb * a2 + whx * ch - why * sh
-            uy = cyk + cb * a2 + sb * a1 + whx * sh + why * ch
-            # Trunk frame -> world: roll X about x, then lean: a world rotation of −Z about z.
-            cr, sr = np.cos(xk), np.sin(xk)
-            y_r = uy * cr - czk * sr
-            z_r = uy * sr + czk * cr
-            u_x = ux * np.cos(zk) + y_r * np.sin(zk)
-            # eq 11, 13: zd = η·δx·h/ẋ with δ = target − CM (eq 10); xd from δz (module doc).
-            # eq 12 as printed: Z_t = Z_{t−h} + (Ż_{t−h}·h + Z̈_{t−h}·h² + zd_{t−h}) / 2 with Ż,
-            # Z̈ the backward differences of Z (so h cancels); in the differences kept here,
-            # d1 = Z_{t−h} − Z_{t−2h} and d2 = Z_{t−2h} − Z_{t−3h}, that is
-            # Z_t − Z_{t−h} = d1 + (zd − d2)/2. It settles to a change of zd per step.
-            step_z = d1 - 0.5 * d2 + (Px[n, :k] - q * u_x)
-            step_x = e1 - 0.5 * e2 + (Pz[n, :k] - q * z_r)
-            d2[...] = d1
-            d1[...] = step_z
-            zk += step_z
-            e2[...] = e1
-            e1[...] = step_x
-            xk += step_x
-        if keep:
-            Zt[n_run:], Xt[n_run:] = z, x  # held past each individual's end
-            if sel is not None:
-                self.Z[:, sel], self.X[:, sel] = Zt, Xt
-        z1 = z - dz1
-        return np.stack([z, z1, z1 - dz2, x, x - dx1, x - dx1 - dx2], axis=1)
+        else:
+            Zt = Xt = np.empty((1, 1))
+        # eq 12 as printed: Z_t = Z_{t−h} + (Ż_{t−h}·h + Z̈_{t−h}·h² + zd_{t−h}) / 2 with Ż, Z̈
+        # the backward differences of Z (so h cancels); in the differences the state keeps,
+        # d1 = Z_{t−h} − Z_{t−2h} and d2 = Z_{t−2h} − Z_{t−3h}, that is
+        # Z_t − Z_{t−h} = d1 + (zd − d2)/2. It settles to a change of zd per step. The loop
+        # over time is compiled (kernels.balance_run).
+        state = kernels.balance_run(
+            A1, A2, Px, Pz, *(np.ascontiguousarray(c, dtype=np.float64) for c in consts),
+            np.ascontiguousarray(n_end, dtype=np.int64), running.astype(np.int64),
+            np.ascontiguousarray(state0, dtype=np.float64), bool(keep), Zt, Xt,
+            float(ARM_BALANCE), float(NECK_COMPENSATION))
+        if keep and sel is not None:
+            self.Z[:, sel], self.X[:, sel] = Zt, Xt
+        return state
 
     def trajectory(self, sl: slice = slice(None)):
         """Z, X of individuals ``sl`` along the last kept run, (b, N+1) float64 each, rad."""
