@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import STANDARD_GRAVITY
+from . import kernels
 
 __all__ = ["GRAVITY", "Stance", "stance", "jump_time", "step_map", "steady_touchdown_velocity",
            "REASON_OK", "REASON_HIP_GROUND", "REASON_NO_FLIGHT", "REASON_NO_CYCLE"]
@@ -88,79 +89,28 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
     l, xdot, kappa, m, theta0, v_td = np.broadcast_arrays(
         *(np.asarray(a, dtype=np.float64) for a in (l, xdot, kappa, m, theta0, v_td)))
     shape = l.shape
-    x0 = -l * np.sin(theta0)  # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0)
-    y_cur = l * np.cos(theta0)
-    y_prev = y_cur - v_td * h  # the touchdown velocity seeds the two-step recursion of eq 2
     # The hip passes the foot and the leg lengthens past l no later than x = l.
     max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0))) / (xdot * h)))) + 3
     k_over_m = kappa / m
-
-    n = np.full(shape, -1, dtype=np.int64)  # last compressed sample, -1 while running
-    reason = np.zeros(shape, dtype=np.int64)
-    running = np.ones(shape, dtype=bool)
-    zeros = np.zeros(shape)
-    # Samples around the crossing (n−1, n, n+1, n+2) and leg lengths at n, n+1.
-    y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = (zeros.copy() for _ in range(6))
-    ys = [y_prev, y_cur] if keep_samples else None  # samples −1 and 0
-    y_prev2 = y_prev
-    d_prev = l.copy()
-    for k in range(max_steps):
-        x = x0 + xdot * (k * h)
-        d = np.sqrt(x * x + y_cur * y_cur)
-        # eq 2: y_t = g h² + κ(l − d) h² cos θ / m + 2 y_{t−h} − y_{t−2h}; the spring only
-        # pushes (a leg longer than l is off the ground and cannot pull the hip down).
-        cos_t = y_cur / np.maximum(d, 1e-12)
-        push = np.maximum(l - d, 0.0)
-        y_next = GRAVITY * h * h + k_over_m * push * h * h * cos_t + 2 * y_cur - y_prev
-        if k > 0:
-            crossed = running & (d > l)
-            if crossed.any():
-                n = np.where(crossed, k - 1, n)
-                y_nm1 = np.where(crossed, y_prev2, y_nm1)
-                y_n = np.where(crossed, y_prev, y_n)
-                y_n1 = np.where(crossed, y_cur, y_n1)
-                y_n2 = np.where(crossed, y_next, y_n2)
-                d_n = np.where(crossed, d_prev, d_n)
-                d_n1 = np.where(crossed, d, d_n1)
-                running &= ~crossed
-            ground = running & (y_cur <= 0)
-            reason = np.where(ground, REASON_HIP_GROUND, reason)
-            running &= ~ground
-        y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
-        d_prev = d
-        if keep_samples:
-            ys.append(y_cur)
-        if not running.any():
-            break
-    # The loop bound guarantees a crossing; anything still running is degenerate.
-    reason = np.where(running, REASON_HIP_GROUND, reason)
-    d_at_n, d_at_n1, y_at_n, y_at_n1 = d_n, d_n1, y_n, y_n1
-    y_at_nm1, y_at_n2 = y_nm1, y_n2
-
-    # The crossing d = l between samples n and n+1, on the quintic Hermite through them (the
-    # heights, central-difference velocities and eq 2's accelerations at both samples; the one
-    # runner_usd.model.steps interpolates the stance with): a linear guess, then Newton. It is
-    # continuous in v_td, so the fixed-point search sees a continuous step map, and accurate
-    # to far below h, so takeoff and flight do not wobble as the crossing slides past samples.
-    v_n = (y_at_n1 - y_at_nm1) / (2 * h)
-    v_n1 = (y_at_n2 - y_at_n) / (2 * h)
-    a_n = (y_at_n1 - 2 * y_at_n + y_at_nm1) / (h * h)
-    a_n1 = (y_at_n2 - 2 * y_at_n1 + y_at_n) / (h * h)
-    n_safe = np.maximum(n, 0)
-    f = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
-    for _ in range(3):
-        y_f, vy_f = quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
-        x_f = x0 + xdot * ((n_safe + f) * h)
-        d_f = np.sqrt(x_f * x_f + y_f * y_f)
-        slope = (x_f * xdot + y_f * vy_f) / np.maximum(d_f, 1e-12) * h  # dd/df
-        f = np.clip(f - (d_f - l) / np.where(np.abs(slope) > 1e-12, slope, 1e-12), 0.0, 1.0)
-    duration = (n_safe + f) * h
-    y_to, v_to = quintic(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
-    x_to = x0 + xdot * duration
+    # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0); the touchdown velocity seeds the
+    # two-step recursion of eq 2: y_t = g h² + κ(l − d) h² cos θ / m + 2 y_{t−h} − y_{t−2h},
+    # where the spring only pushes (a leg longer than l is off the ground and cannot pull the
+    # hip down), until d > l. The crossing d = l between samples n and n+1 is found on the
+    # quintic Hermite through them (the heights, central-difference velocities and eq 2's
+    # accelerations at both samples; the one runner_usd.model.steps interpolates the stance
+    # with): a linear guess, then Newton. It is continuous in v_td, so the fixed-point search
+    # sees a continuous step map, and accurate to far below h, so takeoff and flight do not
+    # wobble as the crossing slides past samples. The loop is compiled (kernels.stance).
+    flat = [np.ascontiguousarray(a.ravel()) for a in (l, xdot, k_over_m, theta0, v_td)]
+    reason, takeoff, n, samples = kernels.stance(*flat, float(h), max_steps, float(GRAVITY),
+                                                  bool(keep_samples))
+    reason, n = reason.reshape(shape), n.reshape(shape)
+    duration, y_to, v_to, x_to = (takeoff[:, c].reshape(shape) for c in range(4))
+    n_safe = n
 
     if keep_samples:
-        Y = np.stack(ys[1:], axis=-1)  # drop sample -1
-        Yp = np.concatenate([ys[0][..., None], Y], axis=-1)
+        Yp = samples.reshape(shape + (samples.shape[1],))
+        Y = Yp[..., 1:]  # drop sample -1
         V = np.empty_like(Y)
         V[..., :-1] = (Yp[..., 2:] - Yp[..., :-2]) / (2 * h)
         V[..., -1] = V[..., -2]
@@ -189,18 +139,7 @@ def quintic(f, h, y0, v0, a0, y1, v1, a1):
     -------
     y, dy : arrays, m and m/s
     """
-    v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
-    f2 = f * f
-    f3 = f2 * f
-    f4 = f3 * f
-    f5 = f4 * f
-    y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
-         + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0 + (10 * f3 - 15 * f4 + 6 * f5) * y1
-         + (-4 * f3 + 7 * f4 - 3 * f5) * v1 + (0.5 * f3 - f4 + 0.5 * f5) * a1)
-    dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
-          + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
-          + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
-    return y, dy
+    return kernels.quintic(f, float(h), y0, v0, a0, y1, v1, a1)  # compiled, fused
 
 
 def jump_time(y0, v0, y_f):
