@@ -4,9 +4,10 @@ A recurrence over time (the balance rule's eq 12) runs as a Python loop of (B,)-
 operations: about a dozen temporaries and a dozen interpreter round trips per time step, for
 every step of every cycle. Compiled, the same arithmetic runs in one pass with no temporaries.
 Each kernel here is written operation for operation as the numpy code it replaced (same order,
-same functions, no ``fastmath``): on 4096 genes the whole model's output was the numpy code's
-to the last bit, and it is deterministic; ``tests/test_model.py`` checks the balance rule
-against eq 10–13 as printed. Kernels take plain arrays and know nothing of the model's
+same formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that
+numpy code as the reference: the balance rule and the stance match it bit for bit; the leg
+kinematics to 1e-12 (numpy's SIMD ``arctan2`` and ``arccos`` differ from the C library's, which
+the kernels call, by an ulp). Kernels take plain arrays and know nothing of the model's
 objects; the modules that own the equations call them.
 
 numba compiles each kernel on its first call in a process and caches the machine code beside
@@ -18,7 +19,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["balance_run", "stance", "quintic"]
+__all__ = ["balance_run", "stance", "quintic", "legs_at"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -217,3 +218,135 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
     return reason, takeoff, n_out, samples
+
+
+@numba.njit(cache=True, nogil=True)
+def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no cover - compiled
+    """Hip, legs, feet and CM target at times ``t``: :meth:`runner_usd.model.steps.Steps.legs_at`.
+
+    Parameters
+    ----------
+    t : (B, Q) float64
+        Times from the first touchdown, s.
+    steady : bool
+    h, gravity : float
+        Integration step (s) and signed g (m/s²).
+    par : (B, 17) float64
+        Per individual: l, ẋ, θ₀, α, S_x, S_y, L_x, L_y, thigh, shank, half width, support x,
+        duration, stride, φ_L, θ_l(L⃗), θ_l(l) (m, m/s, rad).
+    step : (B, S, 9) float64
+        Per step: t0, ts, T, y_to, v_to, foot x, and the takeoff configuration φ_sup, φ_lift,
+        θ_l lift (s, m, m/s, rad).
+    yva : (B, S, K, 3) float64
+        The stance samples: height, velocity, acceleration.
+    out_f : (22, B, Q) float64
+        Written: x_hip, y_hip, vy_hip, target_x, target_z, swing_low, swing_reach, t_local,
+        then per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1).
+    out_i : (3, B, Q) int64
+        Written: mode, step, in stance (0 or 1).
+    """
+    B, Q = t.shape
+    S, K = yva.shape[1], yva.shape[2]
+    for b in range(B):
+        l, xdot, theta0, alpha = par[b, 0], par[b, 1], par[b, 2], par[b, 3]
+        Sx, Sy, Lx, Ly = par[b, 4], par[b, 5], par[b, 6], par[b, 7]
+        thigh, shank, w, support_x = par[b, 8], par[b, 9], par[b, 10], par[b, 11]
+        duration, stride, phi_L, thl_L, thl_l = (par[b, 12], par[b, 13], par[b, 14],
+                                                 par[b, 15], par[b, 16])
+        y_td = l * np.cos(theta0)
+        sin_t0 = np.sin(theta0)
+        reach = thigh + shank
+        for q in range(Q):
+            tq = t[b, q]
+            if steady:
+                cycle = np.floor(tq / duration + 1e-12)
+                t_loc = max(tq - cycle * duration, 0.0)
+                shift = cycle * stride
+            else:
+                t_loc = min(max(tq, 0.0), duration)
+                shift = 0.0
+            # the step in progress: the last one whose touchdown is not after t
+            j = -1
+            for k in range(S):
+                if t_loc >= step[b, k, 0]:
+                    j += 1
+            j = min(max(j, 0), S - 1)
+            tau = t_loc - step[b, j, 0]
+            ts, T = step[b, j, 1], step[b, j, 2]
+            in_stance = tau < ts
+            s = max(tau - ts, 0.0)
+            # hip: x at constant speed (§3.1.1), y by eq 2 in stance, eq 3 in flight
+            x_hip = -l * sin_t0 + xdot * t_loc + shift
+            u = min(tau, ts) / h
+            k = min(max(np.int64(np.floor(u)), 0), K - 2)
+            f = u - k
+            y_st, vy_st = quintic(f, h, yva[b, j, k, 0], yva[b, j, k, 1], yva[b, j, k, 2],
+                                  yva[b, j, k + 1, 0], yva[b, j, k + 1, 1], yva[b, j, k + 1, 2])
+            y_to, v_to = step[b, j, 3], step[b, j, 4]
+            y_fl = y_to + v_to * s + 0.5 * gravity * s * s  # eq 3
+            vy_fl = v_to + gravity * s
+            y_hip = y_st if in_stance else y_fl
+            vy_hip = vy_st if in_stance else vy_fl
+            support = j % 2
+            foot_sup_x = step[b, j, 5] + shift
+            fa_y_raw = y_td + Ly + Sy * (y_st - y_td)
+            lift_d_st = 0.0
+            if in_stance:  # the lifted foot by eq 6, integrated exactly from HIP + L⃗
+                x_hip_td = foot_sup_x - l * sin_t0
+                fa_x = x_hip_td + Lx + xdot * Sx * tau
+                fa_y = max(fa_y_raw, 0.0)
+                sup_dx = foot_sup_x - x_hip
+                sup_phi = np.arctan2(sup_dx, y_hip)
+                sup_d = np.hypot(sup_dx, y_hip)
+                lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
+                lift_d_st = np.hypot(lift_dx, lift_dy)
+                lift_phi = np.arctan2(lift_dx, -lift_dy)
+                lift_d = min(lift_d_st, reach)
+            else:  # flight (eq 7, 8): θ_l linear, φ by B_c, from takeoff to the next touchdown
+                bl = s / T
+                uu = s / T
+                bc = (uu * uu - 2 * alpha * uu) / (1 - 2 * alpha)
+                phi_sup0, phi_lift0, thl_lift0 = step[b, j, 6], step[b, j, 7], step[b, j, 8]
+                trail_thl = thl_l + (thl_L - thl_l) * bl
+                sup_phi = phi_sup0 + (phi_L - phi_sup0) * bc
+                land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
+                lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc
+                st = np.sin(trail_thl)  # d from θ_l: legs.length_from_hip_angle
+                sup_d = thigh * np.cos(trail_thl) + np.sqrt(max(shank * shank - (thigh * st)
+                                                                 * (thigh * st), 0.0))
+                sl_ = np.sin(land_thl)
+                lift_d = thigh * np.cos(land_thl) + np.sqrt(max(shank * shank - (thigh * sl_)
+                                                                 * (thigh * sl_), 0.0))
+            left_sup = support == 0
+            fy_raw = np.empty(2)
+            for leg in range(2):
+                mine = left_sup if leg == 0 else not left_sup
+                phi = sup_phi if mine else lift_phi
+                d = sup_d if mine else lift_d
+                sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+                fx = x_hip + d * sin_phi
+                fy = y_hip - d * cos_phi
+                contact = mine and in_stance  # the supporting foot is pinned where it landed
+                if contact:
+                    fx, fy = foot_sup_x, 0.0
+                fy_raw[leg] = fy
+                o = 8 + 7 * leg
+                out_f[o, b, q], out_f[o + 1, b, q] = phi, d
+                out_f[o + 2, b, q], out_f[o + 3, b, q] = sin_phi, cos_phi
+                out_f[o + 4, b, q], out_f[o + 5, b, q] = fx, max(fy, 0.0)
+                out_f[o + 6, b, q] = 1.0 if contact else 0.0
+            fl_low = np.inf if in_stance else min(fy_raw[0], fy_raw[1])
+            # eq 9: the CM target, at the supporting foot's mean CoP, then to the landing point
+            z_sup = -w if left_sup else w
+            z_lift = -z_sup
+            landing_x = foot_sup_x + xdot * (ts + T)
+            frac = 0.0 if in_stance else s / T
+            out_f[0, b, q], out_f[1, b, q], out_f[2, b, q] = x_hip, y_hip, vy_hip
+            out_f[3, b, q] = foot_sup_x + (landing_x - foot_sup_x) * frac + support_x
+            out_f[4, b, q] = z_sup + (z_lift - z_sup) * frac
+            out_f[5, b, q] = min(fa_y_raw if in_stance else np.inf, fl_low)
+            out_f[6, b, q] = lift_d_st / reach if in_stance else 0.0
+            out_f[7, b, q] = t_loc
+            out_i[0, b, q] = 2 * support + (0 if in_stance else 1)
+            out_i[1, b, q] = j
+            out_i[2, b, q] = 1 if in_stance else 0

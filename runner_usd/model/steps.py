@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import hopper, legs
+from . import hopper, kernels, legs
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
 
@@ -155,127 +155,42 @@ class Steps:
             ``cos_phi``, ``fx``, ``fy`` (the foot, pinned in stance and clamped above the
             ground, m) and ``contact`` (bool).
         """
-        t = np.asarray(t, dtype=np.float64)
-        B, _ = t.shape
-        S = self.num_steps
-        col = (slice(None), None)
-        if self.steady:
-            cycle = np.floor(t / self.duration[col] + 1e-12)
-            t_loc = np.clip(t - cycle * self.duration[col], 0.0, None)
-            shift = cycle * self.stride[col]
-        else:
-            t_loc = np.clip(t, 0.0, self.duration[col])
-            shift = np.zeros_like(t)
-        # The step in progress: the last one whose touchdown is not after t (a count of the
-        # touchdowns passed; one comparison per step keeps the temporaries (B, Q)).
-        if S <= 16:
-            j = np.full(t.shape, -1, dtype=np.int64)
-            for k in range(S):
-                j += t_loc >= self.t0[:, k:k + 1]
-            np.clip(j, 0, S - 1, out=j)
-        else:
-            j = np.clip(np.sum(t_loc[..., None] >= self.t0[:, None, :], axis=-1) - 1, 0, S - 1)
-        flat = j + S * np.arange(B)[:, None]  # index of (individual, step j) in a (B, S) array
-
-        def g(a):  # gather per-step values (B, S) at j (B, Q)
-            return np.take(a, flat)
-
-        tau = t_loc - g(self.t0)
-        ts, T = g(self.ts), g(self.T)
-        in_stance = tau < ts
-        s = np.clip(tau - ts, 0.0, None)
-        p = {k: getattr(self, k)[col] for k in
-             ("l", "xdot", "theta0", "alpha", "Sx", "Sy", "Lx", "Ly", "thigh", "shank")}
-        l = p["l"]
-        y_td = l * np.cos(p["theta0"])
-
-        # Hip: x at constant speed (§3.1.1), y by eq 2 in stance (cubic Hermite between the
-        # integration samples) and eq 3 in flight.
-        x_hip = -l * np.sin(p["theta0"]) + p["xdot"] * t_loc + shift
-        y_st, vy_st = self._stance_height(flat, np.minimum(tau, ts))
-        y_to, v_to = g(self.y_to), g(self.v_to)
-        y_fl = y_to + v_to * s + 0.5 * hopper.GRAVITY * s * s  # eq 3
-        vy_fl = v_to + hopper.GRAVITY * s
-        y_hip = np.where(in_stance, y_st, y_fl)
-        vy_hip = np.where(in_stance, vy_st, vy_fl)
-
-        support = j % 2  # step j is supported by leg j % 2 (left first)
-        foot_sup_x = g(self.foot_x) + shift
-
-        # Stance: supporting leg from the fixed foot; lifted foot by eq 6, integrated exactly:
-        # f_x = f_x0 + ẋ S_x τ, f_y = f_y0 + S_y (y(τ) − y(0)), starting at HIP + L⃗.
-        x_hip_td = foot_sup_x - l * np.sin(p["theta0"])
-        fa_x = x_hip_td + p["Lx"] + p["xdot"] * p["Sx"] * tau
-        fa_y_raw = y_td + p["Ly"] + p["Sy"] * (y_st - y_td)
-        fa_y = np.maximum(fa_y_raw, 0.0)
-        sup_dx = foot_sup_x - x_hip
-        sup_phi_st = np.arctan2(sup_dx, y_hip)
-        sup_d_st = np.hypot(sup_dx, y_hip)
-        lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
-        lift_d_st = np.hypot(lift_dx, lift_dy)
-        lift_phi_st = np.arctan2(lift_dx, -lift_dy)
-
-        # Flight (eq 7, 8): θ_l linear, φ by B_c, from the takeoff configuration to the next
-        # touchdown's. Takeoff leg -> L⃗; lifted leg -> length l at θ₀.
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        B, Q = t.shape
+        # Per individual and per step, what every time reads; the rest is one compiled pass
+        # over the (B, Q) grid (kernels.legs_at), which follows eq 1–9 as annotated there:
+        # the hip at constant speed (§3.1.1), y by eq 2 in stance (the quintic Hermite through
+        # the integration samples) and eq 3 in flight; in stance the supporting leg from the
+        # fixed foot and the lifted foot by eq 6, integrated exactly, f_x = f_x0 + ẋ S_x τ,
+        # f_y = f_y0 + S_y (y(τ) − y(0)) from HIP + L⃗; in flight (eq 7, 8) θ_l linear and φ
+        # by B_c from the takeoff configuration to the next touchdown's (takeoff leg -> L⃗,
+        # lifted leg -> length l at θ₀); flight feet clamped above the ground.
+        # eq 9's target: at the supporting foot in stance, moving in flight from it to FOOT_a,
+        # read as the lifted foot's landing point (where it supports next). Its current
+        # position would drag the target behind the body for most of the flight (the swinging
+        # foot trails until late) and lean the trunk backwards. "The foot placed on the ground"
+        # is read as the foot's mean centre of pressure, support_x ahead of the ankle (FOOT),
+        # not the ankle joint: with the ankle the CM sat behind the foot's support and the
+        # trunk leaned back.
         cfg = self._takeoff_configs()
-        phi_sup0, phi_lift0, thl_lift0 = (g(cfg[k]) for k in ("phi_sup", "phi_lift", "thl_lift"))
-        phi_L = np.arctan2(p["Lx"], -p["Ly"])
-        thl_L = legs.hip_angle(np.hypot(p["Lx"], p["Ly"]), p["thigh"], p["shank"])
-        thl_l = legs.hip_angle(l, p["thigh"], p["shank"])  # the leg at rest length l
-        bl = legs.blend_linear(s, T)
-        bc = legs.blend_swing(s, T, p["alpha"])
-        trail_thl = thl_l + (thl_L - thl_l) * bl
-        trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc
-        land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
-        land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc
-        trail_d = legs.length_from_hip_angle(trail_thl, p["thigh"], p["shank"])
-        land_d = legs.length_from_hip_angle(land_thl, p["thigh"], p["shank"])
-
-        sup_phi = np.where(in_stance, sup_phi_st, trail_phi)
-        sup_d = np.where(in_stance, sup_d_st, trail_d)
-        lift_phi = np.where(in_stance, lift_phi_st, land_phi)
-        reach = p["thigh"] + p["shank"]
-        lift_d = np.where(in_stance, np.minimum(lift_d_st, reach), land_d)
-
-        is_left_sup = support == LEFT
-        out = {}
-        for name, mine in (("left", is_left_sup), ("right", ~is_left_sup)):
-            phi = np.where(mine, sup_phi, lift_phi)
-            d = np.where(mine, sup_d, lift_d)
-            sin_phi, cos_phi = np.sin(phi), np.cos(phi)
-            fx = x_hip + d * sin_phi
-            fy = y_hip - d * cos_phi
-            # The supporting foot is pinned exactly where it landed (no sliding).
-            contact = mine & in_stance
-            fx = np.where(contact, foot_sup_x, fx)
-            fy = np.where(contact, 0.0, fy)
-            out[name] = {"phi": phi, "d": d, "sin_phi": sin_phi, "cos_phi": cos_phi, "fx": fx,
-                         "fy": fy, "contact": contact}
-        # Flight feet stay above the ground; how far below they would have gone is reported.
-        fl_low = np.where(in_stance, np.inf, np.minimum(out["left"]["fy"], out["right"]["fy"]))
-        for lg in out.values():
-            lg["fy"] = np.maximum(lg["fy"], 0.0)
-
-        # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
-        # read as the lifted foot's landing point (where it supports next). Its current position
-        # would drag the target behind the body for most of the flight (the swinging foot trails
-        # until late) and lean the trunk backwards. "The foot placed on the ground" is read as
-        # the foot's mean centre of pressure, support_x ahead of the ankle (FOOT), not the ankle
-        # joint: with the ankle the CM sat behind the foot's support and the trunk leaned back.
-        w = self.half_width[col]
-        z_sup = np.where(is_left_sup, -w, w)
-        z_lift = -z_sup
-        landing_x = foot_sup_x + p["xdot"] * (ts + T)
-        frac = np.where(in_stance, 0.0, s / T)
-        target_x = foot_sup_x + (landing_x - foot_sup_x) * frac + self.support_x[col]
-        target_z = z_sup + (z_lift - z_sup) * frac
-
-        mode = 2 * support + ~in_stance
-        swing_low = np.minimum(np.where(in_stance, fa_y_raw, np.inf), fl_low)
-        swing_reach = np.where(in_stance, lift_d_st / reach, 0.0)
-        out.update(x_hip=x_hip, y_hip=y_hip, vy_hip=vy_hip, target_x=target_x,
-                   target_z=target_z, mode=mode, step=j, in_stance=in_stance,
-                   swing_low=swing_low, swing_reach=swing_reach, t_local=t_loc)
+        par = np.stack([self.l, self.xdot, self.theta0, self.alpha, self.Sx, self.Sy, self.Lx,
+                        self.Ly, self.thigh, self.shank, self.half_width, self.support_x,
+                        self.duration, self.stride, np.arctan2(self.Lx, -self.Ly),
+                        legs.hip_angle(np.hypot(self.Lx, self.Ly), self.thigh, self.shank),
+                        legs.hip_angle(self.l, self.thigh, self.shank)], axis=1)
+        step = np.stack([self.t0, self.ts, self.T, self.y_to, self.v_to, self.foot_x,
+                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"]], axis=-1)
+        yva = np.stack([self.y, self.v, self.a], axis=-1)
+        f = np.empty((22, B, Q))
+        i = np.empty((3, B, Q), dtype=np.int64)
+        kernels.legs_at(t, bool(self.steady), float(self.h), float(hopper.GRAVITY), par, step,
+                        yva, f, i)
+        out = {name: {"phi": f[o], "d": f[o + 1], "sin_phi": f[o + 2], "cos_phi": f[o + 3],
+                      "fx": f[o + 4], "fy": f[o + 5], "contact": f[o + 6] > 0.5}
+               for name, o in (("left", 8), ("right", 15))}
+        out.update(x_hip=f[0], y_hip=f[1], vy_hip=f[2], target_x=f[3], target_z=f[4],
+                   swing_low=f[5], swing_reach=f[6], t_local=f[7], mode=i[0], step=i[1],
+                   in_stance=i[2] > 0)
         return out
 
     def _stance_height(self, flat, tau):

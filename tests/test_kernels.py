@@ -1,0 +1,325 @@
+"""The model's compiled kernels (runner_usd.model.kernels) against the numpy code they replaced.
+
+The numpy functions below are the model's own code before its loops were compiled, kept here
+as the reference: the stance loop must match them bit for bit, the leg kinematics to 1e-12
+(numpy's SIMD arctan2 and arccos differ from the C library's by an ulp).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from runner_usd.bench.model import population
+from runner_usd.character import default_character
+from runner_usd.model import hopper, legs
+from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
+from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
+from runner_usd.model.steps import LEFT, free_steps, steady_steps
+
+
+def stance_numpy(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True):
+    """hopper.stance as numpy code (the model's before its loop was compiled)."""
+    l, xdot, kappa, m, theta0, v_td = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (l, xdot, kappa, m, theta0, v_td)))
+    shape = l.shape
+    x0 = -l * np.sin(theta0)  # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0)
+    y_cur = l * np.cos(theta0)
+    y_prev = y_cur - v_td * h  # the touchdown velocity seeds the two-step recursion of eq 2
+    # The hip passes the foot and the leg lengthens past l no later than x = l.
+    max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0))) / (xdot * h)))) + 3
+    k_over_m = kappa / m
+
+    n = np.full(shape, -1, dtype=np.int64)  # last compressed sample, -1 while running
+    reason = np.zeros(shape, dtype=np.int64)
+    running = np.ones(shape, dtype=bool)
+    zeros = np.zeros(shape)
+    # Samples around the crossing (n−1, n, n+1, n+2) and leg lengths at n, n+1.
+    y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = (zeros.copy() for _ in range(6))
+    ys = [y_prev, y_cur] if keep_samples else None  # samples −1 and 0
+    y_prev2 = y_prev
+    d_prev = l.copy()
+    for k in range(max_steps):
+        x = x0 + xdot * (k * h)
+        d = np.sqrt(x * x + y_cur * y_cur)
+        # eq 2: y_t = g h² + κ(l − d) h² cos θ / m + 2 y_{t−h} − y_{t−2h}; the spring only
+        # pushes (a leg longer than l is off the ground and cannot pull the hip down).
+        cos_t = y_cur / np.maximum(d, 1e-12)
+        push = np.maximum(l - d, 0.0)
+        y_next = GRAVITY * h * h + k_over_m * push * h * h * cos_t + 2 * y_cur - y_prev
+        if k > 0:
+            crossed = running & (d > l)
+            if crossed.any():
+                n = np.where(crossed, k - 1, n)
+                y_nm1 = np.where(crossed, y_prev2, y_nm1)
+                y_n = np.where(crossed, y_prev, y_n)
+                y_n1 = np.where(crossed, y_cur, y_n1)
+                y_n2 = np.where(crossed, y_next, y_n2)
+                d_n = np.where(crossed, d_prev, d_n)
+                d_n1 = np.where(crossed, d, d_n1)
+                running &= ~crossed
+            ground = running & (y_cur <= 0)
+            reason = np.where(ground, REASON_HIP_GROUND, reason)
+            running &= ~ground
+        y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
+        d_prev = d
+        if keep_samples:
+            ys.append(y_cur)
+        if not running.any():
+            break
+    # The loop bound guarantees a crossing; anything still running is degenerate.
+    reason = np.where(running, REASON_HIP_GROUND, reason)
+    d_at_n, d_at_n1, y_at_n, y_at_n1 = d_n, d_n1, y_n, y_n1
+    y_at_nm1, y_at_n2 = y_nm1, y_n2
+
+    # The crossing d = l between samples n and n+1, on the quintic Hermite through them (the
+    # heights, central-difference velocities and eq 2's accelerations at both samples; the one
+    # runner_usd.model.steps interpolates the stance with): a linear guess, then Newton. It is
+    # continuous in v_td, so the fixed-point search sees a continuous step map, and accurate
+    # to far below h, so takeoff and flight do not wobble as the crossing slides past samples.
+    v_n = (y_at_n1 - y_at_nm1) / (2 * h)
+    v_n1 = (y_at_n2 - y_at_n) / (2 * h)
+    a_n = (y_at_n1 - 2 * y_at_n + y_at_nm1) / (h * h)
+    a_n1 = (y_at_n2 - 2 * y_at_n1 + y_at_n) / (h * h)
+    n_safe = np.maximum(n, 0)
+    f = np.clip((l - d_at_n) / np.maximum(d_at_n1 - d_at_n, 1e-15), 0.0, 1.0)
+    for _ in range(3):
+        y_f, vy_f = quintic_numpy(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
+        x_f = x0 + xdot * ((n_safe + f) * h)
+        d_f = np.sqrt(x_f * x_f + y_f * y_f)
+        slope = (x_f * xdot + y_f * vy_f) / np.maximum(d_f, 1e-12) * h  # dd/df
+        f = np.clip(f - (d_f - l) / np.where(np.abs(slope) > 1e-12, slope, 1e-12), 0.0, 1.0)
+    duration = (n_safe + f) * h
+    y_to, v_to = quintic_numpy(f, h, y_at_n, v_n, a_n, y_at_n1, v_n1, a_n1)
+    x_to = x0 + xdot * duration
+
+    if keep_samples:
+        Y = np.stack(ys[1:], axis=-1)  # drop sample -1
+        Yp = np.concatenate([ys[0][..., None], Y], axis=-1)
+        V = np.empty_like(Y)
+        V[..., :-1] = (Yp[..., 2:] - Yp[..., :-2]) / (2 * h)
+        V[..., -1] = V[..., -2]
+        A = np.empty_like(Y)
+        A[..., :-1] = (Yp[..., 2:] - 2 * Yp[..., 1:-1] + Yp[..., :-2]) / (h * h)
+        A[..., -1] = A[..., -2]
+    else:
+        Y = V = A = np.zeros(shape + (0,))
+    bad = reason != REASON_OK
+    return dict(y=Y, v=V, a=A, n=np.where(bad, 0, n_safe), duration=np.where(bad, 0.0, duration),
+                  y_takeoff=np.where(bad, 0.0, y_to), v_takeoff=np.where(bad, 0.0, v_to),
+                  x_takeoff=np.where(bad, 0.0, x_to), reason=reason)
+
+
+
+def quintic_numpy(f, h, y0, v0, a0, y1, v1, a1):
+    v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
+    f2 = f * f
+    f3 = f2 * f
+    f4 = f3 * f
+    f5 = f4 * f
+    y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
+         + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0 + (10 * f3 - 15 * f4 + 6 * f5) * y1
+         + (-4 * f3 + 7 * f4 - 3 * f5) * v1 + (0.5 * f3 - f4 + 0.5 * f5) * a1)
+    dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
+          + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
+          + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
+    return y, dy
+
+
+
+def stance_height_numpy(self, flat, tau):
+    B, S, K = self.y.shape
+    h = self.h
+    u = tau / h
+    k = np.clip(np.floor(u).astype(np.int64), 0, K - 2)
+    f = u - k
+    at = flat * K + k  # index of sample k of that step in y.ravel()
+    y, v, a = self.y, self.v, self.a
+    return quintic_numpy(f, h, np.take(y, at), np.take(v, at), np.take(a, at),
+                          np.take(y, at + 1), np.take(v, at + 1), np.take(a, at + 1))
+
+
+def legs_at_numpy(self, t):
+    """Steps.legs_at as numpy code (the model's before it was compiled)."""
+    t = np.asarray(t, dtype=np.float64)
+    B, _ = t.shape
+    S = self.num_steps
+    col = (slice(None), None)
+    if self.steady:
+        cycle = np.floor(t / self.duration[col] + 1e-12)
+        t_loc = np.clip(t - cycle * self.duration[col], 0.0, None)
+        shift = cycle * self.stride[col]
+    else:
+        t_loc = np.clip(t, 0.0, self.duration[col])
+        shift = np.zeros_like(t)
+    # The step in progress: the last one whose touchdown is not after t (a count of the
+    # touchdowns passed; one comparison per step keeps the temporaries (B, Q)).
+    if S <= 16:
+        j = np.full(t.shape, -1, dtype=np.int64)
+        for k in range(S):
+            j += t_loc >= self.t0[:, k:k + 1]
+        np.clip(j, 0, S - 1, out=j)
+    else:
+        j = np.clip(np.sum(t_loc[..., None] >= self.t0[:, None, :], axis=-1) - 1, 0, S - 1)
+    flat = j + S * np.arange(B)[:, None]  # index of (individual, step j) in a (B, S) array
+
+    def g(a):  # gather per-step values (B, S) at j (B, Q)
+        return np.take(a, flat)
+
+    tau = t_loc - g(self.t0)
+    ts, T = g(self.ts), g(self.T)
+    in_stance = tau < ts
+    s = np.clip(tau - ts, 0.0, None)
+    p = {k: getattr(self, k)[col] for k in
+         ("l", "xdot", "theta0", "alpha", "Sx", "Sy", "Lx", "Ly", "thigh", "shank")}
+    l = p["l"]
+    y_td = l * np.cos(p["theta0"])
+
+    # Hip: x at constant speed (§3.1.1), y by eq 2 in stance (cubic Hermite between the
+    # integration samples) and eq 3 in flight.
+    x_hip = -l * np.sin(p["theta0"]) + p["xdot"] * t_loc + shift
+    y_st, vy_st = stance_height_numpy(self, flat, np.minimum(tau, ts))
+    y_to, v_to = g(self.y_to), g(self.v_to)
+    y_fl = y_to + v_to * s + 0.5 * GRAVITY * s * s  # eq 3
+    vy_fl = v_to + GRAVITY * s
+    y_hip = np.where(in_stance, y_st, y_fl)
+    vy_hip = np.where(in_stance, vy_st, vy_fl)
+
+    support = j % 2  # step j is supported by leg j % 2 (left first)
+    foot_sup_x = g(self.foot_x) + shift
+
+    # Stance: supporting leg from the fixed foot; lifted foot by eq 6, integrated exactly:
+    # f_x = f_x0 + ẋ S_x τ, f_y = f_y0 + S_y (y(τ) − y(0)), starting at HIP + L⃗.
+    x_hip_td = foot_sup_x - l * np.sin(p["theta0"])
+    fa_x = x_hip_td + p["Lx"] + p["xdot"] * p["Sx"] * tau
+    fa_y_raw = y_td + p["Ly"] + p["Sy"] * (y_st - y_td)
+    fa_y = np.maximum(fa_y_raw, 0.0)
+    sup_dx = foot_sup_x - x_hip
+    sup_phi_st = np.arctan2(sup_dx, y_hip)
+    sup_d_st = np.hypot(sup_dx, y_hip)
+    lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
+    lift_d_st = np.hypot(lift_dx, lift_dy)
+    lift_phi_st = np.arctan2(lift_dx, -lift_dy)
+
+    # Flight (eq 7, 8): θ_l linear, φ by B_c, from the takeoff configuration to the next
+    # touchdown's. Takeoff leg -> L⃗; lifted leg -> length l at θ₀.
+    cfg = self._takeoff_configs()
+    phi_sup0, phi_lift0, thl_lift0 = (g(cfg[k]) for k in ("phi_sup", "phi_lift", "thl_lift"))
+    phi_L = np.arctan2(p["Lx"], -p["Ly"])
+    thl_L = legs.hip_angle(np.hypot(p["Lx"], p["Ly"]), p["thigh"], p["shank"])
+    thl_l = legs.hip_angle(l, p["thigh"], p["shank"])  # the leg at rest length l
+    bl = legs.blend_linear(s, T)
+    bc = legs.blend_swing(s, T, p["alpha"])
+    trail_thl = thl_l + (thl_L - thl_l) * bl
+    trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc
+    land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
+    land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc
+    trail_d = legs.length_from_hip_angle(trail_thl, p["thigh"], p["shank"])
+    land_d = legs.length_from_hip_angle(land_thl, p["thigh"], p["shank"])
+
+    sup_phi = np.where(in_stance, sup_phi_st, trail_phi)
+    sup_d = np.where(in_stance, sup_d_st, trail_d)
+    lift_phi = np.where(in_stance, lift_phi_st, land_phi)
+    reach = p["thigh"] + p["shank"]
+    lift_d = np.where(in_stance, np.minimum(lift_d_st, reach), land_d)
+
+    is_left_sup = support == LEFT
+    out = {}
+    for name, mine in (("left", is_left_sup), ("right", ~is_left_sup)):
+        phi = np.where(mine, sup_phi, lift_phi)
+        d = np.where(mine, sup_d, lift_d)
+        sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+        fx = x_hip + d * sin_phi
+        fy = y_hip - d * cos_phi
+        # The supporting foot is pinned exactly where it landed (no sliding).
+        contact = mine & in_stance
+        fx = np.where(contact, foot_sup_x, fx)
+        fy = np.where(contact, 0.0, fy)
+        out[name] = {"phi": phi, "d": d, "sin_phi": sin_phi, "cos_phi": cos_phi, "fx": fx,
+                     "fy": fy, "contact": contact}
+    # Flight feet stay above the ground; how far below they would have gone is reported.
+    fl_low = np.where(in_stance, np.inf, np.minimum(out["left"]["fy"], out["right"]["fy"]))
+    for lg in out.values():
+        lg["fy"] = np.maximum(lg["fy"], 0.0)
+
+    # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
+    # read as the lifted foot's landing point (where it supports next). Its current position
+    # would drag the target behind the body for most of the flight (the swinging foot trails
+    # until late) and lean the trunk backwards. "The foot placed on the ground" is read as
+    # the foot's mean centre of pressure, support_x ahead of the ankle (FOOT), not the ankle
+    # joint: with the ankle the CM sat behind the foot's support and the trunk leaned back.
+    w = self.half_width[col]
+    z_sup = np.where(is_left_sup, -w, w)
+    z_lift = -z_sup
+    landing_x = foot_sup_x + p["xdot"] * (ts + T)
+    frac = np.where(in_stance, 0.0, s / T)
+    target_x = foot_sup_x + (landing_x - foot_sup_x) * frac + self.support_x[col]
+    target_z = z_sup + (z_lift - z_sup) * frac
+
+    mode = 2 * support + ~in_stance
+    swing_low = np.minimum(np.where(in_stance, fa_y_raw, np.inf), fl_low)
+    swing_reach = np.where(in_stance, lift_d_st / reach, 0.0)
+    out.update(x_hip=x_hip, y_hip=y_hip, vy_hip=vy_hip, target_x=target_x,
+               target_z=target_z, mode=mode, step=j, in_stance=in_stance,
+               swing_low=swing_low, swing_reach=swing_reach, t_local=t_loc)
+    return out
+
+
+
+def _genes(n):
+    """Genes near the default and far from it (a wide box: failures and edge cases too)."""
+    rng = np.random.default_rng(3)
+    wide = population(n)
+    wide[:, 1] = rng.uniform(1.0, 10.0, n)  # speed
+    wide[:, 2] = rng.uniform(3e2, 6e4, n)  # stiffness: the softest put the hip on the ground
+    wide[:, 3] = rng.uniform(0.2, 0.7, n)  # landing angle
+    return np.concatenate([population(n), wide])
+
+
+def _geometry(genes):
+    ch = default_character()
+    s = genes[:, 0] / ch.spring_length
+    toe = ch.rest_positions[ch.joint("l_toe")] - ch.rest_positions[ch.joint("l_ankle")]
+    return {"thigh": s * ch.thigh, "shank": s * ch.shank, "half_width": s * ch.hip_half_width,
+            "support_x": s * toe[0] * SUPPORT_SHARE}
+
+
+def test_the_compiled_stance_is_the_numpy_loop_bit_for_bit():
+    g = _genes(256)
+    l, xdot, kappa, m, th = (g[:, i] for i in (0, 1, 2, 4, 3))
+    seen = set()
+    for v_td in (-1.5, np.linspace(-0.05, -9.0, len(g))):
+        for keep in (True, False):
+            new = hopper.stance(l, xdot, kappa, m, th, v_td, DEFAULT_H, keep_samples=keep)
+            old = stance_numpy(l, xdot, kappa, m, th, v_td, DEFAULT_H, keep_samples=keep)
+            seen |= set(new.reason.tolist())
+            for k, v in old.items():
+                np.testing.assert_array_equal(getattr(new, k), v, err_msg=k)
+    assert seen == {REASON_OK, REASON_HIP_GROUND}  # takeoffs and the hip on the ground
+    # a (B, M) grid of touchdown velocities, as the fixed-point scan asks
+    V = -np.geomspace(0.01, 8.0, 6)[None, :] * np.ones((len(g), 1))
+    new = hopper.stance(*(a[:, None] for a in (l, xdot, kappa, m, th)), V, DEFAULT_H, False)
+    old = stance_numpy(*(a[:, None] for a in (l, xdot, kappa, m, th)), V, DEFAULT_H, False)
+    for k in ("duration", "y_takeoff", "v_takeoff", "x_takeoff", "reason", "n"):
+        np.testing.assert_array_equal(getattr(new, k), old[k], err_msg=k)
+
+
+@pytest.mark.parametrize("steady", [True, False])
+def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady):
+    g = _genes(128)
+    geo = _geometry(g)
+    st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
+    ok = st.reason == 0
+    assert ok.sum() > 50
+    sub = st.take(np.flatnonzero(ok))
+    t = np.linspace(0.0, 1.0, 301)[None, :] * (1.6 * sub.duration[:, None])  # past one cycle
+    new, old = sub.legs_at(t), legs_at_numpy(sub, t)
+    for k, v in old.items():
+        if isinstance(v, dict):
+            for kk, vv in v.items():
+                np.testing.assert_allclose(new[k][kk], vv, rtol=0, atol=1e-12, err_msg=k + kk)
+        elif v.dtype.kind in "biu":
+            np.testing.assert_array_equal(new[k], v, err_msg=k)
+        else:
+            np.testing.assert_allclose(new[k], v, rtol=0, atol=1e-12, err_msg=k)
+    assert new["in_stance"].any() and (~new["in_stance"]).any()
