@@ -102,8 +102,8 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
     """This checkout's model and ``commit``'s side by side, at one batch size.
 
     ``commit`` is checked out into a temporary git worktree; each round runs its ``bench
-    model`` and ours in fresh processes one after the other (interleaved, best of ``rounds``),
-    so both see the same machine. Needs this package to be a git checkout.
+    model`` and ours in fresh processes one after the other (interleaved, best of ``rounds``;
+    in each process the better of two runs), so both see the same machine. Needs this package to be a git checkout.
 
     Returns
     -------
@@ -131,8 +131,10 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
         try:
             for _ in range(rounds):
                 for who, path in (("theirs", wt), ("ours", here)):
+                    # best of 2 in each process: the first run of a big batch also pays
+                    # for the first touch of its memory, which is the OS's, not the model's
                     out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(batch),
-                                          "1"], capture_output=True, text=True, cwd=path)
+                                          "2"], capture_output=True, text=True, cwd=path)
                     if out.returncode:
                         raise InputError(f"bench model at {path}: "
                                          f"{out.stderr.strip().splitlines()[-1]}")

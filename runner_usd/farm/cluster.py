@@ -151,6 +151,9 @@ def connect(scheduler: str | None = None, workers: int | None = None,
                 # gets the worker's share of the cores, not a thread per core in every worker
                 "distributed.nanny.pre-spawn-environ.LP_NUM_THREADS":
                     os.environ.get("LP_NUM_THREADS", str(share)),
+                # ... and so do the model's compiled kernels (runner_usd.model.kernels.THREADS)
+                "distributed.nanny.pre-spawn-environ.RUNNER_USD_THREADS":
+                    os.environ.get("RUNNER_USD_THREADS", str(share)),
             }))
             cluster = stack.enter_context(LocalCluster(
                 n_workers=n, threads_per_worker=threads_per_worker, processes=True,

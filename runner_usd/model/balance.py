@@ -316,11 +316,18 @@ class Rule:
         # d1 = Z_{t−h} − Z_{t−2h} and d2 = Z_{t−2h} − Z_{t−3h}, that is
         # Z_t − Z_{t−h} = d1 + (zd − d2)/2. It settles to a change of zd per step. The loop
         # over time is compiled (kernels.balance_run).
-        state = kernels.balance_run(
-            A1, A2, Px, Pz, *(np.ascontiguousarray(c, dtype=np.float64) for c in consts),
-            np.ascontiguousarray(n_end, dtype=np.int64), running.astype(np.int64),
-            np.ascontiguousarray(state0, dtype=np.float64), bool(keep), Zt, Xt,
-            float(ARM_BALANCE), float(NECK_COMPENSATION))
+        consts = [np.ascontiguousarray(c, dtype=np.float64) for c in consts]
+        n_end = np.ascontiguousarray(n_end, dtype=np.int64)
+        s0 = np.ascontiguousarray(state0, dtype=np.float64)
+
+        def part(sl):  # each slice of individuals on its own: its own running prefix
+            run = np.clip(running.astype(np.int64) - sl.start, 0, sl.stop - sl.start)
+            return kernels.balance_run(
+                A1[:, sl], A2[:, sl], Px[:, sl], Pz[:, sl], *(c[sl] for c in consts), n_end[sl],
+                run, s0[sl], bool(keep), Zt[:, sl] if keep else Zt, Xt[:, sl] if keep else Xt,
+                float(ARM_BALANCE), float(NECK_COMPENSATION))
+
+        state = np.concatenate(kernels.parallel(part, kernels.chunks(Bs)))
         if keep and sel is not None:
             self.Z[:, sel], self.X[:, sel] = Zt, Xt
         return state

@@ -102,11 +102,18 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
     # sees a continuous step map, and accurate to far below h, so takeoff and flight do not
     # wobble as the crossing slides past samples. The loop is compiled (kernels.stance).
     flat = [np.ascontiguousarray(a.ravel()) for a in (l, xdot, k_over_m, theta0, v_td)]
-    reason, takeoff, n, samples = kernels.stance(*flat, float(h), max_steps, float(GRAVITY),
-                                                  bool(keep_samples))
-    reason, n = reason.reshape(shape), n.reshape(shape)
+    parts = kernels.chunks(len(flat[0]))
+    res = kernels.parallel(lambda sl: kernels.stance(*(a[sl] for a in flat), float(h), max_steps,
+                                                     float(GRAVITY)), parts)
+    reason, n = (np.concatenate([r[c] for r in res]).reshape(shape) for c in (0, 2))
+    takeoff = np.concatenate([r[1] for r in res])
     duration, y_to, v_to, x_to = (takeoff[:, c].reshape(shape) for c in range(4))
     n_safe = n
+    if keep_samples:  # the batch's loop: until its last individual takes off
+        K = max(r[3] for r in res) + 3
+        samples = np.concatenate(kernels.parallel(
+            lambda sl: kernels.stance_samples(*(a[sl] for a in flat), float(h), float(GRAVITY),
+                                              K), parts))
 
     if keep_samples:
         Yp = samples.reshape(shape + (samples.shape[1],))

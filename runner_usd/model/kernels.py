@@ -16,10 +16,37 @@ this module (``cache=True``), so later processes load it.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numba
 import numpy as np
 
-__all__ = ["balance_run", "stance", "quintic", "legs_at"]
+__all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid", "THREADS",
+           "chunks", "parallel"]
+
+# Threads that share a batch: the kernels release the GIL and every individual is computed on
+# its own, so a batch split over threads gives the same numbers as one thread. RUNNER_USD_THREADS
+# sets it (the farm's worker processes use 1 each: one process per core already).
+THREADS = max(1, int(os.environ.get("RUNNER_USD_THREADS", "0") or 0) or (os.cpu_count() or 1))
+_MIN_CHUNK = 64  # individuals: below this a thread costs more than it saves
+_pool: list = []
+
+
+def chunks(n: int) -> list[slice]:
+    """Contiguous slices of ``n`` individuals, one per thread (one when n is small)."""
+    k = max(1, min(THREADS, n // _MIN_CHUNK))
+    edges = np.linspace(0, n, k + 1).astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def parallel(fn, parts) -> list:
+    """``[fn(part) for part in parts]``, the parts on threads when there are several."""
+    if len(parts) <= 1:
+        return [fn(p) for p in parts]
+    if not _pool:
+        _pool.append(ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="runner-model"))
+    return list(_pool[0].map(fn, parts))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -119,8 +146,7 @@ def quintic(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
-           keep):  # pragma: no cover - compiled
+def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: no cover
     """Eq 2 from touchdown to takeoff: :func:`runner_usd.model.hopper.stance`'s loop.
 
     Parameters
@@ -133,8 +159,6 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
         The loop bound (the hip passes the foot and the leg lengthens past l by then).
     gravity : float
         Signed g, m/s².
-    keep : bool
-        Return the heights at every sample.
 
     Returns
     -------
@@ -144,9 +168,9 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
         Duration (s), height y (m), vertical velocity (m/s) and x (m) at takeoff.
     n : (N,) int64
         The last compressed sample (0 where there is none).
-    samples : (N, K) float64
-        With ``keep``: the heights y₋₁, y₀, … of the whole batch's loop (which runs until its
-        last individual takes off, every individual's recursion to that end); else (N, 0).
+    last_k : int
+        The iteration at which the last individual stopped: a batch's loop runs until its
+        last individual takes off, so its samples (:func:`stance_samples`) number last_k + 3.
     """
     N = len(l)
     reason = np.zeros(N, dtype=np.int64)
@@ -202,9 +226,15 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
         takeoff[i, 0], takeoff[i, 1], takeoff[i, 2] = duration, y_to, v_to
         takeoff[i, 3] = x0 + xdot[i] * duration
         n_out[i] = n_safe
-    K = last_k + 3 if keep else 0
+    return reason, takeoff, n_out, last_k
+
+
+@numba.njit(cache=True, nogil=True)
+def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K):  # pragma: no cover
+    """The heights y₋₁, y₀, … y_{K−2} of eq 2's recursion (:func:`stance`'s), (N, K)."""
+    N = len(l)
     samples = np.empty((N, K))
-    for i in range(N if keep else 0):  # the heights over the batch's loop
+    for i in range(N):
         x0 = -l[i] * np.sin(theta0[i])
         y_cur = l[i] * np.cos(theta0[i])
         y_prev = y_cur - v_td[i] * h
@@ -217,7 +247,7 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity,
             y_next = gravity * h * h + k_over_m[i] * push * h * h * cos_t + 2 * y_cur - y_prev
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
-    return reason, takeoff, n_out, samples
+    return samples
 
 
 @numba.njit(cache=True, nogil=True)
@@ -350,3 +380,48 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
             out_i[0, b, q] = 2 * support + (0 if in_stance else 1)
             out_i[1, b, q] = j
             out_i[2, b, q] = 1 if in_stance else 0
+
+
+@numba.njit(cache=True, nogil=True)
+def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
+    """Thigh and knee angles (eq 5) and the legs' mass moment (eq 10) on a grid.
+
+    Parameters
+    ----------
+    f : (22, B, Q) float64
+        :func:`legs_at`'s output.
+    ah, thigh, shank : (B,) float64
+        Ankle height, thigh and shank lengths, m.
+    coef : (B, 2, 5) float64
+        Per leg (left, right): the mass moments' coefficients of sin θ, of the ankle, of the
+        hip height and the foot's own x and y terms (runner_usd.model.simulate._leg_grid).
+    out : (6, B, Q) float64
+        Written: thigh_l, knee_l, thigh_r, knee_r (rad), lower_x, lower_y (kg·m).
+    """
+    B, Q = f.shape[1], f.shape[2]
+    for b in range(B):
+        t, s = thigh[b], shank[b]
+        for q in range(Q):
+            x_hip, y_hip = f[0, b, q], f[1, b, q]
+            hip_y = y_hip + ah[b]
+            lower_x = 0.0
+            lower_y = 0.0
+            for leg in range(2):
+                o = 8 + 7 * leg
+                phi, d = f[o, b, q], f[o + 1, b, q]
+                sin_phi, cos_phi = f[o + 2, b, q], f[o + 3, b, q]
+                fx, fy = f[o + 4, b, q], f[o + 5, b, q]
+                dc = min(max(d, 1e-9), t + s)  # eq 5 by the law of cosines (legs.hip_cosine)
+                cos_a = min(max((dc * dc + t * t - s * s) / (2 * dc * t), -1.0), 1.0)
+                cos_b = min(max((dc * dc + s * s - t * t) / (2 * dc * s), -1.0), 1.0)
+                a = np.arccos(cos_a)
+                out[2 * leg, b, q] = phi + a
+                out[2 * leg + 1, b, q] = a + np.arccos(cos_b)
+                sin_a = np.sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
+                sin_th = sin_phi * cos_a + cos_phi * sin_a  # sin(φ + θ_l)
+                cos_th = cos_phi * cos_a - sin_phi * sin_a
+                arm, at_ankle, at_hip = coef[b, leg, 0], coef[b, leg, 1], coef[b, leg, 2]
+                lower_x = lower_x + arm * sin_th + at_ankle * (fx - x_hip) + coef[b, leg, 3]
+                lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah[b])
+                           + coef[b, leg, 4])
+            out[4, b, q], out[5, b, q] = lower_x, lower_y

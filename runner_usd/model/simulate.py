@@ -22,7 +22,7 @@ from ..errors import ParameterError
 from ..motion import Motion
 from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
-from . import balance, legs
+from . import balance, kernels, legs
 from .steps import Steps, free_steps, steady_steps
 
 __all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
@@ -259,40 +259,29 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
         pelvis), ``target_z`` (m); and (b,) ``reach``, ``low`` (the worst
         lifted-foot reach, 1, and height, m, over the grid).
     """
-    k = steps.legs_at(t)
+    f, _ = steps.legs_arrays(t)
     col = (slice(None), None)
-    thigh, shank = geo.thigh[col], geo.shank[col]
-    ah = geo.ankle_height[col]
-    hip_y = k["y_hip"] + ah  # the pelvis over the ground, m
     seg = {s.name: s for s in character.segments}
-    out = {"pelvis_y": hip_y}
-    lower_x = lower_y = 0.0
-    for side, name in (("l", "left"), ("r", "right")):
-        lg = k[name]
-        cos_a = legs.hip_cosine(lg["d"], thigh, shank)  # eq 5 (law of cosines)
-        a = np.arccos(cos_a)
-        out[f"thigh_{side}"] = lg["phi"] + a
-        out[f"knee_{side}"] = a + np.arccos(legs.shank_cosine(lg["d"], thigh, shank))
-        sin_a = np.sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
-        sin_th = lg["sin_phi"] * cos_a + lg["cos_phi"] * sin_a  # sin(φ + θ_l)
-        cos_th = lg["cos_phi"] * cos_a - lg["sin_phi"] * sin_a
-        ankle_x, ankle_y = lg["fx"] - k["x_hip"], lg["fy"] + ah
+    coef = np.empty((len(t), 2, 5))
+    for k, side in enumerate(("l", "r")):
         (m_t, f_t), (m_s, f_s), (m_f, f_f) = (
             (geo.mass * seg[f"{side}_{n}"].mass_fraction, seg[f"{side}_{n}"].com_fraction)
             for n in ("thigh", "shank", "foot"))
         # thigh: m_t (hip + f_t·knee_rel); shank: m_s (knee + f_s (ankle − knee)); foot:
         # m_f (ankle + f_f·toe); collected by sin θ, cos θ, ankle and hip height.
-        arm = (geo.thigh * (m_t * f_t + m_s * (1 - f_s)))[col]
-        at_ankle = (m_s * f_s + m_f)[col]
-        at_hip = (m_t + m_s * (1 - f_s))[col]
-        lower_x = lower_x + arm * sin_th + at_ankle * ankle_x + (m_f * f_f * geo.toe[:, 0])[col]
-        lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * ankle_y
-                   + (m_f * f_f * geo.toe[:, 1])[col])
-    out["lower_x"], out["lower_y"] = lower_x, lower_y
-    out["target_x"] = k["target_x"] - k["x_hip"]
-    out["target_z"] = k["target_z"]
-    out["reach"] = np.max(k["swing_reach"], axis=1)
-    out["low"] = np.min(k["swing_low"], axis=1)
+        coef[:, k, 0] = geo.thigh * (m_t * f_t + m_s * (1 - f_s))  # of sin θ (x), −cos θ (y)
+        coef[:, k, 1] = m_s * f_s + m_f  # of the ankle
+        coef[:, k, 2] = m_t + m_s * (1 - f_s)  # of the hip height
+        coef[:, k, 3] = m_f * f_f * geo.toe[:, 0]
+        coef[:, k, 4] = m_f * f_f * geo.toe[:, 1]
+    g = np.empty((6,) + t.shape)
+    kernels.parallel(lambda sl: kernels.leg_grid(f[:, sl], geo.ankle_height[sl], geo.thigh[sl],
+                                                 geo.shank[sl], coef[sl], g[:, sl]),
+                     kernels.chunks(len(t)))
+    out = {"pelvis_y": f[1] + geo.ankle_height[col],  # the pelvis over the ground, m
+           "thigh_l": g[0], "knee_l": g[1], "thigh_r": g[2], "knee_r": g[3],
+           "lower_x": g[4], "lower_y": g[5], "target_x": f[3] - f[0], "target_z": f[4],
+           "reach": np.max(f[6], axis=1), "low": np.min(f[5], axis=1)}
     return out
 
 

@@ -155,6 +155,26 @@ class Steps:
             ``cos_phi``, ``fx``, ``fy`` (the foot, pinned in stance and clamped above the
             ground, m) and ``contact`` (bool).
         """
+        f, i = self.legs_arrays(t)
+        out = {name: {"phi": f[o], "d": f[o + 1], "sin_phi": f[o + 2], "cos_phi": f[o + 3],
+                      "fx": f[o + 4], "fy": f[o + 5], "contact": f[o + 6] > 0.5}
+               for name, o in (("left", 8), ("right", 15))}
+        out.update(x_hip=f[0], y_hip=f[1], vy_hip=f[2], target_x=f[3], target_z=f[4],
+                   swing_low=f[5], swing_reach=f[6], t_local=f[7], mode=i[0], step=i[1],
+                   in_stance=i[2] > 0)
+        return out
+
+    def legs_arrays(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`legs_at` as the two arrays behind it, for compiled readers.
+
+        Returns
+        -------
+        f : (22, B, Q) float64
+            x_hip, y_hip, vy_hip, target_x, target_z, swing_low, swing_reach, t_local, then
+            per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1).
+        i : (3, B, Q) int64
+            mode, step, in stance (0 or 1).
+        """
         t = np.ascontiguousarray(t, dtype=np.float64)
         B, Q = t.shape
         # Per individual and per step, what every time reads; the rest is one compiled pass
@@ -183,15 +203,10 @@ class Steps:
         yva = np.stack([self.y, self.v, self.a], axis=-1)
         f = np.empty((22, B, Q))
         i = np.empty((3, B, Q), dtype=np.int64)
-        kernels.legs_at(t, bool(self.steady), float(self.h), float(hopper.GRAVITY), par, step,
-                        yva, f, i)
-        out = {name: {"phi": f[o], "d": f[o + 1], "sin_phi": f[o + 2], "cos_phi": f[o + 3],
-                      "fx": f[o + 4], "fy": f[o + 5], "contact": f[o + 6] > 0.5}
-               for name, o in (("left", 8), ("right", 15))}
-        out.update(x_hip=f[0], y_hip=f[1], vy_hip=f[2], target_x=f[3], target_z=f[4],
-                   swing_low=f[5], swing_reach=f[6], t_local=f[7], mode=i[0], step=i[1],
-                   in_stance=i[2] > 0)
-        return out
+        kernels.parallel(lambda sl: kernels.legs_at(
+            t[sl], bool(self.steady), float(self.h), float(hopper.GRAVITY), par[sl], step[sl],
+            yva[sl], f[:, sl], i[:, sl]), kernels.chunks(B))
+        return f, i
 
     def _stance_height(self, flat, tau):
         """Quintic Hermite interpolation of the stance samples at time tau, (B, Q).
