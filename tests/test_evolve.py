@@ -107,15 +107,18 @@ def infeasible_evaluate(genes, beta=0.0):
 
 
 class Interrupt:
-    """Evaluates like ``fn`` but raises KeyboardInterrupt on call number ``at`` (Ctrl-C)."""
+    """Evaluates like ``fn`` but raises KeyboardInterrupt (Ctrl-C) at generation number ``at``:
+    on the ``at``-th call with a whole generation (``population`` genes; the start search's
+    calls, one gene and then its grid, are not generations)."""
 
-    def __init__(self, fn, at):
-        self.fn, self.at, self.calls = fn, at, 0
+    def __init__(self, fn, at, population=32):
+        self.fn, self.at, self.population, self.calls = fn, at, population, 0
 
     def __call__(self, genes, beta=0.0):
-        self.calls += 1
-        if self.calls == self.at:
-            raise KeyboardInterrupt
+        if len(genes) == self.population:
+            self.calls += 1
+            if self.calls == self.at:
+                raise KeyboardInterrupt
         return self.fn(genes, beta)
 
 

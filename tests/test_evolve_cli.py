@@ -49,7 +49,8 @@ def test_evolve_resume_after_interruption(tmp_path, cli_run, capsys):
 
     with pytest.raises(KeyboardInterrupt):
         evolve(EvolveSpec(speed=5.0, population=24, generations=6), seed=1,
-               evaluate=Interrupt(standin_evaluate, at=4), checkpoint=ck, progress=False)
+               evaluate=Interrupt(standin_evaluate, at=4, population=24), checkpoint=ck,
+               progress=False)
     assert cli_run("evolve", [*SMALL, *STANDIN, "--out", str(out)]) == 2  # neither flag
     assert "--resume" in capsys.readouterr().err
     assert cli_run("evolve", [*SMALL, *STANDIN, "--out", str(out), "--resume"]) == 0

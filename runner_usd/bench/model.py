@@ -103,7 +103,8 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
 
     ``commit`` is checked out into a temporary git worktree; each round runs its ``bench
     model`` and ours in fresh processes one after the other (interleaved, best of ``rounds``;
-    in each process the better of two runs), so both see the same machine. Needs this package to be a git checkout.
+    in each process the better of two runs), so both see the same machine. Needs this package
+    to be a git checkout.
 
     Returns
     -------

@@ -119,8 +119,8 @@ class GeneticAlgorithm:
         The generations the phases were planned for (``spec.generations`` at the start).
     """
 
-    def __init__(self, spec: EvolveSpec, seed: int = 0, character=None, *, _fixed=None,
-                 _plan=None):
+    def __init__(self, spec: EvolveSpec, seed: int = 0, character=None, *, prior=None,
+                 _fixed=None, _plan=None):
         if not isinstance(spec, EvolveSpec):
             raise TypeError(f"spec must be an EvolveSpec, not {type(spec).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -129,6 +129,11 @@ class GeneticAlgorithm:
         self.seed = int(seed)
         self.fixed = dict(_fixed) if _fixed is not None else spec.fixed_values(character)
         self.encoding = Encoding(self.fixed)
+        # the first generation's centre: the default gene carried to the body unless the
+        # caller found a better one (runner_usd.evolve.driver.starting_gene)
+        self.prior = (self.encoding.template.copy() if prior is None else
+                      self.encoding.decode(self.encoding.encode(np.asarray(prior)[None, :]))[0])
+        self.start: dict = {}  # how the centre was found (driver.starting_gene), kept with it
         self.rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(self.seed)))
         self.plan = int(spec.generations if _plan is None else _plan)
         self.generation = 0
@@ -247,9 +252,9 @@ class GeneticAlgorithm:
         z = self.rng.standard_normal((m, n))
         k = round(sp.prior_share * m)
         if k:
-            x0 = self.encoding.encode(self.encoding.template[None, :])
+            x0 = self.encoding.encode(self.prior[None, :])
             y = x0 + sp.prior_sigma * z[:k]
-            y[0] = x0[0]  # the default gene itself: feasible wherever the defaults run
+            y[0] = x0[0]  # the centre itself: the default gene, feasible where the defaults run
             u[:k] = np.clip(1.0 - np.abs(1.0 - np.abs(y)), 0.0, 1.0)  # reflect into the box
         return u
 
@@ -304,8 +309,7 @@ class GeneticAlgorithm:
                 sigma = 2.0 * float(top.std(axis=0).mean()) if len(top) >= 2 else 1.0
                 starts.append((f[0], min(max(sigma, _SIGMA0_RANGE[0]), _SIGMA0_RANGE[1])))
         if not starts:  # nothing feasible yet: start where CMA-ES users would, at the default
-            starts = [(self.encoding.encode(self.encoding.template[None, :])[0],
-                       self.spec.prior_sigma)]
+            starts = [(self.encoding.encode(self.prior[None, :])[0], self.spec.prior_sigma)]
         sizes = island_sizes(self.spec.population, len(starts))
         self._es = [EvolutionStrategy(m, sg, lam) for (m, sg), lam in zip(starts, sizes,
                                                                           strict=True)]
@@ -460,12 +464,12 @@ class GeneticAlgorithm:
             "parents_x": np.concatenate([i[1] for i in isl]) if isl else np.empty((0, gt.G)),
             "island_sizes": np.array([len(i[0]) for i in isl], dtype=np.int64),
             **{f"score_{k}": v for k, v in scores.items()},
-            "best_u": self._hof[0], "best_x": self._hof[1],
+            "best_u": self._hof[0], "best_x": self._hof[1], "prior": self.prior,
             **{f"best_score_{k}": v for k, v in self._hof[2].items()}}
         meta = {"spec": self.spec.to_dict(), "seed": self.seed, "fixed": self.fixed,
                 "plan": self.plan, "generation": self.generation,
                 "evaluations": self.evaluations, "history": self.history,
-                "rng": self.rng.bit_generator.state}
+                "rng": self.rng.bit_generator.state, "start": self.start}
         meta["strategy"] = []
         for k, es in enumerate(self._es):
             es_arrays, es_meta = es.state()
@@ -480,12 +484,14 @@ class GeneticAlgorithm:
     @classmethod
     def from_state(cls, arrays: dict, meta: dict) -> GeneticAlgorithm:
         spec = EvolveSpec.from_dict(meta["spec"])
-        ga = cls(spec, int(meta["seed"]), _fixed=meta["fixed"], _plan=int(meta["plan"]))
+        ga = cls(spec, int(meta["seed"]), prior=arrays.get("prior"), _fixed=meta["fixed"],
+                 _plan=int(meta["plan"]))
         bg = np.random.PCG64()
         bg.state = meta["rng"]
         ga.rng = np.random.Generator(bg)
         ga.generation, ga.evaluations = int(meta["generation"]), int(meta["evaluations"])
         ga.history = [dict(h) for h in meta["history"]]
+        ga.start = dict(meta.get("start") or {})
         pu, px = arrays["parents_u"], arrays["parents_x"]
         n = ga.encoding.n
         if pu.shape != (len(px), n) or px.shape[1:] != (gt.G,):

@@ -19,7 +19,7 @@ from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on
 from .evolve_spec import EvolveSpec
 from .result import EvolveResult
 
-__all__ = ["evolve", "default_evaluate"]
+__all__ = ["starting_gene", "evolve", "default_evaluate"]
 
 log = logging.getLogger(__name__)
 
@@ -92,7 +92,9 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
                     "start over",)
         raise err
     else:
-        ga = GeneticAlgorithm(spec, seed, body)
+        prior, start = starting_gene(spec, evaluate, map=map, chunks=chunks, character=body)
+        ga = GeneticAlgorithm(spec, seed, body, prior=prior)
+        ga.start = start
     if path is not None:
         ga.save(path)  # resumable from the very start
 
@@ -121,12 +123,67 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
         bar.close()
     result = ga.result()
     result.character = body
+    if ga.start:
+        result.extra["start"] = dict(ga.start)
     if reference is not None:
         result.extra["beta_reference"] = dict(reference)
     if spec.beta == 0 and not spec.pareto and _takes_reference(evaluate):
         # what least_effort would evolve again for a β > 0 run of the same spec and seed
         _LEAST.setdefault(key, _reference_of(result, evaluate))
     return result
+
+
+# The grid of starting_gene: landing angle θ₀ (rad) and stiffness κ relative to the default's;
+# together they decide whether a spring hop has a steady cycle at a speed (the swing genes
+# mostly do not).
+# The band of steady cycles is narrow at a jog (at 3 m/s, 3 of these 648 genes have one).
+START_ANGLES = np.linspace(0.15, 0.80, 27)  # rad
+START_STIFFNESS = np.geomspace(0.1, 4.0, 24)  # 1, times the body's default κ
+
+
+def starting_gene(spec: EvolveSpec, evaluate: Callable, *, map=None, chunks: int = 1,
+                  character=None) -> tuple[np.ndarray | None, dict]:
+    """The first generation's centre when the default gene does not run at the spec's speed.
+
+    The default gene (carried to the body) is a human run at 5–7 m/s, but at 2, 3, 4, 8 and
+    10 m/s it has no steady cycle, and a first generation around it then holds a feasible gene
+    only by chance (at 3 m/s, seed 2, none in 40 generations of 128). So the default is scored
+    first; where it is eliminated, a coarse grid over θ₀ and κ (:data:`START_ANGLES` ×
+    :data:`START_STIFFNESS`, the other genes the default's) is scored with the run's own
+    ``evaluate`` and β, and its best feasible gene becomes the centre. Deterministic: the grid
+    does not depend on the seed.
+
+    Returns
+    -------
+    prior : (G,) float64 or None
+        None: the default gene runs (or nothing on the grid does); start from it.
+    info : dict
+        What was done, for the result's ``extra["start"]`` (empty when nothing was).
+    """
+    from .. import genes as gt
+    from .evolve_spec import Encoding
+
+    enc = Encoding(spec.fixed_values(character))
+    t = enc.template
+    first = evaluate_population(t[None, :], evaluate, spec.beta, map=map, chunks=1)
+    free = [n for n in ("landing_angle", "stiffness") if n not in enc.fixed]
+    if first["feasible"][0] or not free:
+        return None, {}
+    th = START_ANGLES if "landing_angle" in free else t[[gt.INDEX["landing_angle"]]]
+    ks = (START_STIFFNESS * t[gt.INDEX["stiffness"]] if "stiffness" in free
+          else t[[gt.INDEX["stiffness"]]])
+    grid = np.repeat(t[None, :], len(th) * len(ks), axis=0)
+    grid[:, gt.INDEX["landing_angle"]] = np.repeat(th, len(ks))
+    grid[:, gt.INDEX["stiffness"]] = np.tile(ks, len(th))
+    grid = np.clip(grid, gt.LOW, gt.HIGH)
+    s = evaluate_population(grid, evaluate, spec.beta, map=map, chunks=chunks)
+    info = {"reason": "the default gene has no steady run at this speed",
+            "grid_evaluations": int(len(grid) + 1), "grid_feasible": int(s["feasible"].sum())}
+    if not s["feasible"].any():
+        return None, info
+    best = int(np.argmin(np.where(s["feasible"], s["eval"], np.inf)))
+    info["gene"] = {n: float(grid[best, i]) for i, n in enumerate(gt.NAMES)}
+    return grid[best], info
 
 
 def _takes_reference(evaluate: Callable) -> bool:
