@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 
@@ -251,8 +252,6 @@ def load_body(path) -> Character:
         except json.JSONDecodeError as e:
             raise InputError(f"{p}: line {e.lineno} column {e.colno}: {e.msg}") from None
     elif p.suffix == ".toml":
-        import tomllib
-
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
@@ -284,6 +283,7 @@ def resolve(character, where: str = "", base: Path | None = None) -> Character:
         if base is not None and not p.is_absolute():
             p = Path(base) / p
         if p.suffix in (".usd", ".usda", ".usdc"):  # a rig: its proportions (needs usd-core,
+            # deferred: usd-core (pxr), loaded on first use
             from .usd.retarget import rig_body  # imported only for a USD file)
 
             if not p.is_file():

@@ -63,8 +63,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import genes as G
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
+from .model import DEFAULT_H, simulate
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
@@ -182,8 +184,6 @@ def angular_effort(sim) -> np.ndarray:
     -------
     (B,) float64
     """
-    from . import genes as G
-
     P, M, stance = _phase_views(sim)
     B, K, _ = sim.node_acc.shape
     acc = sim.node_acc.reshape(B, K, P, M)
@@ -226,8 +226,6 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     Lengths are in units of l and times of √(l/g), so one set of weights serves every body
     and speed (Froude scaling).
     """
-    from . import genes as G
-
     P, M, stance = _phase_views(sim)
     B = sim.size
     g = sim.genes
@@ -303,8 +301,6 @@ def score(sim, beta: float = 0.0, reference=None) -> Scores:
     ``reference``: the β = 0 run's ``effort`` and ``angular`` (β > 0 aims above it, see
     :func:`eval_beta`); None scores eq 16 as printed.
     """
-    from . import genes as G
-
     beta = check_beta(beta)
     g = gamma(sim.switch_rates, sim.steps.h, sim.genes[:, G.INDEX["leg_length"]])
     a = angular_effort(sim)
@@ -338,8 +334,6 @@ def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None,
     -------
     Scores
     """
-    from .model import DEFAULT_H, simulate
-
     beta = check_beta(beta)
     sim = simulate(genes, character=character, h=DEFAULT_H if h is None else h)
     return score(sim, beta, reference)

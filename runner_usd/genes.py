@@ -10,6 +10,7 @@ batch of one. Nothing here knows about simulation, USD or the command line.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -211,7 +212,5 @@ def to_dict(gene: np.ndarray) -> dict[str, float]:
 
 def gene_hash(gene: np.ndarray) -> str:
     """A short, stable hash of one gene's exact float64 values (16 hex digits)."""
-    import hashlib
-
     data = np.ascontiguousarray(np.asarray(gene, dtype="<f8").reshape(G)).tobytes()
     return hashlib.sha256(data).hexdigest()[:16]

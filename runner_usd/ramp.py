@@ -42,7 +42,9 @@ import math
 import numpy as np
 
 from . import genes as _genes
+from .character import default_character
 from .errors import ParameterError, RunnerError
+from .model import REASONS, simulate
 from .motion import Motion
 from .rotation import hemisphere_align
 
@@ -225,8 +227,6 @@ def stitch(cycles: list[Motion], fps: float, character=None, crossfade: bool = T
         and end of each crossfade), ``blend_weight`` (F,) (0 outside the windows) and
         ``cycle`` (F,) int (the cycle each frame's pose comes from, mostly).
     """
-    from .character import default_character
-
     K = len(cycles)
     if K < 1:
         raise ParameterError("cycles", K, "at least one Motion")
@@ -359,8 +359,6 @@ def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None) -> Motion:
         An intermediate gene is invalid (e.g. α crosses the eq 8 singularity) or has no
         steady cycle; the message names the first such cycle, its weight and speed.
     """
-    from .model import REASONS, simulate
-
     ga = np.asarray(a, np.float64).reshape(-1)
     gb = np.asarray(b, np.float64).reshape(-1)
     for name, g in (("A", ga), ("B", gb)):

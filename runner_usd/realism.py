@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import genes as G
+from .gait import metrics
+
 __all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "human_range_at", "gait_summary"]
 
 # metric -> (label, unit, source)
@@ -89,9 +92,6 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     at touchdown is read from the Motion's knee rotation at the first frame of a contact, the
     peak in stance over the contact frames.
     """
-    from . import genes as G
-    from .gait import metrics
-
     m = sim.motion(i, fps=240)
     out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
     out["leg_stiffness"] = float(sim.genes[i, G.INDEX["stiffness"]]) / 1000.0

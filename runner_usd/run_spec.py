@@ -24,6 +24,7 @@ import numpy as np
 
 from . import genes as G
 from .errors import InputError, ParameterError
+from .model import simulate
 
 __all__ = ["RunSpec", "load", "MODEL_KEYS"]
 
@@ -53,8 +54,6 @@ class RunSpec:
     description: str = ""
 
     def simulate(self, character=None):
-        from .model import simulate
-
         return simulate(self.gene, character=character, **self.model)
 
 

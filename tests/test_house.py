@@ -101,3 +101,27 @@ def test_the_model_finds_joints_by_role_not_by_name():
     offenders = [f"{p.name}:{i}" for p in files
                  for i, line in enumerate(p.read_text().splitlines(), 1) if by_name.search(line)]
     assert offenders == []
+
+
+def test_imports_are_at_the_top_unless_a_heavy_dependency_is_deferred_and_says_so():
+    # A function-level import is for a heavy optional dependency (usd-core, pyrender, Dask,
+    # OpenImageIO, PyAV, ...) that the module does not load anyway; each run of them says which
+    # in the comment above it ("# deferred: ..." or "# optional: ...").
+    import ast
+
+    bare = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        lines = path.read_text().splitlines()
+        for fn in ast.walk(ast.parse("\n".join(lines))):
+            if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for node in ast.walk(fn):
+                if not isinstance(node, ast.Import | ast.ImportFrom):
+                    continue
+                i = node.lineno - 2  # the line above; runs of imports share one comment
+                while i >= 0 and (lines[i].strip().startswith(("from ", "import "))
+                                  or not lines[i].strip()):
+                    i -= 1
+                if not lines[i].strip().startswith(("# deferred:", "# optional:")):
+                    bare.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+    assert bare == []

@@ -69,16 +69,14 @@ def test_gene_blend_is_the_blend_commands():
 
 
 def test_all_cycles_in_one_simulate_call(ab, monkeypatch):
-    import runner_usd.model as model
-
     calls = []
-    real = model.simulate
+    real = ramp.simulate  # the model's simulate, as ramp imports it
 
     def counted(g, *args, **kw):
         calls.append(np.shape(g))
         return real(g, *args, **kw)
 
-    monkeypatch.setattr(model, "simulate", counted)
+    monkeypatch.setattr(ramp, "simulate", counted)
     ramp.ramp_motion(*ab, 5)
     assert calls == [(5, genes.G)]
 

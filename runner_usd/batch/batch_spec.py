@@ -51,8 +51,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import bodies
 from .. import genes as gt
 from ..errors import InputError, ParameterError
+from ..evolve.evaluation import load_evaluate
+from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
+from ..review.clip import parse_frames
+from ..review.frames import parse_formats
+from ..review.render import parse_size
 from ..usd.library import emotion_label, speed_label
 
 __all__ = ["Batch", "load", "loads", "resolve", "derive_seed", "emotion_label", "speed_label",
@@ -290,8 +296,6 @@ def resolve(data: dict, path: str = "<string>", base=None) -> Batch:
 
 
 def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int) -> dict:
-    from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
-
     def get(k):
         if k in ("character", "fixed"):
             v = _merged(defaults, r, k)
@@ -312,8 +316,6 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
     else:
         seed = derive_seed(batch_seed, name)
 
-    from ..bodies import resolve
-
     char_in = get("character")
     if isinstance(char_in, str):  # character = "child" or "bodies/hero.toml"
         char_in = {"body": char_in}
@@ -322,7 +324,7 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
     if body_in is not None and not isinstance(body_in, str):
         raise ParameterError(key("character") + ".body", body_in, "a preset name or a body "
                              "file (.toml or .json, relative to the spec)", path)
-    dc = resolve(body_in, f"{path}: {key('character')}.body", base=Path(path).parent)
+    dc = bodies.resolve(body_in, f"{path}: {key('character')}.body", base=Path(path).parent)
     character = {
         "leg_length": _gene_value(path, key("character") + ".leg_length", "leg_length",
                                   char_in.get("leg_length", dc.spring_length)),
@@ -380,8 +382,6 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
 
     fitness = get("fitness")
     if fitness is not None:
-        from ..evolve.evaluation import load_evaluate
-
         if not isinstance(fitness, str):
             raise ParameterError(key("fitness"), fitness, "a string MODULE:FUNCTION", path)
         try:
@@ -412,10 +412,6 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
 
 
 def _render(path, key, get) -> dict:
-    from ..review.clip import parse_frames
-    from ..review.frames import parse_formats
-    from ..review.render import parse_size
-
     size_in = get("size")
     try:
         if isinstance(size_in, list):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 
+from ..errors import ParameterError
 from .stages import evolve_stage, finish_stage, is_complete, read_run, render_stage
 
 __all__ = ["run_serial"]
@@ -44,9 +45,9 @@ def run_serial(runs: list[dict], out_dir: str, force: bool = False, render_chunk
     KeyboardInterrupt
         Passed on; runs finished before it are complete on disk, the one in progress resumes.
     """
+    # deferred: tqdm, loaded on first use
     from tqdm.auto import tqdm
 
-    from ..errors import ParameterError
 
     if isinstance(render_chunks, bool) or not isinstance(render_chunks, int) or render_chunks < 1:
         raise ParameterError("render_chunks", render_chunks, "an integer >= 1")

@@ -34,6 +34,22 @@ import traceback
 from pathlib import Path
 
 import numpy as np
+from pxr import Tf, Usd
+
+from .. import genes as gt
+from ..character import Character, default_character
+from ..errors import InputError, ParameterError, RunnerError
+from ..evolve import EvolveSpec, evolve, load_evaluate
+from ..evolve.result import delivered_effort_parts
+from ..files import write_json
+from ..model import REASONS, simulate
+from ..review.clip import parse_frames, read_clip
+from ..review.frames import DISPLAY_GAMMA, frame_path, thumbnail
+from ..review.render import render_clip
+from ..review.sheet import MAX_TILES, SHEET_TILE_W, contact_sheet
+from ..usd import delivery as dlv
+from ..usd import schema
+from ..usd.delivery import Delivery
 
 __all__ = ["evolve_stage", "render_stage", "finish_stage", "is_complete", "read_run",
            "run_dir", "chunk_range", "evolve_into", "stale", "RUN_FILE", "RUN_FORMAT"]
@@ -54,8 +70,6 @@ def run_dir(run: dict, out_dir) -> Path:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    from ..files import write_json
-
     write_json(path, data)
 
 
@@ -85,8 +99,6 @@ def _rel(path, base: Path) -> str:
 
 
 def _error_reason(stage: str, e: BaseException) -> str:
-    from ..errors import RunnerError
-
     msg = " ".join(str(e).split()) or type(e).__name__
     if isinstance(e, RunnerError):
         return f"{stage}: {msg}"
@@ -187,8 +199,6 @@ def _files_exist(d: Path, result: dict) -> bool:
 
 
 def _delivery(run: dict):
-    from ..usd.delivery import Delivery
-
     dl = run["delivery"]
     return Delivery(fps=dl["fps"], cycles=dl["cycles"], up_axis=dl["up_axis"],
                     meters_per_unit=dl["meters_per_unit"], root_motion="travel",
@@ -197,15 +207,11 @@ def _delivery(run: dict):
 
 def run_body(run: dict):
     """The body a resolved run names (the default adult for runs resolved without one)."""
-    from ..character import Character, default_character
-
     data = (run.get("character") or {}).get("body")
     return default_character() if data is None else Character.from_dict(data)
 
 
 def _no_gene_reason(result) -> str:
-    from ..model import REASONS
-
     counts: dict[str, int] = {}
     for h in result.history:
         for code, n in (h.get("eliminated") or {}).items():
@@ -220,14 +226,6 @@ def _no_gene_reason(result) -> str:
 
 
 def _evolve(run: dict, d: Path, force: bool, progress: bool) -> dict:
-    from .. import genes as gt
-    from ..errors import InputError
-    from ..evolve import EvolveSpec, evolve, load_evaluate
-    from ..evolve.result import delivered_effort_parts
-    from ..model import REASONS, simulate
-    from ..usd import delivery as dlv
-    from ..usd import schema
-
     name = run["name"]
     ev = run["evolve"]
     spec = EvolveSpec(speed=ev["speed"], beta=ev["beta"], population=ev["population"],
@@ -283,8 +281,6 @@ def chunk_range(first: int, last: int, chunk: int, chunks: int) -> tuple[int, in
     chunks than frames, some chunks are empty (None).
     """
     if not (isinstance(chunks, int) and chunks >= 1 and 0 <= chunk < chunks):
-        from ..errors import ParameterError
-
         raise ParameterError("chunk", f"{chunk} of {chunks}", "0 <= chunk < chunks, chunks >= 1")
     n = last - first + 1
     if n <= 0:
@@ -296,9 +292,6 @@ def chunk_range(first: int, last: int, chunk: int, chunks: int) -> tuple[int, in
 
 def _render_range(evolved: dict) -> tuple[int, int]:
     """The frames to render: the animation's time codes, cut to the run's ``frames`` option."""
-    from ..errors import ParameterError
-    from ..review.clip import parse_frames
-
     first, last = evolved["frames"]
     a, b = parse_frames(evolved["run"]["render"]["frames"])
     lo = first if a is None else max(first, int(np.ceil(a)))
@@ -328,7 +321,6 @@ def render_stage(evolved: dict, chunk: int, chunks: int, *, progress: bool = Fal
         rng = chunk_range(*_render_range(evolved), chunk, chunks)
         if rng is None or not r["formats"]:
             return {**base, "status": "ok", "frames": None, "count": 0, "seconds": 0.0}
-        from ..review.render import render_clip
 
         d = Path(evolved["dir"])
         s = render_clip(str(d / evolved["files"]["animation"]), str(d / FRAMES_DIR),
@@ -347,17 +339,14 @@ def render_stage(evolved: dict, chunk: int, chunks: int, *, progress: bool = Fal
 # --- finish -------------------------------------------------------------------------------------
 
 def _thumb(path: str, fmt: str, width: int) -> np.ndarray:
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ImageBuf
 
-    from ..review.frames import thumbnail
 
     buf = ImageBuf(path)
     if buf.has_error:
-        from ..errors import InputError
-
         raise InputError(f"{path}: cannot read the frame ({buf.geterror()})")
     if fmt == "exr":  # linear half float -> display code values, as pyrender encodes them
-        from ..review.frames import DISPLAY_GAMMA
 
         lin = np.asarray(buf.get_pixels("float"))[..., :3]
         pix = (np.clip(lin, 0.0, 1.0) ** (1.0 / DISPLAY_GAMMA) * 255.0 + 0.5).astype(np.uint8)
@@ -369,10 +358,6 @@ def _thumb(path: str, fmt: str, width: int) -> np.ndarray:
 def _sheet_from_frames(anim: str, frames_dir: Path, rng: tuple[int, int], fmt: str,
                        path: Path) -> dict:
     """A contact sheet from the frames the render chunks wrote (no second render)."""
-    from ..review.clip import read_clip
-    from ..review.frames import frame_path
-    from ..review.sheet import MAX_TILES, SHEET_TILE_W, contact_sheet
-
     clip = read_clip(anim, f"{rng[0]}:{rng[1]}")
     numbers = np.round(clip.times).astype(np.int64)
     keys = range(len(numbers))
@@ -442,7 +427,6 @@ def _finish(evolved: dict, renders: list[dict], d: Path, files: dict, progress: 
             return {"status": "failed", "final": False,
                     "reason": f"render: chunks {done} do not cover frames {rng[0]}:{rng[1]}"}
         fmt = next(f for f in ("png", "jpg", "exr") if f in r["formats"])
-        from ..review.frames import frame_path
 
         pattern = _rel(frame_path(str(d / FRAMES_DIR), name, 0, "EXT"), d).replace(
             "0000.EXT", "####.{" + ",".join(r["formats"]) + "}")
@@ -457,8 +441,6 @@ def _finish(evolved: dict, renders: list[dict], d: Path, files: dict, progress: 
     need_sheet = r["sheet"] and not r["formats"]
     movie = bool(r.get("movie"))
     if need_sheet or r["strobe"] or r["plots"] or movie:
-        from ..review.render import render_clip
-
         s = {"files": {}}
         if need_sheet or r["strobe"] or r["plots"]:
             s = render_clip(anim, str(d), frames=r["frames"], size=tuple(r["size"]),
@@ -512,8 +494,6 @@ def is_complete(run: dict, out_dir: str) -> bool:
         return False
     fr = data.get("rendered")
     if fr:
-        from ..review.frames import frame_path
-
         for n in range(int(fr["first"]), int(fr["last"]) + 1):
             for f in fr["formats"]:
                 if not os.path.isfile(frame_path(str(d / FRAMES_DIR), run["name"], n, f)):
@@ -522,8 +502,6 @@ def is_complete(run: dict, out_dir: str) -> bool:
 
 
 def _opens(path: Path) -> bool:
-    from pxr import Tf, Usd
-
     try:
         st = Usd.Stage.Open(str(path), Usd.Stage.LoadNone)
     except Tf.ErrorException:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..files import write_json
+
 __all__ = ["summarize", "write_summary", "format_table", "COLUMNS", "FORMAT"]
 
 FORMAT = "runner_usd.batch.summary"
@@ -70,8 +72,6 @@ def summarize(results: list[dict], *, spec: str | None = None, out_dir: str | No
 
 def write_summary(path, summary: dict) -> Path:
     """Write ``summary`` as JSON, atomically (no NaN or Infinity)."""
-    from ..files import write_json
-
     return write_json(Path(path), summary)
 
 

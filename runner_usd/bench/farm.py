@@ -19,6 +19,7 @@ Run: ``runner-usd bench farm [--json]`` or ``python -m runner_usd.bench.farm [--
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import os
@@ -26,6 +27,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from ..farm import connect, run_batch
 
 __all__ = ["run", "report", "main", "bench_runs"]
 
@@ -36,6 +39,7 @@ _BETAS = (0.0, 0.3)  # cycled: economical and brisk
 def bench_runs(runs: int = 8, population: int = 64, generations: int = 10,
                size: str = "96x54", formats: str = "png", sheet: bool = True) -> list[dict]:
     """The benchmark's batch: resolved runs from a generated TOML spec (seed 11)."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch.batch_spec import loads
 
     lines = ["[batch]", "seed = 11", f"population = {int(population)}",
@@ -52,9 +56,8 @@ def _noop(x):
 
 
 def _warm() -> int:  # the workers' first imports, outside the timed batch
+    # deferred: usd-core (pxr), loaded on first use
     import runner_usd.batch.stages  # noqa: F401
-    import runner_usd.model  # noqa: F401
-    import runner_usd.review.render  # noqa: F401
 
     return os.getpid()
 
@@ -101,11 +104,10 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
         ``load_after`` (1, 5, 15 min load averages).
     """
     if stages == "selftest":
-        from ..farm import selftest as st
-
         batch = [{"name": r["name"], "seed": r["seed"], "evolve": r["evolve"]}
                  for r in bench_runs(runs, population, generations)]
     else:
+        # deferred: usd-core (pxr), loaded on first use
         from ..batch import stages as st
 
         batch = bench_runs(runs, population, generations, formats=formats,
@@ -156,8 +158,6 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
 def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool,
              overhead) -> dict:
     """One batch on a fresh n-worker LocalCluster (and the no-op overhead if asked)."""
-    from ..farm import connect, run_batch
-
     m: dict = {}
     t0 = time.perf_counter()
     with connect(workers=n) as client:
@@ -218,8 +218,6 @@ def report(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-
     p = argparse.ArgumentParser(prog="python -m runner_usd.bench.farm",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=8, help="runs in the batch (default 8)")

@@ -11,13 +11,20 @@ process are reported beside wall-clock seconds, and the ratio is given for both.
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
 from .. import genes as G
+from ..errors import InputError
 from ..model import simulate
 
 
@@ -111,14 +118,6 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
     dict
         ``commit``, ``batch``, ``ours`` and ``theirs`` (gene-cycles/s), ``ratio``.
     """
-    import json
-    import subprocess
-    import sys
-    import tempfile
-    from pathlib import Path
-
-    from ..errors import InputError
-
     here = Path(__file__).resolve().parents[2]
     if not (here / ".git").exists():
         raise InputError(f"{here}: not a git checkout; --against needs the repository")
@@ -177,9 +176,6 @@ def roofline(batch: int = 4096, rate: float | None = None) -> dict:
 
 
 def main(argv=None) -> int:
-    import argparse
-    import json
-
     p = argparse.ArgumentParser(prog="runner-usd bench model", description=__doc__.splitlines()[0],
                                 epilog="example: runner-usd bench model --quick")
     p.add_argument("--sizes", default="1,256,4096", help="batch sizes (default 1,256,4096)")

@@ -30,6 +30,7 @@ import argparse
 import importlib.util
 import json
 import random
+import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -37,8 +38,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import genes as gt
-from ..errors import ParameterError
-from ..evolve import Encoding, EvolveSpec, evolve, load_evaluate
+from ..errors import ParameterError, RunnerError
+from ..evolve import Encoding, EvolveSpec, GeneticAlgorithm, evolve, load_evaluate
 from ..evolve.evaluation import as_scores
 
 __all__ = ["METHODS", "run", "main"]
@@ -60,14 +61,13 @@ def _ours(evaluate, spec: EvolveSpec, seed: int) -> dict:
 
 def initial_population(spec: EvolveSpec, seed: int) -> np.ndarray:
     """Our GA's first generation for ``seed``, (population, G) genes: every method's start."""
-    from ..evolve import GeneticAlgorithm
-
     return GeneticAlgorithm(spec, seed).ask()
 
 
 def _cma(evaluate, spec: EvolveSpec, seed: int) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "could not import matplotlib" at import time
+        # deferred: pycma, loaded on first use
         import cma
 
     enc = Encoding(spec.fixed_values())
@@ -104,6 +104,7 @@ def _cma(evaluate, spec: EvolveSpec, seed: int) -> dict:
 
 
 def _deap(evaluate, spec: EvolveSpec, seed: int) -> dict:
+    # deferred: DEAP, loaded on first use
     from deap import algorithms, base, creator, tools
 
     enc = Encoding(spec.fixed_values())
@@ -252,10 +253,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    import sys
-
-    from ..errors import RunnerError
-
     args = build_parser().parse_args(argv)
     if args.quick:
         args.population, args.generations, args.seeds = 32, 5, 1

@@ -15,14 +15,16 @@ import time
 
 import numpy as np
 
+from .. import genes as gt
+from ..evolve import EvolveSpec, evolve
+from ..fitness import eval_eq15, evaluate
+from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
+from ..realism import METRICS, RANGES, SPEEDS, gait_summary
+
 __all__ = ["run", "report", "main"]
 
 
 def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 40) -> dict:
-    from ..evolve import EvolveSpec, evolve
-    from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
-    from ..realism import METRICS, RANGES, SPEEDS, gait_summary
-
     speeds = SPEEDS if speeds is None else tuple(float(s) for s in speeds)
     out = {"population": population, "generations": generations, "seeds": list(seeds),
            "load_average_before": os.getloadavg()[0], "speeds": []}
@@ -63,8 +65,6 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
 
 def near_bounds(gene, spec, within: float = 0.01) -> list[str]:
     """Free genes of ``spec`` whose value lies within ``within`` of its range from a bound."""
-    from .. import genes as gt
-
     fixed = spec.fixed_values()
     u = (np.asarray(gene) - gt.LOW) / (gt.HIGH - gt.LOW)
     return [n for i, n in enumerate(gt.NAMES)
@@ -72,8 +72,6 @@ def near_bounds(gene, spec, within: float = 0.01) -> list[str]:
 
 
 def _recording(seen: list):
-    from ..fitness import evaluate
-
     def scored(genes, beta=0.0, reference=None):
         sc = evaluate(genes, beta, reference=reference)
         f = sc.feasible
@@ -90,8 +88,6 @@ def gamma_ranking(ge: np.ndarray) -> dict:
     eval), and among pairs of genes whose E_r differ by under 1 %, the share that eval orders
     differently from E_r alone (γ breaking near-ties).
     """
-    from ..fitness import eval_eq15
-
     if len(ge) < 2:
         return {"genes": int(len(ge))}
     g, e = ge[:, 0], ge[:, 1]
@@ -160,7 +156,6 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.quick:
         a.speeds, a.seeds, a.population, a.generations = "5", 1, 32, 8
-    from ..realism import RANGES
 
     speeds = None
     if a.speeds:

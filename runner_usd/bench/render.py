@@ -20,12 +20,18 @@ Run: ``python -m runner_usd.bench.render [--sizes 640x360,1920x1080] [--frames 2
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import tempfile
 import time
 
 import numpy as np
+
+from ..review import frames as fr
+from ..review.movie import MovieWriter
+from ..review.render import gl_info, parse_size, render_frame, renderer
+from .usd_write import sample_motion
 
 __all__ = ["run", "main", "report"]
 
@@ -34,15 +40,13 @@ SIZES = ((640, 360), (1280, 720), (1920, 1080))
 
 def _clip_file(tmp: str, frames: int) -> str:
     """A UsdSkel clip written by the project's writer from a synthetic Motion."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd.animation import write_animation
-    from .usd_write import sample_motion
 
     return str(write_animation(sample_motion(frames), os.path.join(tmp, "bench_run.usdc")))
 
 
 def _time_static(scene, size, n):
-    from ..review.render import renderer
-
     w, h = size
     scene.pose(0)
     r = renderer(w, h)
@@ -53,15 +57,10 @@ def _time_static(scene, size, n):
 
 
 def _time_animated(scene, size, n, writer_dir=None, fmt="png", movie=False):
-    from ..review import frames as fr
-    from ..review.render import render_frame
-
     w, h = size
     F = scene.num_frames
     mw = None
     if movie:
-        from ..review.movie import MovieWriter
-
         mw = MovieWriter(os.path.join(writer_dir, "bench.mp4"), 24.0, w, h)
     writer = fr.FrameWriter((fmt,), movie=mw) if writer_dir else None
     meta = fr.header(scene.clip.meta, scene.clip.source, "bench", 0, 0.0)
@@ -102,8 +101,8 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
         ``render_s``, ``pipeline_s`` (seconds per frame), ``fps`` (pipeline frames per second),
         ``render_ratio`` (render / static) and ``ratio`` (pipeline / static).
     """
+    # deferred: usd-core (pxr), loaded on first use
     from ..review.clip import read_clip
-    from ..review.render import gl_info, renderer
     from ..review.scene import ReviewScene
 
     out = {"format": fmt, "cpus": os.cpu_count(), "rounds": rounds, "sizes": {}}
@@ -153,10 +152,6 @@ def report(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-
-    from ..review.render import parse_size
-
     p = argparse.ArgumentParser(prog="python -m runner_usd.bench.render",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="640x360,1280x720,1920x1080",

@@ -17,6 +17,7 @@ Run: ``runner-usd bench retarget [--frames 10000] [--quick] [--json]``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import resource
 import sys
@@ -27,13 +28,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..character import JOINTS, PARENTS, default_character
+from .usd_write import sample_motion
+
 __all__ = ["run", "report", "main", "build_rig"]
 
 
 def build_rig(path, extra: int = 42) -> int:
     """A rig of the default body with ``extra`` more joints (a ground root, twists, fingers),
     Z up in centimetres, at ``path``; returns its joint count."""
-    from ..character import JOINTS, PARENTS, default_character
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd.rig import write_rig
 
     ch = default_character()
@@ -56,6 +60,7 @@ def build_rig(path, extra: int = 42) -> int:
 def _retarget_once(d: Path) -> dict:
     """The retarget command's path (:func:`runner_usd.usd.retarget.retarget_file`): read the
     clip, map by name, retarget, write the layer; seconds per step and in all."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import retarget
 
     steps: dict = {}
@@ -68,8 +73,8 @@ def _retarget_once(d: Path) -> dict:
 def run(frames: int = 10000, repeats: int = 3) -> dict:
     """Measure our writer and the retarget of the same frames, alternately, best of
     ``repeats`` each."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import animation
-    from .usd_write import sample_motion
 
     m = sample_motion(frames)
     m.contact[:] = False
@@ -114,8 +119,6 @@ def report(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-
     p = argparse.ArgumentParser(prog="runner-usd bench retarget",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=10000, help="clip length (default 10000)")

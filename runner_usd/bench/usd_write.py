@@ -13,6 +13,7 @@ Run: ``runner-usd bench usd-write [--frames 10000] [--json]``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import tempfile
@@ -20,6 +21,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from ..character import default_character
+from ..genes import DEFAULT
+from ..motion import Motion
+from ..rotation import axis_angle, quat_multiply
 
 __all__ = ["run", "main", "sample_motion"]
 
@@ -29,11 +35,6 @@ def sample_motion(frames: int, fps: float = 24.0):
 
     The content does not matter to the writer's speed; it is valid (unit quaternions, finite).
     """
-    from ..character import default_character
-    from ..genes import DEFAULT
-    from ..motion import Motion
-    from ..rotation import axis_angle, quat_multiply
-
     ch = default_character()
     J = ch.num_joints
     t = np.arange(frames) / fps  # s
@@ -78,6 +79,7 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
         ``gf_samples_ratio``; ``usdc_bytes``, ``usda_bytes``, ``usdc_export_s``,
         ``usda_export_s``.
     """
+    # deferred: usd-core (pxr), loaded on first use
     from pxr import Sdf
 
     from ..usd import animation
@@ -137,8 +139,6 @@ def report(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-
     p = argparse.ArgumentParser(prog="python -m runner_usd.bench.usd_write",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=10000, help="animation length (default 10000)")

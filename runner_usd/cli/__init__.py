@@ -16,6 +16,11 @@ import importlib
 import logging
 import sys
 
+from .. import __version__
+from ..bodies import resolve
+from ..errors import RunnerError
+from ..genes import for_body
+
 __all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -55,8 +60,6 @@ class Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
-
     parser = Parser(
         prog="runner-usd", formatter_class=_formatter,
         description="Human running animation from a spring hopper and a genetic algorithm, "
@@ -91,20 +94,18 @@ def add_character(p: argparse.ArgumentParser) -> None:
 
 def character_of(args):
     """The body ``--character`` names (the default adult when not given)."""
-    from ..bodies import resolve
-
     return resolve(getattr(args, "character", None), "--character")
 
 
 def assets_body(args, *assets):
     """The body gene assets run on: their own (they must agree, one line otherwise), or
     ``--character``'s, whose leg length and mass then replace the assets' genes in place."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd.gene_asset import common_body
 
     body = common_body(*assets)
     if getattr(args, "character", None) is None:
         return body
-    from ..genes import for_body
 
     body = character_of(args)
     for a in assets:
@@ -121,8 +122,6 @@ def _setup_logging(args) -> None:
 
 def dispatch(args) -> int:
     """Run a parsed command, turning errors into one line and an exit code."""
-    from ..errors import RunnerError
-
     _setup_logging(args)
     try:
         return int(args._run(args) or 0)

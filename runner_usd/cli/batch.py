@@ -13,6 +13,10 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import OutputExistsError, ParameterError
+from ..evolve import load_evaluate
+from ..farm import connect, dask_log_level, run_batch
+from ..review.page import build_page
 from . import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, subcommand_main
 
 HELP = "run a batch of runs from a TOML spec (Dask or serial), then a summary and a gait library"
@@ -53,8 +57,6 @@ def add_arguments(p) -> None:
 
 
 def _check_options(args) -> None:
-    from ..errors import ParameterError
-
     for name in ("workers", "render_chunks"):
         v = getattr(args, name)
         if v is not None and v < 1:
@@ -68,8 +70,8 @@ def _check_options(args) -> None:
 
 def _preflight(batch, out: Path, force: bool) -> None:
     """Everything that can be checked before any work: the folder and other specs' runs."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch import stale
-    from ..errors import OutputExistsError, ParameterError
 
     if out.exists() and not out.is_dir():
         raise ParameterError("--out", str(out), "a folder (this is a file)")
@@ -84,19 +86,13 @@ def _preflight(batch, out: Path, force: bool) -> None:
 
 def _execute(args, batch, out: Path, progress: bool) -> list[dict]:
     if args.serial:
+        # deferred: usd-core (pxr), loaded on first use
         from ..batch import run_serial
 
         return run_serial(batch.runs, str(out), force=args.force,
                           render_chunks=args.render_chunks or 1, progress=progress)
-    try:
-        from ..farm import connect, run_batch
-    except ImportError as e:
-        from ..errors import RunnerError
-
-        raise RunnerError(f"the Dask farm is not available ({e}); use --serial") from None
+    # deferred: Dask, loaded on first use
     import distributed  # noqa: F401  (its import configures the "distributed" logger)
-
-    from ..farm import dask_log_level
 
     # distributed's records also propagate to the root handler of the command line: keep
     # them at the level -v asks for (default: none)
@@ -119,6 +115,7 @@ def _on_dask(args, batch, out, progress, connect, run_batch) -> list[dict]:
 
 def _pending(batch, out: Path, done: list[dict]) -> list[dict]:
     """After an interrupt: complete runs from disk, the others as pending."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch import is_complete, read_run
 
     by_name = {r["name"]: r for r in done}
@@ -135,15 +132,13 @@ def _pending(batch, out: Path, done: list[dict]) -> list[dict]:
 
 
 def run(args) -> int:
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch import format_table, load, summarize, write_summary
-    from ..errors import ParameterError
     from ..usd.library import write_library
 
     _check_options(args)
     batch = load(args.spec)
     if args.fitness:
-        from ..evolve import load_evaluate
-
         load_evaluate(args.fitness)  # one line (exit 2) when it cannot be imported
         for r in batch.runs:
             if r.get("fitness") is None:
@@ -180,7 +175,6 @@ def run(args) -> int:
     summary = summarize(results, spec=args.spec, out_dir=str(out), library=str(lib))
     summary["seconds"] = round(time.perf_counter() - t0, 3)
     write_summary(out / "summary.json", summary)
-    from ..review.page import build_page
 
     page = build_page(out, summary)
     if args.json:

@@ -7,6 +7,9 @@ import importlib
 import json
 import sys
 
+from ..errors import InputError
+from . import subcommand_main
+
 HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
         "print what it measured")
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
@@ -30,8 +33,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-
     try:
         mod = importlib.import_module(f"runner_usd.bench.{BENCHES[args.name]}")
     except ModuleNotFoundError as e:
@@ -47,6 +48,4 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from . import subcommand_main
-
     return subcommand_main("bench", argv)

@@ -7,6 +7,11 @@ import sys
 
 import numpy as np
 
+from .. import genes
+from ..errors import ParameterError
+from ..evolve.evaluation import score_gene
+from ..model import REASONS
+from ..ramp import blend_genes as blend
 from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
 HELP = "blend two gene assets into a new one (paper §6); infeasible blends are reported"
@@ -23,8 +28,6 @@ def blend_genes(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
     One blend space for the whole toolkit: :func:`runner_usd.ramp.blend_genes` (linear, and
     geometric for the ratio-scale genes :data:`runner_usd.ramp.GEOMETRIC`).
     """
-    from ..ramp import blend_genes as blend
-
     return blend(a, b, [float(w)])[0]
 
 
@@ -42,8 +45,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from .. import genes
-    from ..errors import ParameterError
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import delivery, gene_asset, stage
 
     w = args.weight
@@ -61,12 +63,9 @@ def run(args) -> int:
               file=sys.stderr)
         return EXIT_FAILURE
 
-    from ..evolve.evaluation import score_gene
 
     sc = score_gene(gene, beta, args.fitness, character=body)
     if not sc["feasible"]:
-        from ..model import REASONS
-
         why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
         print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
               "nothing written", file=sys.stderr)

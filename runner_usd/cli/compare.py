@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from ..review.compare import compare_movie
 from . import EXIT_OK, subcommand_main
 
 HELP = "a side-by-side review movie of two UsdSkel clips in sync, each with its burn-in"
@@ -31,8 +32,6 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..review.compare import compare_movie
-
     s = compare_movie(args.a, args.b, args.out, size=args.size, camera=args.camera,
                       codec=args.codec, cycles=args.cycles, force=args.force,
                       progress=not (args.quiet or args.json), gl_platform=args.gl)

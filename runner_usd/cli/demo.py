@@ -12,6 +12,12 @@ import json
 import sys
 from pathlib import Path
 
+from .. import genes as gt
+from ..errors import OutputExistsError, ParameterError
+from ..fitness import check_beta
+from ..review.render import parse_size
+from . import subcommand_main
+
 HELP = "evolve a 5 m/s run, write its gene asset, animation and loop, render review frames"
 EXAMPLES = """  runner-usd demo                      # writes ./runner-usd-demo/
   runner-usd demo --out /tmp/demo --force --json
@@ -39,11 +45,8 @@ def add_arguments(p):
 
 def demo_run(args) -> dict:
     """The demo's options as a resolved batch run (checked like a batch spec)."""
-    from .. import genes as gt
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch.batch_spec import resolve
-    from ..errors import ParameterError
-    from ..fitness import check_beta
-    from ..review.render import parse_size
 
     check_beta(args.beta)
     lo, hi = gt.LOW[gt.INDEX["speed"]], gt.HIGH[gt.INDEX["speed"]]
@@ -66,8 +69,8 @@ def demo_run(args) -> dict:
 
 
 def run(args) -> int:
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch.stages import evolve_into, finish_stage, render_stage
-    from ..errors import OutputExistsError
 
     run_ = demo_run(args)
     name = run_["name"]
@@ -112,6 +115,4 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from . import subcommand_main
-
     return subcommand_main("demo", argv)

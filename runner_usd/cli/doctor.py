@@ -7,7 +7,9 @@ can take the process down, and a process keeps the first platform it imports).
 from __future__ import annotations
 
 import json
+import os
 
+from ..review import gl
 from . import EXIT_FAILURE, EXIT_OK, subcommand_main
 
 HELP = "check this host for review rendering: GL platforms (EGL, OSMesa), what works and why not"
@@ -26,10 +28,6 @@ def add_arguments(parser) -> None:
 
 def report(timeout: float = 60.0) -> dict:
     """The GL report: one entry per platform, and the one ``auto`` would pick."""
-    import os
-
-    from ..review import gl
-
     results = gl.probe_all(timeout)
     auto = next((r["platform"] for r in results if r["ok"]), None)
     return {"platforms": results, "auto": auto, "order": list(gl.PLATFORMS),

@@ -9,7 +9,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+from .. import genes as gt
+from ..errors import OutputExistsError, ParameterError
+from ..evolve import EvolveSpec, evolve, load_evaluate
+from ..evolve.result import delivered_effort_parts
+from ..farm import add_cluster_arguments, evolve_map
+from ..model import REASONS, simulate
+from . import EXIT_FAILURE, EXIT_OK, add_character, character_of, subcommand_main
 
 HELP = "evolve the genes of a run for a speed and beta (genetic algorithm, paper §4)"
 EXAMPLES = """\
@@ -59,20 +65,16 @@ def add_arguments(p) -> None:
     p.add_argument("--loop-cycles", type=int, default=8,
                    help="cycles of the looping run written with --usd (0: none)")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
-    from . import add_character
 
     add_character(p)
     p.add_argument("--deliver-on", metavar="RIG.usd", default=None,
                    help="evolve with this UsdSkel rig's proportions and also write the run "
                         "retargeted onto it, NAME.<rig>.usda in the --usd folder")
-    from ..farm import add_cluster_arguments
 
     add_cluster_arguments(p, retries=False)
 
 
 def _fixed(args) -> dict[str, float]:
-    from ..errors import ParameterError
-
     fixed: dict[str, float] = {}
     for item in args.set:
         name, sep, value = item.partition("=")
@@ -88,18 +90,12 @@ def _fixed(args) -> dict[str, float]:
 
 
 def _reason(code: str) -> str:
-    """The model's name for an elimination code, when the model provides names."""
-    try:
-        from ..model import REASONS
-    except ImportError:
-        return f"reason {code}"
+    """The model's name for an elimination code."""
     i = int(code)
     return REASONS[i] if 0 <= i < len(REASONS) else f"reason {code}"
 
 
 def _summary(result) -> str:
-    from .. import genes as gt
-
     s, h = result.scores, result.history
     lines = [f"evolved {result.generations} generations, {result.evaluations} genes "
              f"(speed {result.spec.speed:g} m/s, beta {result.spec.beta:g}, seed {result.seed})"]
@@ -122,7 +118,7 @@ def _summary(result) -> str:
 
 def _delivery_plan(args, spec):
     """Check the --usd outputs before evolving (minutes of work must not end in 'file exists')."""
-    from ..errors import OutputExistsError, ParameterError
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import delivery as dl
 
     if args.usd is None:
@@ -143,8 +139,7 @@ def _delivery_plan(args, spec):
 
 
 def _deliver(args, result, delivery):
-    from ..evolve.result import delivered_effort_parts
-    from ..model import simulate
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import delivery as dl
     from ..usd import schema
 
@@ -161,6 +156,7 @@ def _deliver(args, result, delivery):
 
 def _onto_rig(args, animation_file, usd_paths):
     """The delivered animation retargeted onto ``--deliver-on`` (runner_usd.usd.retarget)."""
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import retarget
 
     return retarget.retarget_file(animation_file, args.deliver_on, usd_paths["rig"],
@@ -168,10 +164,6 @@ def _onto_rig(args, animation_file, usd_paths):
 
 
 def run(args) -> int:
-    from ..errors import OutputExistsError, ParameterError
-    from ..evolve import EvolveSpec, evolve, load_evaluate
-    from . import character_of
-
     if args.deliver_on is not None:
         if args.character is not None:
             raise ParameterError("--deliver-on", args.deliver_on, "either --deliver-on or "
@@ -195,7 +187,6 @@ def run(args) -> int:
     delivery, usd_paths = _delivery_plan(args, spec)
     ckpt = args.checkpoint or (out.with_name(out.name + ".ckpt.npz") if out else None)
     evaluate = load_evaluate(args.fitness)
-    from ..farm import evolve_map
 
     with evolve_map(args) as (dask_map, chunks):  # in-process unless --workers / --scheduler
         result = evolve(spec, args.seed, evaluate, map=dask_map, chunks=chunks, checkpoint=ckpt,

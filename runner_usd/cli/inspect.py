@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from .. import genes
 from . import EXIT_OK, subcommand_main
 
 HELP = "show a gene asset's or a clip's genes, beta, scores, gait metrics and provenance"
@@ -18,14 +19,15 @@ def add_arguments(parser) -> None:
 
 def describe(path) -> dict:
     """Everything ``inspect`` shows, as plain JSON types."""
+    # deferred: usd-core (pxr), loaded on first use
     from pxr import Sdf
 
-    from .. import genes
     from ..usd import gene_asset
 
     asset = gene_asset.read_gene_asset(path, composed=True)
     layer = Sdf.Layer.OpenAsAnonymous(str(path))
     if layer.GetCompositionAssetDependencies():
+        # deferred: usd-core (pxr), loaded on first use
         from ..usd.stage import open_stage
 
         layer = open_stage(path).Flatten()  # e.g. a looping run: values come from its clip
@@ -48,8 +50,6 @@ def describe(path) -> dict:
 
 
 def table(d: dict) -> str:
-    from .. import genes
-
     lines = [f"{d['file']}  ({d['prim']}, gene {d['geneHash']})", "genes:"]
     for g in genes.GENES:
         lines.append(f"  {g.name:15s} {g.symbol:4s} {d['genes'][g.name]:>12.6g} {g.unit}")

@@ -6,6 +6,10 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from .. import genes, ramp
+from ..errors import ParameterError
 from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
 HELP = "a run whose gene moves from A to B over K gait cycles (e.g. 3 -> 7 m/s), seams blended"
@@ -36,10 +40,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    import numpy as np
-
-    from .. import genes, ramp
-    from ..errors import ParameterError
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import animation, delivery, gene_asset, stage
 
     out = stage.check_output(args.out, args.force)  # before any work

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import json
 
+from ..errors import ParameterError
+from ..review.render import render_clip
 from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+from .doctor import print_report, report
 
 HELP = "render review frames, a contact sheet, a strobe image and plots from a UsdSkel clip"
 EXAMPLES = """  runner-usd render run.usda --out review
@@ -67,11 +70,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..errors import ParameterError
-
     if args.check:
-        from .doctor import print_report, report
-
         rep = report()
         print(json.dumps(rep, indent=2)) if args.json else print_report(rep)
         return EXIT_OK if rep["auto"] else EXIT_FAILURE
@@ -81,7 +80,6 @@ def run(args) -> int:
         raise ParameterError("--out", None, "an output folder")
     fmt = args.format.strip().lower()
     formats = () if fmt in ("none", "") else args.format
-    from ..review.render import render_clip
 
     summary = render_clip(
         args.file, args.out, frames=args.frames,

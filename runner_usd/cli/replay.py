@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
-from . import EXIT_FAILURE, EXIT_OK, subcommand_main
+from ..errors import ParameterError
+from ..genes import for_body
+from ..model import simulate
+from . import EXIT_FAILURE, EXIT_OK, character_of, subcommand_main
 
 HELP = "regenerate the animation of a gene asset (byte-identical to the one evolve wrote)"
 EXAMPLES = """  runner-usd replay out/run5.gene.usda --force      # writes out/run5.usda again
@@ -45,9 +49,7 @@ def default_output(gene_path: Path, fmt: str, loop: bool = False) -> Path:
 
 
 def run(args) -> int:
-    import dataclasses
-
-    from ..errors import ParameterError
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import animation, delivery, gene_asset, loop, stage
 
     src = Path(args.gene)
@@ -63,12 +65,9 @@ def run(args) -> int:
     if args.loop is not None and args.loop < 1:
         raise ParameterError("--loop", args.loop, "an integer >= 1")
 
-    from ..model import simulate
-    from . import character_of
 
     body, gene = asset.character, asset.gene
     if args.character is not None:  # the same genes on another body: its leg and mass
-        from ..genes import for_body
 
         body = character_of(args)
         gene = for_body(gene, body)

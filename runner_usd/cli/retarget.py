@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
+from ..errors import OutputExistsError
 from . import EXIT_OK, subcommand_main
 
 HELP = "retarget a runner_usd clip onto a studio UsdSkel rig (a layer over the rig)"
@@ -28,9 +30,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
-    from ..errors import OutputExistsError
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import bonemap, retarget
 
     if args.write_map and Path(args.write_map).exists() and not args.force:

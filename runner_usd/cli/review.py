@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..review.page import build_page
 from . import EXIT_OK, subcommand_main
 
 HELP = "rebuild the review page of a batch folder (DIR/review/index.html), one card per run"
@@ -17,8 +18,6 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..review.page import build_page
-
     path = build_page(args.dir)
     if not args.quiet:
         print(path)

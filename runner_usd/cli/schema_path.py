@@ -17,6 +17,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import schema
 
     path = schema.schema_dir()

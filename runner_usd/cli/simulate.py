@@ -6,7 +6,13 @@ import json
 import sys
 
 from .. import genes as G
+from .. import run_spec as specmod
+from ..bodies import describe
 from ..errors import ParameterError
+from ..evolve.evaluation import score_gene
+from ..gait import METRIC_UNITS, metrics
+from ..model import REASONS, simulate
+from . import add_character, character_of, subcommand_main
 
 HELP = "simulate one gene (defaults, overrides or a spec file) and report gait metrics"
 EXAMPLES = """  runner-usd simulate                         # the default adult runner at 5 m/s
@@ -25,7 +31,6 @@ def add_arguments(p):
     p.add_argument("--fitness", default=None, metavar="MODULE:FUNCTION",
                    help="evaluation function for the scores (default runner_usd.fitness:evaluate)")
     p.add_argument("--json", action="store_true", help="print JSON")
-    from . import add_character
 
     add_character(p)
 
@@ -45,17 +50,12 @@ def parse_sets(items) -> dict[str, float]:
 
 
 def run(args) -> int:
-    from .. import run_spec as specmod
-    from ..evolve.evaluation import score_gene
-    from ..gait import METRIC_UNITS, metrics
-
     if args.spec:
         sp = specmod.load(args.spec)
         gene, model, name = sp.gene, sp.model, sp.name
     else:
         gene, model, name = G.default_gene(), {}, "default"
     over = parse_sets(args.set)
-    from . import character_of
 
     body = character_of(args)
     if args.character is not None:  # the body's own leg and mass unless set
@@ -65,10 +65,8 @@ def run(args) -> int:
         over["speed"] = args.speed
     for k, v in over.items():
         gene[G.INDEX[k]] = v
-    from ..model import REASONS, simulate
 
     sim = simulate(gene, character=body, **model)
-    from ..bodies import describe
 
     out = {"name": name, "gene": G.to_dict(gene), "feasible": bool(sim.feasible[0]),
            "character": describe(body),
@@ -97,6 +95,4 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from . import subcommand_main
-
     return subcommand_main("simulate", argv)

@@ -22,6 +22,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd.validate import validate
 
     report = {}

@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import genes as gt
 from ..character import Character, default_character
 from ..errors import OutputExistsError
 from .algorithm import GeneticAlgorithm
 from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body
-from .evolve_spec import EvolveSpec
+from .evolve_spec import Encoding, EvolveSpec
 from .result import EvolveResult
 
 __all__ = ["starting_gene", "evolve", "default_evaluate"]
@@ -98,6 +99,7 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
     if path is not None:
         ga.save(path)  # resumable from the very start
 
+    # deferred: tqdm, loaded on first use
     from tqdm.auto import tqdm
 
     bar = tqdm(total=spec.generations, initial=min(ga.generation, spec.generations),
@@ -160,9 +162,6 @@ def starting_gene(spec: EvolveSpec, evaluate: Callable, *, map=None, chunks: int
     info : dict
         What was done, for the result's ``extra["start"]`` (empty when nothing was).
     """
-    from .. import genes as gt
-    from .evolve_spec import Encoding
-
     enc = Encoding(spec.fixed_values(character))
     t = enc.template
     first = evaluate_population(t[None, :], evaluate, spec.beta, map=map, chunks=1)

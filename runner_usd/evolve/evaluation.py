@@ -12,10 +12,14 @@ Results are the same whatever the map, because each gene's scores depend on that
 from __future__ import annotations
 
 import functools
+import importlib
 import inspect
 from collections.abc import Callable, Mapping
 
 import numpy as np
+
+from ..character import default_character
+from ..errors import ParameterError
 
 __all__ = ["on_body", "SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
            "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate",
@@ -133,10 +137,6 @@ def load_evaluate(name: str | None = None) -> Callable:
     ParameterError
         Malformed name, or the module or function cannot be found.
     """
-    import importlib
-
-    from ..errors import ParameterError
-
     name = name or DEFAULT_EVALUATE
     modname, sep, attr = name.partition(":")
     if not sep or not modname or not attr:
@@ -162,9 +162,6 @@ def on_body(evaluate: Callable, body) -> Callable:
     ParameterError
         ``body`` is not the adult and ``evaluate`` takes no ``character`` parameter.
     """
-    from ..character import default_character
-    from ..errors import ParameterError
-
     if body == default_character():
         return evaluate
     try:
@@ -190,8 +187,6 @@ def score_gene(gene, beta: float = 0.0, fitness: str | None = None, character=No
         ``eval``, ``gamma``, ``effort`` (float; inf when infeasible), ``feasible`` (bool),
         ``reason`` (int), and ``angular`` and ``metabolic`` when the function reports them.
     """
-    from ..character import default_character
-
     evaluate = on_body(load_evaluate(fitness), character or default_character())
     raw = evaluate(np.asarray(gene, dtype=np.float64).reshape(1, -1), beta)
     s = as_scores(raw, 1)

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from .. import genes as gt
+from ..character import default_character
 from ..errors import ParameterError
 from ..fitness import check_beta
 
@@ -191,8 +192,6 @@ class EvolveSpec:
         out: dict[str, float] = {"speed": self.speed}
         need_char = any(n not in self.free and n not in self.fixed for n in ("leg_length", "mass"))
         if need_char and character is None:
-            from ..character import default_character
-
             character = default_character()
         for name in DEFAULT_FIXED:
             if name in self.free or name in self.fixed:

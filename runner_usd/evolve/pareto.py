@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..fitness import eval_any
+
 __all__ = ["eval_beta", "target_effort", "nondominated_rank", "crowding_distance",
            "two_sided_rank", "pick"]
 
@@ -46,8 +48,6 @@ def eval_beta(gamma, effort, beta, reference=None) -> np.ndarray:
     -------
     (K,) float64 in [0, 1)
     """
-    from ..fitness import eval_any
-
     gamma = np.asarray(gamma, dtype=np.float64)
     effort = np.asarray(effort, dtype=np.float64)
     return eval_any(gamma, effort, beta, reference)[0]

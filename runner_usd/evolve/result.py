@@ -16,8 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from .. import genes as gt
+from ..bodies import from_data
+from ..character import default_character
 from ..errors import InputError, OutputExistsError
 from ..files import atomic_write_bytes
+from ..fitness import angular_effort, check_beta, metabolic
+from ..gait import METRIC_UNITS, metrics
+from ..model import REASONS, simulate
 from .evolve_spec import EvolveSpec
 from .pareto import eval_beta, pick
 
@@ -51,8 +56,6 @@ class Front:
 
     def pick(self, beta: float) -> int:
         """Index of the gene eq 16 prefers for ``beta`` (0 <= β < 1)."""
-        from ..fitness import check_beta
-
         return pick(self.gamma, self.effort, check_beta(beta))
 
     def to_dict(self) -> dict:
@@ -115,8 +118,6 @@ class EvolveResult:
     @property
     def body(self):
         """The body the genes ran on, a :class:`runner_usd.character.Character`."""
-        from ..character import default_character
-
         return self.character if self.character is not None else default_character()
 
     @property
@@ -151,7 +152,6 @@ class EvolveResult:
         """
         if self.gene is None:
             raise InputError("this result has no feasible gene")
-        from ..model import simulate
 
         return simulate(self.gene, character=self.body).motion(0, fps=fps, cycles=cycles)
 
@@ -164,13 +164,10 @@ class EvolveResult:
         """
         if self.gene is None:
             return self.extra
-        from ..gait import METRIC_UNITS, metrics
-        from ..model import simulate
 
         sim = simulate(self.gene, character=self.body)
         if not sim.feasible[0]:
             # only with a custom evaluation: the built-in one never picks a gene the model rejects
-            from ..model import REASONS
 
             self.extra.update(motion=None, metrics=None, model_reason=REASONS[sim.reason[0]])
             return self.extra
@@ -181,7 +178,6 @@ class EvolveResult:
             "speed_m_s": float(clip.stride_length / clip.period), "cycles": int(clip.cycles),
             "looped": bool(clip.looped)}
         self.extra["metrics"] = {k: float(v) for k, v in metrics(sim.motion(0, fps=240)).items()}
-        from ..fitness import angular_effort, metabolic
 
         parts = {k: float(v[0]) for k, v in metabolic(sim).items()}
         self.extra["effort_parts"] = {"angular": float(angular_effort(sim)[0]),
@@ -257,7 +253,6 @@ def _body_of(data):
     """The body a result recorded (None for results written before bodies were recorded)."""
     if data is None:
         return None
-    from ..bodies import from_data
 
     return from_data(data, "character")
 

@@ -27,6 +27,8 @@ import logging
 import os
 from collections.abc import Iterator
 
+from ..errors import InputError, ParameterError
+
 __all__ = ["connect", "cores", "dask_log_level", "add_cluster_arguments", "connect_from_args",
            "DEFAULT_ALLOWED_FAILURES"]
 
@@ -129,10 +131,10 @@ def connect(scheduler: str | None = None, workers: int | None = None,
     InputError
         The scheduler cannot be reached, or its workers cannot run runner_usd.
     """
+    # deferred: Dask, jinja2, loaded on first use
     import dask
     from distributed import Client, LocalCluster, Security
 
-    from ..errors import InputError
     from .worker import WorkerSetup
 
     _check_int("--workers", workers, 1, allow_none=True)
@@ -206,8 +208,6 @@ def _report_allowed_failures(client, wanted: int) -> None:
 
 
 def _check_int(name: str, value, low: int, allow_none: bool = False) -> None:
-    from ..errors import ParameterError
-
     if value is None and allow_none:
         return
     if isinstance(value, bool) or not isinstance(value, int) or value < low:

@@ -37,6 +37,8 @@ import os
 import traceback as _traceback
 from collections.abc import Callable, Sequence
 
+from ..errors import ParameterError
+
 __all__ = ["run_batch", "task_keys"]
 
 log = logging.getLogger(__name__)
@@ -48,6 +50,7 @@ _TB_LINES = 30  # traceback lines kept
 def _stage_module(stages):
     if stages is not None:
         return stages
+    # deferred: usd-core (pxr), loaded on first use
     from ..batch import stages as real
 
     return real
@@ -59,6 +62,7 @@ def task_keys(run: dict, out_dir: str, force: bool, render_chunks: int) -> dict:
     Deterministic: the run's name plus a short token of everything that goes into its tasks,
     so a changed run (or ``force``) never reuses a result the scheduler still holds.
     """
+    # deferred: Dask, loaded on first use
     from dask.base import tokenize
 
     name = run["name"]
@@ -109,10 +113,10 @@ def run_batch(client, runs: Sequence[dict], out_dir, *, force: bool = False,
     KeyboardInterrupt
         After cancelling the outstanding tasks.
     """
+    # deferred: Dask, tqdm, loaded on first use
     from distributed import as_completed
     from tqdm.auto import tqdm
 
-    from ..errors import ParameterError
 
     st = _stage_module(stages)
     # absolute: a worker's working folder is not the client's (the same path must reach the

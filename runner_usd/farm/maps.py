@@ -15,6 +15,8 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterable
 
+from .cluster import connect_from_args
+
 __all__ = ["DaskMap", "evolve_map"]
 
 
@@ -36,6 +38,7 @@ class DaskMap:
         chunks = list(chunks)
         if self.client is not None:
             return self.client.gather(self.client.map(fn, chunks, pure=False))
+        # deferred: Dask, loaded on first use
         from distributed import worker_client
 
         with worker_client() as client:
@@ -62,7 +65,6 @@ def evolve_map(args):
     if getattr(args, "workers", None) is None and getattr(args, "scheduler", None) is None:
         yield None, chunks
         return
-    from .cluster import connect_from_args
 
     with connect_from_args(args) as client:
         m = DaskMap(client)

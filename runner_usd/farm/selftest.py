@@ -18,21 +18,23 @@ import os
 import signal
 from pathlib import Path
 
+import numpy as np
+
+from ..evolve import EvolveSpec, evolve
+from ..files import write_json
+from ..model import simulate
+
 __all__ = ["evolve_stage", "render_stage", "finish_stage", "is_complete", "read_run",
            "serial"]
 
 
 def _write_json(path: Path, data) -> None:
-    from ..files import write_json
-
     path.parent.mkdir(parents=True, exist_ok=True)
     write_json(path, data, indent=1)
 
 
 def evolve_stage(run: dict, out_dir: str, force: bool = False) -> dict:
     """Evolve the run (resuming its checkpoint), write ``evolved.json``; return its summary."""
-    from ..evolve import EvolveSpec, evolve
-
     folder = Path(out_dir) / run["name"]
     folder.mkdir(parents=True, exist_ok=True)
     # Who is running it: lets a test kill exactly this worker mid-task.
@@ -63,9 +65,7 @@ def render_stage(evolved: dict, chunk: int, chunks: int) -> dict:
     """"Render" chunk ``chunk`` of ``chunks``: simulate the gene, keep its frames' hip heights."""
     if evolved["status"] != "ok":
         return {"name": evolved["name"], "chunk": chunk, "status": "skipped", "frames": 0}
-    import numpy as np
 
-    from ..model import simulate
 
     sim = simulate(np.asarray([evolved["gene"]], dtype=np.float64))
     motion = sim.motion(0, fps=24, cycles=2)

@@ -23,6 +23,8 @@ import threading
 
 from distributed import WorkerPlugin
 
+from ..review import gl
+
 __all__ = ["PLUGIN_NAME", "LP_THREADS", "WorkerSetup", "worker_state", "check_workers"]
 
 PLUGIN_NAME = "runner-usd-setup"
@@ -59,6 +61,7 @@ class WorkerSetup(WorkerPlugin):
         self.ignore_sigint = bool(ignore_sigint)
 
     def setup(self, worker) -> None:
+        # deferred: usd-core (pxr), loaded on first use
         from ..usd import schema
 
         schema.require()  # raises RunnerError when RunnerGeneAPI has no definition here
@@ -80,8 +83,6 @@ class WorkerSetup(WorkerPlugin):
 
 
 def _select_gl(platform: str | None) -> tuple[str | None, str | None]:
-    from ..review import gl
-
     try:
         return gl.select(platform), None
     except gl.GLError as e:  # evolution still works; renders will report this
@@ -99,6 +100,7 @@ def worker_state() -> dict:
         ``egl_platform``, ``lp_num_threads`` (the environment), ``opengl_imported``,
         ``sigint_ignored``, ``pid``.
     """
+    # deferred: usd-core (pxr), loaded on first use
     from ..usd import schema
 
     return {**_STATE, "schema": schema.is_registered(),

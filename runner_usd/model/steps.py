@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import genes as G
 from . import hopper, kernels, legs
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
@@ -247,8 +248,6 @@ class Steps:
 
 
 def _params(genes: np.ndarray, geometry: dict):
-    from .. import genes as G
-
     c = {n: genes[:, G.INDEX[n]] for n in G.NAMES}
     base = dict(l=c["leg_length"], xdot=c["speed"], theta0=c["landing_angle"],
                 alpha=c["alpha"], Sx=c["swing_scale_x"], Sy=c["swing_scale_y"],

@@ -22,8 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import genes
+from ..character import JOINTS, SEGMENTS
 from ..errors import ParameterError
-from ..usd.skel_read import CM_CURRENT, CM_TARGET  # noqa: F401  (re-exported for readers)
+from ..usd import schema
+from ..usd.skel_read import CM_CURRENT, CM_TARGET, read_skel, time_range  # noqa: F401  (re-exported for readers)
 
 __all__ = ["Clip", "read_clip", "derive_cm", "parse_frames", "CM_CURRENT", "CM_TARGET", "side_of"]
 
@@ -146,8 +149,6 @@ def parse_frames(text: str | None) -> tuple[float | None, float | None]:
 
 
 def _sample_times(stage, skel_query, start, end, fps, where) -> np.ndarray:
-    from ..usd.skel_read import time_range
-
     tcps = float(stage.GetTimeCodesPerSecond())
     a, b = time_range(stage, skel_query)
     lo, hi = a, b
@@ -178,9 +179,6 @@ def _scalar(meta: dict, *names) -> float | None:
 
 
 def _meta(attrs: dict, stage) -> dict:
-    from .. import genes
-    from ..usd import schema
-
     gene = {}
     for a in schema.GENE_ATTRS:
         v = _scalar(attrs, a.name)
@@ -220,8 +218,6 @@ def derive_cm(clip: Clip) -> tuple[np.ndarray, np.ndarray]:
     -------
     cm_current, cm_target : (F, 3) float64, m
     """
-    from ..character import JOINTS, SEGMENTS
-
     pos = clip.positions
     idx = [clip.index(n) for n in JOINTS]
     if None not in idx:
@@ -268,8 +264,6 @@ def read_clip(source, frames: str | tuple | None = None, fps: float | None = Non
     ParameterError
         A bad frame range or fps.
     """
-    from ..usd.skel_read import CM_CURRENT, CM_TARGET, read_skel
-
     start, end = parse_frames(frames) if isinstance(frames, str | type(None)) else frames
     sk = read_skel(source, lambda st, q, where: _sample_times(st, q, start, end, fps, where))
     stage, where, custom = sk.stage, sk.where, sk.custom

@@ -11,7 +11,12 @@ import os
 
 import numpy as np
 
-from ..errors import OutputExistsError, ParameterError
+from .. import __version__
+from ..errors import InputError, OutputExistsError, ParameterError
+from . import frames as fr
+from . import gl
+from .movie import CODECS, MovieWriter, check_codec
+from .render import parse_size, progress_bar, render_frame
 
 __all__ = ["compare_movie"]
 
@@ -47,11 +52,8 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     dict
         ``movie``, ``frames``, ``fps``, ``size`` (the movie's), and each clip's ``name``.
     """
-    from . import frames as fr
-    from . import gl
+    # deferred: usd-core (pxr), loaded on first use
     from .clip import read_clip
-    from .movie import CODECS, MovieWriter, check_codec
-    from .render import parse_size, progress_bar, render_frame
     from .scene import ReviewScene
 
     w, h = parse_size(size)
@@ -72,7 +74,6 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     scenes = [ReviewScene(c, camera, w / h) for c in clips]
     longest = max(clips, key=lambda c: c.num_frames)
     n = longest.num_frames + (cycles - 1) * max(1, longest.num_frames - 1)
-    from .. import __version__
 
     each = " | ".join(f"gene {c.meta.get('gene_hash')} speed {c.meta.get('speed')} m/s "
                       f"beta {c.meta.get('beta')}" for c in clips)
@@ -82,8 +83,6 @@ def compare_movie(a: str, b: str, out: str, *, size=(1280, 720), camera: str = "
     try:
         os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     except OSError as e:
-        from ..errors import InputError
-
         raise InputError(f"{out}: cannot create its folder ({e.strerror or e})") from None
     mw = MovieWriter(str(out), clips[0].fps, 2 * w, h, codec, metadata=tags, force=force)
     bar = progress_bar(n, progress, "compare")

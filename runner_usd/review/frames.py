@@ -108,6 +108,7 @@ def burn_in_lines(meta: dict) -> list[str]:
 
 def burned(pixels: np.ndarray, lines: list[str]) -> np.ndarray:
     """A copy of (H, W, 3) uint8 display pixels with burn-in text drawn (:func:`burn_in`)."""
+    # deferred: OpenImageIO, loaded on first use
     import OpenImageIO as oiio
     from OpenImageIO import ROI, ImageBuf
 
@@ -120,6 +121,7 @@ def burned(pixels: np.ndarray, lines: list[str]) -> np.ndarray:
 
 def burn_in(buf, lines: list[str], white: float = 1.0) -> None:
     """Draw text lines at the top left of an ImageBuf, with a drop shadow, size ∝ height."""
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ImageBufAlgo
 
     h = buf.spec().height
@@ -132,6 +134,7 @@ def burn_in(buf, lines: list[str], white: float = 1.0) -> None:
 
 
 def _spec_for(fmt: str, w: int, h: int, meta: dict):
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ImageSpec
 
     spec = ImageSpec(w, h, 3, "half" if fmt == "exr" else "uint8")
@@ -172,6 +175,7 @@ def write_image(path: str, pixels: np.ndarray, fmt: str, meta: dict,
     text : list of str, optional
         Burn-in lines.
     """
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ROI, ImageBuf
 
     h, w = pixels.shape[:2]
@@ -193,6 +197,7 @@ def write_image(path: str, pixels: np.ndarray, fmt: str, meta: dict,
 
 def read_header(path: str) -> dict:
     """The ``runner:*`` metadata of a frame file, typed (from the JSON description)."""
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ImageInput
 
     inp = ImageInput.open(path)

@@ -23,6 +23,9 @@ import json
 import os
 import subprocess
 import sys
+import time
+
+import numpy as np
 
 from ..errors import RunnerError
 
@@ -249,12 +252,11 @@ def probe_all(timeout: float = 60.0) -> list[dict]:
 
 
 def _probe_main(platform: str) -> None:  # runs in the probe subprocess
-    import time
 
     result = {"platform": platform, "ok": False}
     try:
         select(platform)
-        import numpy as np
+        # deferred: PyOpenGL, pyrender, trimesh, loaded on first use
         import pyrender
         import trimesh
         from OpenGL import GL

@@ -72,6 +72,7 @@ class MovieWriter:
 
     def __init__(self, path: str, fps: float, width: int, height: int, codec: str = "h264",
                  metadata: dict | None = None, force: bool = False):
+        # deferred: PyAV, loaded on first use
         import av
 
         enc, fmt, pix, opts, _ = CODECS[check_codec(codec)]
@@ -103,6 +104,7 @@ class MovieWriter:
 
     def add(self, rgb: np.ndarray) -> None:
         """Encode one frame, (height, width, 3) uint8 RGB."""
+        # deferred: PyAV, loaded on first use
         import av
 
         rgb = np.asarray(rgb)

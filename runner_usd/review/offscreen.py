@@ -39,6 +39,7 @@ def renderer(width: int, height: int):
                          "in the worker")
     if _STATE["pid"] is None:  # first use in this process
         platform = gl.select()
+        # deferred: pyrender, loaded on first use
         import pyrender
 
         try:
@@ -69,6 +70,7 @@ def _close(pid: int) -> None:
 def gl_info() -> dict:
     """Platform, GL renderer and version strings of this process's renderer (starts it)."""
     renderer(16, 16)
+    # deferred: PyOpenGL, loaded on first use
     from OpenGL import GL
 
     r = _STATE["renderer"]

@@ -19,6 +19,11 @@ import json
 import os
 from pathlib import Path
 
+from .. import genes as gt
+from ..errors import InputError
+from ..files import atomic_write_bytes
+from ..realism import METRICS, human_range_at
+
 __all__ = ["build_page", "PAGE_DIR"]
 
 PAGE_DIR = "review"
@@ -35,8 +40,6 @@ def _num(v, digits=3):
 
 
 def _metric_rows(speed, metrics: dict) -> list[dict]:
-    from ..realism import METRICS, human_range_at
-
     rows = []
     for key, (label, unit, source) in METRICS.items():
         if key not in metrics:
@@ -66,7 +69,6 @@ def _run_view(run: dict, page_dir: Path) -> dict:
     metrics = run.get("metrics") or {}
     fps = run.get("fps") or (spec.get("delivery") or {}).get("fps")
     frames = run.get("movie_frames")
-    from .. import genes as gt
 
     gene = run.get("gene") or {}
     gene = {n: gene[n] for n in gt.NAMES if n in gene}  # the gene table's order, as JSON sorts
@@ -84,9 +86,6 @@ def build_page(batch_dir, summary: dict | None = None) -> Path:
     InputError
         No ``summary.json`` in ``batch_dir``, or one that is not a batch summary.
     """
-    from ..errors import InputError
-    from ..files import atomic_write_bytes
-
     root = Path(batch_dir)
     if summary is None:
         p = root / "summary.json"

@@ -21,7 +21,9 @@ import os
 import numpy as np
 
 from ..errors import InputError
-from .clip import Clip
+from .clip import Clip, side_of
+from .frames import header, write_image
+from .scene import cycle_frames, heading
 
 __all__ = ["Canvas", "cm_series", "cm_plot", "angle_plot", "fitness_plot", "joint_angles"]
 
@@ -52,6 +54,7 @@ class Canvas:
     """
 
     def __init__(self, width: int, height: int):
+        # deferred: OpenImageIO, loaded on first use
         from OpenImageIO import ImageBuf, ImageBufAlgo, ImageSpec
 
         self.w, self.h = int(width), int(height)
@@ -60,12 +63,14 @@ class Canvas:
         self.font = max(10, self.h // 40)
 
     def text(self, x, y, s, color=_INK, size=None, align="left"):
+        # deferred: OpenImageIO, loaded on first use
         from OpenImageIO import ImageBufAlgo
 
         ImageBufAlgo.render_text(self.buf, int(x), int(y), str(s), int(size or self.font), "",
                                  tuple(color), alignx=align)
 
     def line(self, x0, y0, x1, y1, color=_INK):
+        # deferred: OpenImageIO, loaded on first use
         from OpenImageIO import ImageBufAlgo
 
         ImageBufAlgo.render_line(self.buf, int(round(x0)), int(round(y0)), int(round(x1)),
@@ -135,8 +140,6 @@ class Canvas:
             self.text(x + 3 * f, yy + f * 0.35, label, size=f * 0.9)
 
     def save(self, path: str, meta: dict | None = None) -> None:
-        from .frames import write_image
-
         pix = np.asarray(self.buf.get_pixels("float")).reshape(self.h, self.w, 3)
         img = (np.clip(pix, 0, 1) * 255 + 0.5).astype(np.uint8)
         write_image(path, img, "png", meta or {})
@@ -154,8 +157,6 @@ def _pad(lim, frac=0.06):
 
 
 def _meta(clip: Clip, what: str) -> dict:
-    from .frames import header
-
     m = header(clip.meta, clip.source, clip.name, int(round(clip.times[0])),
                float(clip.times[0]))
     m.pop("runner:frame")
@@ -165,8 +166,6 @@ def _meta(clip: Clip, what: str) -> dict:
 
 
 def _frame_axes(clip: Clip):
-    from .scene import heading
-
     f = heading(clip)
     up = np.array([0.0, 1.0, 0.0])
     return f, up, np.cross(f, up)
@@ -296,8 +295,6 @@ def joint_angles(clip: Clip) -> dict[str, np.ndarray]:
 
 def _pairs(names):
     """Group keys into (panel title, left key or None, right key or None)."""
-    from .clip import side_of
-
     groups: dict[str, list] = {}
     for n in names:
         s = side_of(n)
@@ -322,8 +319,6 @@ def angle_plot(clip: Clip, path: str, width: int = 1000, height: int = 640) -> d
     dict
         ``cycle_frames`` and, per joint, the angle range over the cycle (degrees).
     """
-    from .scene import cycle_frames
-
     n = min(cycle_frames(clip) + 1, clip.num_frames)
     ang = {k: v[:n] for k, v in joint_angles(clip).items()}
     phase = np.arange(n) / max(n - 1, 1)

@@ -12,8 +12,11 @@ import time
 
 import numpy as np
 
-from ..errors import OutputExistsError, ParameterError
+from .. import __version__
+from ..errors import InputError, OutputExistsError, ParameterError
+from . import frames as frames_mod
 from . import gl
+from .movie import MovieWriter, check_codec, movie_path
 from .offscreen import SHADOW_FLAGS, gl_info, render_frame, renderer
 
 __all__ = ["renderer", "render_frame", "render_clip", "parse_size", "gl_info", "SHADOW_FLAGS",
@@ -90,14 +93,12 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         pattern, and each sheet or plot made); ``sheet`` and ``strobe`` paths when made,
         ``strobe_info`` (frames shown); frame count, size, timing, GL platform, metadata.
     """
-    from . import frames as frames_mod
+    # deferred: usd-core (pxr), loaded on first use
     from .clip import read_clip
 
     width, height = parse_size(size)
     fmts = frames_mod.parse_formats(formats) if formats else ()
     if movie:
-        from .movie import check_codec
-
         check_codec(codec)
         if width % 2 or height % 2:
             raise ParameterError("--size", f"{width}x{height}",
@@ -124,8 +125,6 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     if history:
         extra["fitness_plot"] = os.path.join(out_dir, f"{name}.fitness.png")
     if movie:
-        from .movie import movie_path
-
         extra["movie"] = movie_path(out_dir, name, codec)
     if not force:
         for p in [*(q for d in paths for q in d.values()), *extra.values()]:
@@ -134,8 +133,6 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
     try:
         os.makedirs(out_dir, exist_ok=True)
     except OSError as e:
-        from ..errors import InputError
-
         raise InputError(f"{out_dir}: cannot create the output folder "
                          f"({e.strerror or type(e).__name__})") from None
 
@@ -150,6 +147,7 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
                "effort": clip.meta.get("effort"), "cm_source": clip.cm_source, "files": {}}
     render_s = 0.0
     if fmts or sheet or movie:
+        # deferred: usd-core (pxr), loaded on first use
         from .scene import ReviewScene
         from .sheet import SHEET_TILE_W
 
@@ -159,9 +157,6 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         mw = None
         looped = bool(clip.meta.get("custom", {}).get("looped")) and clip.num_frames > 1
         if movie:
-            from .. import __version__
-            from .movie import MovieWriter
-
             m = clip.meta
             tags = {"title": name, "description": os.path.basename(clip.source),
                     "comment": f"runner_usd {__version__}; gene {m.get('gene_hash')} speed "
@@ -202,11 +197,13 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
             summary["files"]["frames"] = [paths[0][fmts[0]], paths[-1][fmts[0]]]
             summary["files"]["frame_pattern"] = os.path.join(out_dir, f"{name}.####.EXT")
         if sheet:
+            # deferred: usd-core (pxr), loaded on first use
             from .sheet import contact_sheet
 
             contact_sheet(clip, writer.thumbs, numbers, extra["sheet"])
             summary["files"]["sheet"] = summary["sheet"] = extra["sheet"]
     if strobe:
+        # deferred: usd-core (pxr), loaded on first use
         from .sheet import strobe_image
 
         info = strobe_image(clip, extra["strobe"], height=height)
@@ -214,6 +211,7 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         summary["strobe"] = extra["strobe"]
         summary["strobe_info"] = info
     if plots or history:
+        # deferred: usd-core (pxr), loaded on first use
         from . import plots as plots_mod
 
         if plots:
@@ -240,6 +238,7 @@ def _whole_view(source, clip, frames, fps):
     """
     if frames is None:
         return clip, 0
+    # deferred: usd-core (pxr), loaded on first use
     from .clip import read_clip
 
     whole = read_clip(source, None, fps)
@@ -251,6 +250,7 @@ def _whole_view(source, clip, frames, fps):
 
 
 def progress_bar(total, enabled, name):
+    # deferred: tqdm, loaded on first use
     from tqdm import tqdm
 
     return tqdm(total=total, desc=f"render {name}", unit="frame", disable=not enabled,

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
 from . import gl
 from .clip import Clip
 
@@ -185,6 +186,7 @@ def _look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> np.ndar
 
 
 def _capsule(length: float, radius: float):
+    # deferred: trimesh, loaded on first use
     import trimesh
 
     # Ends reach a little past the joints (by radius/2), so limbs join without gaps.
@@ -194,6 +196,7 @@ def _capsule(length: float, radius: float):
 
 def _ground_mesh():
     """A ground tile with 1 m bands along x, a bright line each metre and a red one each 5 m."""
+    # deferred: trimesh, loaded on first use
     import trimesh
 
     x0, x1 = -_GROUND_TILE / 2, _GROUND_TILE / 2
@@ -268,10 +271,9 @@ class ReviewScene:
     def __init__(self, clip: Clip, camera: str = "side", aspect: float = 16 / 9,
                  follow: bool = True, soft_shadows: bool = True):
         if camera not in CAMERAS:
-            from ..errors import ParameterError
-
             raise ParameterError("--camera", camera, ", ".join(CAMERAS))
         gl.select()
+        # deferred: pyrender, loaded on first use
         import pyrender
 
         self.clip, self.camera_kind, self.follow = clip, camera, bool(follow)
@@ -365,6 +367,7 @@ class ReviewScene:
 
     def _pose_skin(self, i: int) -> None:
         """Each skinned mesh at frame ``i``: a new mesh node (its points change every frame)."""
+        # deferred: pyrender, trimesh, loaded on first use
         import pyrender
         import trimesh
 
@@ -433,6 +436,7 @@ def strobe_scene(clip: Clip, count: int = 8, travel: bool = False, height_px: in
         Frame indices shown.
     """
     gl.select()
+    # deferred: pyrender, loaded on first use
     import pyrender
 
     idx, pos = strobe_poses(clip, count, travel)

@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from .clip import Clip
+from .frames import format_value, header, write_image
+from .offscreen import SHADOW_FLAGS, renderer
+from .scene import cycle_frames, strobe_scene
 
 __all__ = ["contact_sheet", "strobe_image", "SHEET_TILE_W", "MAX_TILES"]
 
@@ -23,8 +26,6 @@ _BAND = (40, 40, 44)  # title band colour, sRGB 8-bit
 
 
 def _meta(clip: Clip, extra: dict) -> dict:
-    from .frames import header
-
     m = header(clip.meta, clip.source, clip.name, int(round(clip.times[0])),
                float(clip.times[0]))
     m.pop("runner:frame")
@@ -34,8 +35,6 @@ def _meta(clip: Clip, extra: dict) -> dict:
 
 
 def _title(clip: Clip, what: str) -> str:
-    from .frames import format_value
-
     m = clip.meta
     return (f"{clip.name}  {what}   speed {format_value(m.get('speed'), ' m/s')}   "
             f"beta {format_value(m.get('beta'))}   eta {format_value(m.get('eta'))}   "
@@ -60,6 +59,7 @@ def contact_sheet(clip: Clip, thumbs: dict, numbers, path: str) -> dict:
     dict
         ``tiles`` (frame numbers shown), ``size`` ([w, h]).
     """
+    # deferred: OpenImageIO, loaded on first use
     from OpenImageIO import ROI, ImageBuf, ImageBufAlgo, ImageSpec
 
     keys = sorted(thumbs)
@@ -91,7 +91,6 @@ def contact_sheet(clip: Clip, thumbs: dict, numbers, path: str) -> dict:
     ImageBufAlgo.render_text(buf, 8, int(band * 0.5 + tsize * 0.35),
                              _title(clip, f"{len(thumbs)} frames"), tsize, "", (1, 1, 1))
     img = np.asarray(buf.get_pixels("uint8")).reshape(H, W, 3)
-    from .frames import write_image
 
     write_image(path, img, "png", _meta(clip, {"runner:sheet": "contact",
                                                "runner:tiles": len(keys)}))
@@ -119,11 +118,9 @@ def strobe_image(clip: Clip, path: str, count: int = 8, height: int = 360,
     dict
         ``frames`` shown (frame indices of the clip), ``cycle_frames``, ``size``.
     """
+    # deferred: OpenImageIO, usd-core (pxr), loaded on first use
     from OpenImageIO import ROI, ImageBuf, ImageBufAlgo, ImageSpec
 
-    from .frames import write_image
-    from .offscreen import SHADOW_FLAGS, renderer
-    from .scene import cycle_frames, strobe_scene
 
     height = max(int(height), STROBE_MIN_H)
     scene, (w, h), idx = strobe_scene(clip, count, travel, height)

@@ -46,6 +46,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
 from .. import genes as _genes
 from ..errors import InputError, ParameterError
@@ -53,7 +54,7 @@ from ..motion import Motion
 from ..rotation import hemisphere_align, matrix_to_quat, quat_multiply
 from . import schema
 from . import stage as _stage
-from .skel_read import CM_CURRENT, CM_TARGET
+from .skel_read import CM_CURRENT, CM_TARGET, read_skel
 
 __all__ = ["ROOT", "SKEL", "ANIM", "BODY", "ROOT_MOTIONS", "CM_CURRENT", "CM_TARGET", "CM_PRIM",
            "joint_paths", "build_layer", "write_animation", "read_animation", "motion_of",
@@ -83,8 +84,6 @@ _AROUND, _RINGS = 10, 3  # capsule resolution: segments around, rings per hemisp
 
 def joint_paths(names, parents) -> list[str]:
     """UsdSkel joint paths relative to the skeleton, e.g. ``pelvis/spine/neck``."""
-    from pxr import Sdf
-
     out: list[str] = []
     for j, (n, p) in enumerate(zip(names, parents, strict=True)):
         if not Sdf.Path.IsValidIdentifier(n):
@@ -188,8 +187,6 @@ def file_arrays(m: Motion, root_motion: str, up_axis: str, meters_per_unit: floa
 
 def _translation_matrices(t: np.ndarray):
     """Gf row-vector matrices with translation ``t`` (J, 3) and identity rotation."""
-    from pxr import Vt
-
     mats = np.tile(np.eye(4), (len(t), 1, 1))
     mats[:, 3, :3] = t  # row-vector convention: translation in the last row
     return Vt.Matrix4dArray.FromNumpy(mats)
@@ -263,8 +260,6 @@ def author_samples(layer, path, F: int, translations, rotations, scales,
     ``attr.Set(Vt.QuatfArray.FromNumpy(q[f]), f)`` per frame) and ``"gf"`` (per-sample
     ``attr.Set`` of lists of Gf values).
     """
-    from pxr import Gf, Sdf, Usd, Vt
-
     if authoring not in AUTHORING:
         raise ParameterError("authoring", authoring, " or ".join(AUTHORING))
     t32 = np.ascontiguousarray(translations, dtype=np.float32)
@@ -301,8 +296,6 @@ def _author_cm(layer, prim, F: int, series: dict, authoring: str) -> None:
     Plain custom ``double3`` attributes (documented in the file), one sample per frame; the
     reference ``authoring`` ways set them through ``attr.Set`` (see :func:`author_samples`).
     """
-    from pxr import Gf, Sdf, Vt
-
     for name, values in series.items():
         attr = prim.CreateAttribute(name, Sdf.ValueTypeNames.Double3, custom=True)
         attr.SetDocumentation(_CM_DOC[name])
@@ -330,8 +323,6 @@ def custom_value(v):
     if a.dtype.kind == "f" and a.ndim == 0:
         return float(a)
     if a.dtype.kind in "fiu" and a.ndim == 1:
-        from pxr import Vt
-
         return Vt.DoubleArray([float(x) for x in a])
     return str(v)
 
@@ -372,8 +363,6 @@ def build_layer(motion: Motion, *, up_axis: str = "Y", meters_per_unit: float = 
     -------
     pxr.Sdf.Layer
     """
-    from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
-
     _check_motion(motion)
     arr = file_arrays(motion, root_motion, up_axis, meters_per_unit)
     F, J = motion.num_frames, motion.num_joints
@@ -490,8 +479,6 @@ def read_animation(path) -> Motion:
     -------
     Motion
     """
-    from .skel_read import read_skel
-
     return motion_of(read_skel(_stage.open_stage(path), meshes=False), path)
 
 

@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from ..files import write_json
 from ..roles import PARENT_ROLE, REQUIRED, ROLES
 
 __all__ = ["ROLES", "REQUIRED", "PARENT_ROLE", "auto_map", "check", "load", "save"]
@@ -142,6 +143,4 @@ def load(path) -> dict[str, str]:
 
 def save(path, mapping: dict[str, str]) -> Path:
     """Write a bone map as sorted, indented JSON, atomically."""
-    from ..files import write_json
-
     return write_json(path, {r: mapping[r] for r in ROLES if r in mapping})

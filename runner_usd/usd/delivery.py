@@ -12,9 +12,13 @@ Nothing here runs the model: callers pass the Motion.
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from pxr import Sdf
+
+from ..character import default_character
 from ..errors import ParameterError
 from ..motion import Motion
 from . import animation, gene_asset, loop
@@ -132,8 +136,6 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
     dict of str to Path
         ``gene``, ``animation`` and, with loop cycles, ``loop`` and ``clip``, ``manifest``.
     """
-    import re
-
     dl = (delivery or Delivery()).check()
     if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name or ""):
         raise ParameterError("name", name, "letters, digits, '_', '-' and '.' (a file name)")
@@ -145,8 +147,6 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
         _stage.check_output(p, force)
     prov = writer_provenance(provenance)
     if character is None:
-        from ..character import default_character
-
         character = default_character()
     opts = animation_options(dl, beta=beta, scores=scores, provenance=prov, metrics=metrics,
                              character=character)
@@ -165,8 +165,6 @@ def write_delivery(directory, name: str, motion: Motion, *, beta: float = 0.0, s
 
 def read_delivery_options(path) -> tuple[Delivery, dict]:
     """The delivery options and gait metrics a gene asset recorded (defaults if none)."""
-    from pxr import Sdf
-
     layer = Sdf.Layer.OpenAsAnonymous(str(path), True)  # metadata only
     info = dict(layer.customLayerData.get("runner", {})) if layer else {}
     return Delivery.from_dict(info.get("delivery", {})), dict(info.get("metrics", {}))

@@ -15,19 +15,23 @@ line naming the file, the prim, the attribute, the value and what is allowed.
 from __future__ import annotations
 
 import difflib
+import json
 import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pxr import Sdf, Tf
 
 from .. import genes as _genes
+from ..bodies import from_data
 from ..character import Character, default_character
 from ..errors import InputError, ParameterError
 from ..fitness import check_beta
 from . import schema
 from . import stage as _stage
+from .animation import custom_value
 
 __all__ = ["PRIM", "GeneAsset", "write_gene_asset", "read_gene_asset", "common_body",
            "check_beta"]
@@ -118,8 +122,6 @@ def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=N
     schema.apply(prim, vals)  # values() is sorted by name: a stable, diffable order
     _stage.set_metadata(st, fps=24.0, default_prim=PRIM)
     if extra:
-        from .animation import custom_value
-
         data = custom_value(dict(extra))
         _check_finite(data, str(p))
         layer.customLayerData = {"runner": data}
@@ -144,8 +146,6 @@ def _allowed(a: schema.Attr) -> str:
 
 
 def _open_layer(p: Path):
-    from pxr import Sdf, Tf
-
     if not p.is_file():
         raise InputError(f"{p}: no such file")
     try:
@@ -279,10 +279,6 @@ def common_body(*assets: GeneAsset) -> Character:
 
 def _read_body(values: dict, where: str) -> Character:
     """The recorded body (checked against its hash); the default adult if none is recorded."""
-    import json
-
-    from ..bodies import from_data
-
     names = {a.key: a.name for a in schema.CHARACTER_ATTRS}
     text = values.get(names["body"])
     if text is None:

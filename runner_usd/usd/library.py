@@ -34,6 +34,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from pxr import Sdf, Vt
+
 from ..errors import InputError, OutputExistsError, ParameterError
 from . import animation, schema
 from . import stage as _stage
@@ -106,8 +108,6 @@ def library_entries(path, runs: list[dict]) -> tuple[list[dict], dict[str, str]]
 
 
 def _layer_info(f: Path) -> dict:
-    from pxr import Sdf
-
     layer = Sdf.Layer.OpenAsAnonymous(str(f), True)  # metadata only
     if layer is None:
         raise InputError(f"{f}: cannot be read as USD")
@@ -119,8 +119,6 @@ def _layer_info(f: Path) -> dict:
 
 def build_library(path, runs: list[dict]):
     """The library layer in memory (see the module docstring): ``(layer, entries, failed)``."""
-    from pxr import Sdf, Vt
-
     entries, failed = library_entries(path, runs)
     infos = [_layer_info(e["file"]) for e in entries]
     fps = infos[0]["fps"] if infos else 24.0
@@ -225,8 +223,6 @@ def write_library(path, runs: list[dict], force: bool = False) -> Path:
 
 def variant_prims(stage) -> list[dict]:
     """Every variant combination of a library stage: ``[{speed, emotion[, run]}, ...]``."""
-    from pxr import Sdf
-
     layer = stage.GetRootLayer()
     runner = layer.GetPrimAtPath(Sdf.Path(f"/{LIBRARY_ROOT}/{RUNNER}"))
     out: list[dict] = []

@@ -24,6 +24,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from pxr import Gf, Sdf, Usd, Vt
 
 from ..errors import ParameterError
 from ..motion import Motion
@@ -109,8 +110,6 @@ def write_loop(motion: Motion, path, *, cycles: int = 4, clip_path=None, force: 
     dict
         ``{"run": Path, "clip": Path, "manifest": Path}``
     """
-    from pxr import Gf, Sdf, Usd, Vt
-
     run = _stage.check_output(path, force)
     if not (isinstance(cycles, int | np.integer) and cycles >= 1):
         raise ParameterError("cycles", cycles, "an integer >= 1")

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pxr import Sdf, UsdGeom, UsdSkel, Vt
 
 from ..character import ANKLE_SHARE, HIP_HEIGHT
 from ..errors import InputError
@@ -237,8 +238,6 @@ def write_retarget(result: dict, rig: Rig, out, *, fps: float, force: bool = Fal
     ``runner_values``: the source's RunnerGeneAPI values (genes, β, scores, provenance, body)
     to carry over onto the new SkelAnimation, so the clip keeps what made it.
     """
-    from pxr import Sdf, UsdGeom, UsdSkel, Vt
-
     out = _stage.check_output(out, force)
     stage, layer = _stage.new_stage()
     root_path = Sdf.Path("/" + rig.default_prim)

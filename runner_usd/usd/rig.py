@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
 
 from ..errors import InputError
 from .animation import joint_paths
@@ -58,8 +59,6 @@ def _matrices(gf) -> np.ndarray:
 
 def read_rig(path) -> Rig:
     """The rig file's first Skeleton: joints, parents, rest and bind transforms."""
-    from pxr import UsdGeom, UsdSkel
-
     stage, where = open_any(path)
     dp = stage.GetDefaultPrim()
     if not dp:
@@ -125,8 +124,6 @@ def write_rig(path, names, parents, positions, frames=None, *, up_axis: str = "Y
         ``paths`` (joint paths), ``bind`` and ``rest`` (J, 4, 4) as written (file units and
         axes, column vectors), ``stage`` (the saved stage, open for more prims: meshes).
     """
-    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
-
     J = len(names)
     frames = np.tile(np.eye(3), (J, 1, 1)) if frames is None else np.asarray(frames)
     r = np.eye(3) if up_axis == "Y" else np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])

@@ -20,6 +20,7 @@ values are ordinary attributes.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -30,6 +31,11 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import numpy
+import numpy as np
+from pxr import Plug, Sdf, Usd
+
+from .. import __version__
 from .. import genes as _genes
 from ..errors import RunnerError
 
@@ -162,8 +168,6 @@ def register(strict: bool = False) -> bool:
     bool
         True when ``RunnerGeneAPI`` has a prim definition.
     """
-    from pxr import Plug, Usd
-
     path = str(schema_dir())  # must be absolute: relative plugin paths are ignored silently
     reg = Plug.Registry()
     new = reg.RegisterPlugins(path)
@@ -201,11 +205,6 @@ def provenance(seed=None, generation=None, spec=None) -> dict:
 
     No time stamps or host names: the same inputs give the same bytes.
     """
-    import numpy
-    from pxr import Usd
-
-    from .. import __version__
-
     out = {"toolkitVersion": __version__,
            "usdVersion": ".".join(str(v) for v in Usd.GetVersion()),
            "numpyVersion": numpy.__version__}
@@ -235,8 +234,6 @@ def values(gene, beta=None, scores=None, prov=None, character=None) -> dict[str,
     character : mapping, optional
         Any of ``name``, ``hash``, ``body`` (see :data:`CHARACTER_ATTRS`).
     """
-    import numpy as np
-
     g = np.asarray(gene, dtype=np.float64).reshape(_genes.G)
     out: dict[str, object] = {a.name: float(v) for a, v in zip(GENE_ATTRS, g, strict=True)}
     if beta is not None:
@@ -267,8 +264,6 @@ def character_values(character, with_body: bool = False) -> dict[str, str] | Non
 
 def apply(prim, vals: dict[str, object]) -> None:
     """Apply RunnerGeneAPI on ``prim`` and author ``vals`` (from :func:`values`) as defaults."""
-    from pxr import Sdf
-
     require()
     prim.ApplyAPI(SCHEMA_NAME)
     types = {a.name: a.type_name for a in ATTRIBUTES}
@@ -358,8 +353,6 @@ def generate(out_dir, source: str | None = None) -> list[Path]:
     list of Path
         The three files written.
     """
-    from pxr import Usd
-
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     src = out / "schema.usda"
@@ -382,8 +375,6 @@ def generate(out_dir, source: str | None = None) -> list[Path]:
 
 def main(argv=None) -> int:
     """``python -m runner_usd.usd.schema [--write | --check]``: regenerate or check schemas/."""
-    import argparse
-
     p = argparse.ArgumentParser(prog="python -m runner_usd.usd.schema",
                                 description="Regenerate (--write) or check (--check) the "
                                             "RunnerGeneAPI plugin files in schemas/.")

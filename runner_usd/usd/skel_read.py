@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from pxr import Tf, Usd, UsdGeom, UsdSkel
 
 from ..errors import InputError
 from . import schema
@@ -136,10 +137,6 @@ def open_any(source):
     InputError
         Missing, a folder, or not readable as USD (one line).
     """
-    from pxr import Tf, Usd
-
-    from . import schema
-
     schema.register()  # RunnerGeneAPI must be known before the first stage opens
     if not isinstance(source, str | os.PathLike):
         return source, str(source.GetRootLayer().identifier)
@@ -160,8 +157,6 @@ def open_any(source):
 
 
 def find_skeleton(stage, where):
-    from pxr import Usd, UsdSkel
-
     dp = stage.GetDefaultPrim()
     roots = [dp] if dp and dp.IsValid() else []
     roots.append(stage.GetPseudoRoot())
@@ -176,8 +171,6 @@ def find_skeleton(stage, where):
 
 
 def skel_root(skel):
-    from pxr import UsdSkel
-
     p = skel.GetPrim().GetParent()
     while p and p.IsValid() and not p.IsPseudoRoot():
         if p.IsA(UsdSkel.Root):
@@ -231,8 +224,6 @@ def read_skel(source, times: Callable | None = None, meshes: bool = True,
     InputError
         No Skeleton, an invalid one, a bad metersPerUnit, non-finite transforms or CM values.
     """
-    from pxr import Usd, UsdGeom, UsdSkel
-
     stage, where = open_any(source)
     skel = find_skeleton(stage, where)
     root = skel_root(skel)
@@ -308,8 +299,6 @@ def _triangles(counts, indices) -> np.ndarray:
 
 def _skinned_meshes(cache, root, skel, query, times, skel_world, conv) -> list[dict]:
     """Each skinned Mesh bound to ``skel``, deformed at ``times`` (linear blend skinning)."""
-    from pxr import Usd, UsdGeom, UsdSkel
-
     if root is None:
         return []
     binding = cache.ComputeSkelBinding(UsdSkel.Root(root), skel, Usd.PrimDefaultPredicate)

@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+from pxr import Sdf, Tf, Usd, UsdGeom
 
 from ..errors import InputError, OutputExistsError, ParameterError
 
@@ -43,8 +44,6 @@ def check_output(path, force: bool = False) -> Path:
 
 def new_stage():
     """A stage on a fresh anonymous (in-memory) layer: ``(stage, layer)``."""
-    from pxr import Sdf, Usd
-
     layer = Sdf.Layer.CreateAnonymous(".usda")
     return Usd.Stage.Open(layer), layer
 
@@ -56,8 +55,6 @@ def set_metadata(stage, *, fps: float, up_axis: str = "Y", meters_per_unit: floa
     upAxis, metersPerUnit, timeCodesPerSecond = framesPerSecond = fps (time codes are frame
     numbers), startTimeCode/endTimeCode and defaultPrim.
     """
-    from pxr import UsdGeom
-
     check_axes(up_axis, meters_per_unit)
     if not (math.isfinite(fps) and fps > 0):
         raise ParameterError("fps", fps, "a finite number > 0 frames per second")
@@ -111,8 +108,6 @@ def basis(up_axis: str = "Y", meters_per_unit: float = 1.0) -> tuple[np.ndarray,
 
 def export(layer, path, force: bool = False) -> Path:
     """Write an in-memory layer to ``path`` atomically (the format follows the extension)."""
-    from pxr import Tf
-
     p = check_output(path, force)
     try:
         ok = layer.Export(str(p))
@@ -125,8 +120,6 @@ def export(layer, path, force: bool = False) -> Path:
 
 def open_stage(path):
     """Open a USD file as a stage, turning every failure into one :class:`InputError` line."""
-    from pxr import Tf, Usd
-
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: no such file")

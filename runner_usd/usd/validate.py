@@ -11,8 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pxr import Sdf, UsdGeom, UsdSkel, UsdUtils, UsdValidation
 
+from ..errors import RunnerError
 from . import stage as _stage
+from .gene_asset import read_gene_asset
+from .schema import SCHEMA_NAME
 
 __all__ = ["Problem", "validate", "usd_validators", "animation_checks", "UNIT_TOLERANCE"]
 
@@ -51,8 +55,6 @@ def validate(path, usd: bool = True) -> list[Problem]:
     InputError
         The file is missing or not readable USD.
     """
-    from pxr import UsdUtils
-
     delegate = UsdUtils.CoalescingDiagnosticDelegate()
     st = _stage.open_stage(path)
     problems = [Problem("usd:diagnostic", "/", " ".join(str(d.commentary).split()))
@@ -65,8 +67,6 @@ def validate(path, usd: bool = True) -> list[Problem]:
 
 def usd_validators(st) -> list[Problem]:
     """Run every validator usd-core has registered (``GetOrLoadAllValidators``)."""
-    from pxr import UsdValidation
-
     reg = UsdValidation.ValidationRegistry()
     ctx = UsdValidation.ValidationContext(reg.GetOrLoadAllValidators())
     out = []
@@ -90,8 +90,6 @@ def animation_checks(st) -> list[Problem]:
     with one entry per joint, unit quaternions in one hemisphere from frame to frame (and across
     the loop seam of looped clips), no NaN or infinity, skinning indices in range.
     """
-    from pxr import UsdGeom, UsdSkel
-
     out: list[Problem] = []
 
     def bad(check, site, msg):
@@ -148,10 +146,6 @@ def animation_checks(st) -> list[Problem]:
 
 def _check_gene_asset(st, bad) -> None:
     """A file without a skeleton is checked as a gene asset when it carries RunnerGeneAPI."""
-    from ..errors import RunnerError
-    from .gene_asset import read_gene_asset
-    from .schema import SCHEMA_NAME
-
     layer = st.GetRootLayer()
     if SCHEMA_NAME not in str(layer.ExportToString()):
         return
@@ -162,8 +156,6 @@ def _check_gene_asset(st, bad) -> None:
 
 
 def _check_joint_paths(joints, site, bad) -> None:
-    from pxr import Sdf
-
     seen = set()
     for j in joints:
         path = Sdf.Path(str(j)) if Sdf.Path.IsValidPathString(str(j)) else None
@@ -256,8 +248,6 @@ def _check_values(name, site, values, times, J, joints, looped, bad) -> None:
 
 
 def _check_skinning(p, st, bad) -> None:
-    from pxr import UsdGeom, UsdSkel
-
     b = UsdSkel.BindingAPI(p)
     rel = b.GetSkeletonRel()
     targets = rel.GetTargets() if rel else []
