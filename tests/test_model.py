@@ -283,3 +283,22 @@ def test_the_model_imports_none_of_usd_rendering_dask_or_the_command_line():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "[]", out
+
+
+def test_the_foot_leaves_on_its_toes_and_lands_flat():
+    # Toe-off: the ankle plantarflexes about 20-30° (Novacheck 1998); the model lands midfoot,
+    # flat. In stance the foot is flat, the toe tip never goes below the ground, and the
+    # pitch is continuous (a loop's seam too).
+    m = simulate(G.DEFAULT).motion(0, fps=120, cycles=2)
+    pos = m.joint_positions()
+    for side, k in (("l", 0), ("r", 1)):
+        a, t = m.joint(f"{side}_ankle"), m.joint(f"{side}_toe")
+        d = pos[:, t] - pos[:, a]
+        pitch = np.degrees(np.arctan2(-d[:, 1], d[:, 0]))  # ankle→toe below horizontal
+        down = pitch - np.median(pitch[m.contact[:, k]])  # toes down from flat, deg
+        assert np.abs(down[m.contact[:, k]]).max() < 1e-6  # flat in stance
+        assert 20.0 <= down.max() <= 30.0, down.max()
+        assert pos[:, t, 1].min() > -1e-9  # the toe tip stays on or above the ground
+        assert np.abs(np.diff(down)).max() < 3.0  # no jump at 120 fps (3° a frame)
+        td = np.flatnonzero(np.diff(m.contact[:, k].astype(int)) == 1) + 1
+        assert len(td) and np.abs(down[td - 1]).max() < 1.0  # flat again for the landing

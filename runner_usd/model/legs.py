@@ -11,7 +11,16 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["hip_angle", "shank_angle", "hip_cosine", "shank_cosine", "length_from_hip_angle",
-           "blend_linear", "blend_swing", "leg_angles", "direction"]
+           "blend_linear", "blend_swing", "leg_angles", "direction", "swing_share", "foot_pitch",
+           "TOE_OFF_PITCH", "PITCH_PEAK"]
+
+# The foot in swing (a departure: the paper's foot is a point). Runners leave the ground on
+# their toes with the ankle plantarflexed by about 20–30° (Novacheck 1998, Gait & Posture
+# 7:77–95), the foot's plantarflexion peaking just after toe-off and returning to neutral for a
+# flat-footed (midfoot) landing. Kinematic only: the hopper and the balance rule keep the foot
+# flat, and the foot's pitch changes none of the dynamics.
+TOE_OFF_PITCH = np.radians(25.0)  # rad, toes down, at the peak
+PITCH_PEAK = 0.2  # 1, the peak's place in the swing (takeoff 0, next touchdown 1)
 
 
 def hip_cosine(d, thigh, shank):
@@ -90,3 +99,65 @@ def leg_angles(phi, d, thigh, shank):
     a = hip_angle(d, thigh, shank)
     b = shank_angle(d, thigh, shank)
     return phi + a, phi - b, a + b
+
+
+def swing_share(t, stance_start, stance_end, period=None):
+    """Each time's place in its leg's swing: 0 at takeoff, 1 at the next touchdown; NaN in
+    stance and where a swing is not bounded by two stances.
+
+    Parameters
+    ----------
+    t : (F,) float64
+        Times, s (cycle times of a steady run).
+    stance_start, stance_end : (n,) float64
+        The leg's touchdowns and takeoffs, s, in order.
+    period : float, optional
+        A steady cycle's duration, s: the last swing runs to the first touchdown of the next
+        cycle.
+
+    Returns
+    -------
+    (F,) float64
+    """
+    t = np.asarray(t, dtype=np.float64)
+    out = np.full(t.shape, np.nan)
+    starts = list(stance_start[1:]) + ([stance_start[0] + period] if period else [])
+    for a, b in zip(stance_end, starts, strict=False):  # over the leg's few swings
+        if period:
+            u = np.mod(t - a, period)
+            inside = u < b - a
+        else:
+            u = t - a
+            inside = (u > 0) & (t < b)
+        out = np.where(inside, u / (b - a), out)
+    return out
+
+
+def foot_pitch(share, ankle_y, toe, peak: float = TOE_OFF_PITCH):
+    """The foot's pitch in swing (toes down, rad): a smooth rise to ``peak`` by
+    :data:`PITCH_PEAK` of the swing and back to 0 at touchdown, no more than keeps the toe
+    tip on or above the ground.
+
+    Parameters
+    ----------
+    share : (F,) float64
+        :func:`swing_share` (NaN: stance, flat foot).
+    ankle_y : (F,) float64
+        The ankle's height over the ground, m.
+    toe : (2,) float64
+        The toe tip from the ankle with the foot flat (x forward, y down to the ground), m.
+
+    Returns
+    -------
+    (F,) float64, rad, ≥ 0
+    """
+    s = np.nan_to_num(np.asarray(share, dtype=np.float64), nan=0.0)
+    up = np.clip(s / PITCH_PEAK, 0.0, 1.0)
+    down = np.clip((s - PITCH_PEAK) / (1.0 - PITCH_PEAK), 0.0, 1.0)
+    smooth = np.where(s < PITCH_PEAK, up * up * (3 - 2 * up),
+                      1.0 - down * down * (3 - 2 * down))
+    psi = peak * smooth
+    # toe tip height ankle_y + toe_y cos ψ − toe_x sin ψ ≥ 0 (toe_y < 0): the largest ψ
+    r = np.hypot(toe[0], toe[1])
+    limit = np.arcsin(np.clip(np.asarray(ankle_y) / r, -1.0, 1.0)) - np.arctan2(-toe[1], toe[0])
+    return np.clip(np.minimum(psi, limit), 0.0, None)

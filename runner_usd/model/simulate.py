@@ -671,10 +671,16 @@ def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times
     q[:, ix("r_shoulder")] = axis_angle(2, arm_r)
     q[:, ix("l_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
     q[:, ix("r_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
+    t0, ts = st.t0[0], st.ts[0]
     for k, side in enumerate(("l", "r")):
         q[:, ix(f"{side}_hip")] = axis_angle(2, thigh_a[:, k])
         q[:, ix(f"{side}_knee")] = axis_angle(2, -knee[:, k])
-        q[:, ix(f"{side}_ankle")] = axis_angle(2, -shank_a[:, k])  # the foot stays flat
+        # flat in stance; in swing toes down after toe-off, flat again for the landing
+        share = legs.swing_share(kin["t_local"][0], t0[k::2], t0[k::2] + ts[k::2],
+                                 P if st.steady else None)
+        pitch = legs.foot_pitch(share, kin["foot"][0][:, k, 1] + geo.ankle_height[0],
+                                geo.toe[0])
+        q[:, ix(f"{side}_ankle")] = axis_angle(2, -shank_a[:, k] - pitch)
     q = hemisphere_align(q, axis=0)
     ah = geo.ankle_height[0]
     hip = kin["hip"][0]
