@@ -99,3 +99,27 @@ def test_the_sample_body_with_unreal_names_loads_with_them():
 
     b = bodies.load_body(Path(__file__).parent.parent / "samples" / "unreal_names.body.toml")
     assert b.roles == {**{r: r for r in roles.ROLES}, **UNREAL}
+
+
+def test_a_clip_with_studio_names_retargets_as_the_default_one(pair, tmp_path):
+    # fixture: tests/rig_fixtures.py's Mixamo rig, built here
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import rig_fixtures
+
+    from runner_usd.usd import delivery
+    from runner_usd.usd.retarget import retarget_file
+    from runner_usd.usd.skel_read import read_skel
+
+    a, b, named = pair
+    rig_fixtures.build("mixamo", tmp_path / "mixamo.usda")
+    worlds = []
+    for tag, sim, body in (("ours", a, default_character()), ("named", b, named)):
+        out = delivery.write_delivery(tmp_path / tag, tag, sim.motion(0, fps=24.0, cycles=1),
+                                      character=body,
+                                      delivery=delivery.Delivery(cycles=1, loop_cycles=0))
+        retarget_file(out["animation"], tmp_path / "mixamo.usda", tmp_path / f"{tag}.rt.usda")
+        worlds.append(read_skel(str(tmp_path / f"{tag}.rt.usda")).world)
+    np.testing.assert_allclose(worlds[0], worlds[1], atol=1e-6)
