@@ -12,7 +12,7 @@ import pytest
 
 from runner_usd.bench.model import population
 from runner_usd.character import default_character
-from runner_usd.model import hopper, legs
+from runner_usd.model import balance, hopper, legs
 from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
 from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
 from runner_usd.model.steps import LEFT, free_steps, steady_steps
@@ -323,3 +323,76 @@ def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady):
         else:
             np.testing.assert_allclose(new[k], v, rtol=0, atol=1e-12, err_msg=k)
     assert new["in_stance"].any() and (~new["in_stance"]).any()
+
+
+def phase_acc_numpy(theta, length):
+    """simulate._phase_acc as numpy code."""
+    b, P = length.shape
+    th = theta.reshape(b, P, -1)
+    M = th.shape[-1]
+    acc = np.empty_like(th)
+    acc[..., 1:-1] = th[..., 2:] - 2.0 * th[..., 1:-1] + th[..., :-2]
+    acc[..., 0] = 2.0 * th[..., 0] - 5.0 * th[..., 1] + 4.0 * th[..., 2] - th[..., 3]
+    acc[..., -1] = 2.0 * th[..., -1] - 5.0 * th[..., -2] + 4.0 * th[..., -3] - th[..., -4]
+    dt = length / M
+    h2 = np.where(dt > 0, dt * dt, np.inf)[..., None]
+    weight = np.repeat(dt, M, axis=1)
+    return (acc / h2).reshape(b, -1), weight
+
+
+def grid_acc_at_numpy(v, grid_h, n_grid, t):
+    """simulate._grid_acc_at as numpy code."""
+    acc = np.zeros_like(v)
+    acc[:, 1:-1] = (v[:, 2:] - 2.0 * v[:, 1:-1] + v[:, :-2]) / (grid_h[:, None] ** 2)
+    acc[:, 0] = acc[:, 1]
+    rows = np.arange(len(v))[:, None]
+    last = n_grid[:, None]
+    acc[rows, last] = acc[rows, last - 1]
+    p = t / grid_h[:, None]
+    i = np.clip(np.floor(p).astype(np.int64), 0, last - 1)
+    f = p - i
+    return (1.0 - f) * acc[rows, i] + f * acc[rows, i + 1]
+
+
+def test_the_compiled_node_and_grid_accelerations_are_the_numpy_code_bit_for_bit():
+    from runner_usd.model import kernels
+
+    rng = np.random.default_rng(5)
+    b, P, M = 70, 4, 12
+    theta = np.cumsum(rng.standard_normal((b, P * M)), axis=1)
+    length = rng.uniform(0.05, 0.3, (b, P))
+    length[3, 1] = 0.0  # an empty phase weighs nothing
+    acc, w = np.empty_like(theta), np.empty_like(theta)
+    kernels.phase_acc(theta, length, M, acc, w)
+    ra, rw = phase_acc_numpy(theta, length)
+    np.testing.assert_array_equal(acc, ra)
+    np.testing.assert_array_equal(w, rw)
+    v = np.cumsum(rng.standard_normal((b, 50)), axis=1)
+    n_grid = rng.integers(10, 49, b)
+    grid_h = rng.uniform(0.002, 0.005, b)
+    t = rng.uniform(0, 1, (b, 30)) * (n_grid * grid_h)[:, None]
+    out = np.empty_like(t)
+    kernels.grid_acc_at(v, grid_h, n_grid.astype(np.int64), t, out)
+    np.testing.assert_array_equal(out, grid_acc_at_numpy(v, grid_h, n_grid, t))
+
+
+def test_the_compiled_centre_of_mass_is_eq10_as_numpy_writes_it():
+    # balance.Rule.cm against balance.upper_moment (eq 10 in numpy, the reference the rule's
+    # own test uses)
+    ub = balance.upper_body(default_character(), np.array([1.0, 0.9, 1.1]),
+                            np.array([70.0, 60.0, 80.0]))
+    rng = np.random.default_rng(6)
+    Z, X, tl, tr = (0.2 * rng.standard_normal((3, 40)) for _ in range(4))
+    rule = balance.Rule(ub, np.array([20.0, 18.0, 24.0]), np.array([0.0, 0.01, -0.02]),
+                        np.full(3, 5.0), np.full(3, 4.0), np.full(3, 1 / 240),
+                        np.array([39, 39, 39]))
+    rule.base_x[:], rule.base_y[:] = rng.standard_normal((2, 3, 40))
+    cx, cy, cz = rule.cm(slice(None), Z, X, tl, tr)
+    a_l, a_r = balance.arm_angles(tl, tr, Z)
+    u = np.stack([balance.upper_moment(ub, Z[:, n], X[:, n], a_l[:, n], a_r[:, n])
+                  for n in range(Z.shape[1])], axis=1)  # (B, N, 3)
+    ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
+    m = rule.total_mass[:, None]
+    np.testing.assert_allclose(cx, (rule.base_x + ux) / m, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(cy, (rule.base_y + uy) / m, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(cz, (rule.base_z[:, None] + uz) / m, rtol=0, atol=1e-13)

@@ -171,20 +171,6 @@ class _Reduced:
         wh = geo.m_head[:, None] * geo.head_com
         return cls(tuple(c.T), tuple(w_arm.T), tuple(w_arm.T), tuple(wh.T))
 
-    def moment(self, Z, X, a_l, a_r):
-        """Σ m·p relative to the spine joint, world axes: three (B,) arrays x, y, z."""
-        x, y, z = self.c
-        for (wx, wy, wz), a in ((self.wl, a_l), (self.wr, a_r),
-                                (self.wh, NECK_COMPENSATION * Z)):
-            ca, sa = np.cos(a), np.sin(a)
-            x = x + wx * ca - wy * sa
-            y = y + wx * sa + wy * ca
-            z = z + wz
-        cx, sx = np.cos(X), np.sin(X)
-        y, z = y * cx - z * sx, y * sx + z * cx
-        cz, sz = np.cos(Z), np.sin(Z)  # world rotation of −Z about z
-        return x * cz + y * sz, -x * sz + y * cz, z
-
 
 class Rule:
     """The balance rule (eq 10–13) set up for a batch on its grid, to be run from any state.
@@ -348,14 +334,20 @@ class Rule:
         x, y, z : three (b, N+1) float64
             The CM, x and z relative to the pelvis, m.
         """
-        col = (slice(None), None)
         r = self.red
-        red = _Reduced(*(tuple(a[sl][col] for a in v) for v in (r.c, r.wl, r.wr, r.wh)))
-        a_l, a_r = arm_angles(thigh_l, thigh_r, Z)
-        ux, uy, uz = red.moment(Z, X, a_l, a_r)
-        m = self.total_mass[sl][col]
-        return ((self.base_x[sl] + ux) / m, (self.base_y[sl] + uy) / m,
-                (self.base_z[sl][col] + uz) / m)
+        red = np.stack([a[sl] for v in (r.c, r.wl, r.wr, r.wh) for a in v], axis=1)
+        Z, X, thigh_l, thigh_r = (np.ascontiguousarray(a, dtype=np.float64)
+                                  for a in (Z, X, thigh_l, thigh_r))
+        W = Z.shape[1]
+        bx, by = self.base_x[sl][:, :W], self.base_y[sl][:, :W]
+        bz, m = self.base_z[sl], self.total_mass[sl]
+        out = np.empty((3,) + Z.shape)
+        # arm_angles and upper_moment's eq 10, fused and compiled (kernels.balance_cm)
+        kernels.parallel(lambda q: kernels.balance_cm(
+            Z[q], X[q], thigh_l[q], thigh_r[q], red[q], bx[q], by[q], bz[q], m[q],
+            float(ARM_SWING), float(ARM_BALANCE), float(NECK_COMPENSATION), out[:, q]),
+            kernels.chunks(len(Z)))
+        return out[0], out[1], out[2]
 
 
 def simulate(geo: UpperBody, lower, lower_mass, pelvis_y, target, thigh_l, thigh_r, eta, xdot,

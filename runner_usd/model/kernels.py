@@ -425,3 +425,113 @@ def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
                 lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah[b])
                            + coef[b, leg, 4])
             out[4, b, q], out[5, b, q] = lower_x, lower_y
+
+
+@numba.njit(cache=True, nogil=True)
+def phase_acc(theta, length, M, acc, weight):  # pragma: no cover - compiled
+    """θ̈ at the phase nodes and their weights: ``runner_usd.model.simulate._phase_acc``.
+
+    Parameters
+    ----------
+    theta : (b, P·M) float64
+    length : (b, P) float64
+        Phase durations, s.
+    M : int
+        Nodes per phase.
+    acc, weight : (b, P·M) float64
+        Written: rad/s² (central second differences, one-sided of second order at a phase's
+        ends) and the node spacing, s.
+    """
+    b, P = length.shape
+    for i in range(b):
+        for p in range(P):
+            o = p * M
+            dt = length[i, p] / M
+            h2 = dt * dt if dt > 0 else np.inf  # an empty phase weighs nothing
+            for k in range(M):
+                if k == 0:
+                    a = (2.0 * theta[i, o] - 5.0 * theta[i, o + 1] + 4.0 * theta[i, o + 2]
+                         - theta[i, o + 3])
+                elif k == M - 1:
+                    e = o + M - 1
+                    a = (2.0 * theta[i, e] - 5.0 * theta[i, e - 1] + 4.0 * theta[i, e - 2]
+                         - theta[i, e - 3])
+                else:
+                    a = theta[i, o + k + 1] - 2.0 * theta[i, o + k] + theta[i, o + k - 1]
+                acc[i, o + k] = a / h2
+                weight[i, o + k] = dt
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_acc_at(v, grid_h, n_grid, t, out):  # pragma: no cover - compiled
+    """θ̈ of grid series interpolated at times: ``runner_usd.model.simulate._grid_acc_at``.
+
+    Parameters
+    ----------
+    v : (b, w) float64
+        Values on each individual's grid (``n_grid`` steps, padded).
+    grid_h : (b,) float64
+    n_grid : (b,) int64
+    t : (b, Q) float64
+    out : (b, Q) float64
+        Written.
+    """
+    b, w = v.shape
+    Q = t.shape[1]
+    acc = np.zeros(w)
+    for r in range(b):
+        g2 = grid_h[r] * grid_h[r]
+        for j in range(1, w - 1):
+            acc[j] = (v[r, j + 1] - 2.0 * v[r, j] + v[r, j - 1]) / g2
+        acc[0] = acc[1]
+        last = n_grid[r]
+        acc[last] = acc[last - 1]  # the grid's end, as its start
+        for q in range(Q):
+            p = t[r, q] / grid_h[r]
+            i = min(max(np.int64(np.floor(p)), 0), last - 1)
+            f = p - i
+            out[r, q] = (1.0 - f) * acc[i] + f * acc[i + 1]
+
+
+@numba.njit(cache=True, nogil=True)
+def balance_cm(Z, X, thigh_l, thigh_r, red, base_x, base_y, base_z, mass, arm_swing,
+               arm_balance, neck, out):  # pragma: no cover - compiled
+    """The current CM (eq 10) along trunk angles: :meth:`runner_usd.model.balance.Rule.cm`.
+
+    Parameters
+    ----------
+    Z, X, thigh_l, thigh_r : (b, W) float64, rad
+    red : (b, 12) float64
+        The upper body's reduced moments c, w_l, w_r, w_h (x, y, z each), kg·m.
+    base_x, base_y : (b, W) float64
+        The trunk-free part of Σ m·p, kg·m.
+    base_z, mass : (b,) float64
+    arm_swing, arm_balance, neck : float
+        The balance rule's constants.
+    out : (3, b, W) float64
+        Written: the CM x, y, z (x and z relative to the pelvis), m.
+    """
+    b, W = Z.shape
+    for i in range(b):
+        for n in range(W):
+            z, x = Z[i, n], X[i, n]
+            px, py, pz = red[i, 0], red[i, 1], red[i, 2]
+            for k in range(3):  # left arm, right arm, head
+                if k == 0:
+                    a = -arm_swing * thigh_l[i, n] + arm_balance * z
+                elif k == 1:
+                    a = -arm_swing * thigh_r[i, n] + arm_balance * z
+                else:
+                    a = neck * z
+                wx, wy, wz = red[i, 3 + 3 * k], red[i, 4 + 3 * k], red[i, 5 + 3 * k]
+                ca, sa = np.cos(a), np.sin(a)
+                px = px + wx * ca - wy * sa
+                py = py + wx * sa + wy * ca
+                pz = pz + wz
+            cx, sx = np.cos(x), np.sin(x)
+            py, pz = py * cx - pz * sx, py * sx + pz * cx
+            cz, sz = np.cos(z), np.sin(z)  # world rotation of −Z about z
+            ux, uy = px * cz + py * sz, -px * sz + py * cz
+            out[0, i, n] = (base_x[i, n] + ux) / mass[i]
+            out[1, i, n] = (base_y[i, n] + uy) / mass[i]
+            out[2, i, n] = (base_z[i] + pz) / mass[i]

@@ -574,16 +574,12 @@ def _phase_acc(theta, length):
         The node spacing of its phase (midpoint rule).
     """
     b, P = length.shape
-    th = theta.reshape(b, P, -1)
-    M = th.shape[-1]
-    acc = np.empty_like(th)
-    acc[..., 1:-1] = th[..., 2:] - 2.0 * th[..., 1:-1] + th[..., :-2]
-    acc[..., 0] = 2.0 * th[..., 0] - 5.0 * th[..., 1] + 4.0 * th[..., 2] - th[..., 3]
-    acc[..., -1] = 2.0 * th[..., -1] - 5.0 * th[..., -2] + 4.0 * th[..., -3] - th[..., -4]
-    dt = length / M
-    h2 = np.where(dt > 0, dt * dt, np.inf)[..., None]  # an empty phase weighs nothing
-    weight = np.repeat(dt, M, axis=1)
-    return (acc / h2).reshape(b, -1), weight
+    M = theta.shape[1] // P
+    theta = np.ascontiguousarray(theta, dtype=np.float64)
+    acc, weight = np.empty_like(theta), np.empty_like(theta)
+    kernels.parallel(lambda sl: kernels.phase_acc(theta[sl], length[sl], M, acc[sl], weight[sl]),
+                     kernels.chunks(b))
+    return acc, weight
 
 
 def _grid_acc_at(v, grid_h, n_grid, t):
@@ -597,16 +593,13 @@ def _grid_acc_at(v, grid_h, n_grid, t):
     n_grid : (b,) int
     t : (b, Q) float64, within [0, n_grid · grid_h]
     """
-    acc = np.zeros_like(v)
-    acc[:, 1:-1] = (v[:, 2:] - 2.0 * v[:, 1:-1] + v[:, :-2]) / (grid_h[:, None] ** 2)
-    acc[:, 0] = acc[:, 1]
-    rows = np.arange(len(v))[:, None]
-    last = n_grid[:, None]
-    acc[rows, last] = acc[rows, last - 1]  # the grid's end, as its start
-    p = t / grid_h[:, None]
-    i = np.clip(np.floor(p).astype(np.int64), 0, last - 1)
-    f = p - i
-    return (1.0 - f) * acc[rows, i] + f * acc[rows, i + 1]
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    t = np.ascontiguousarray(t, dtype=np.float64)
+    n = np.ascontiguousarray(n_grid, dtype=np.int64)
+    out = np.empty_like(t)
+    kernels.parallel(lambda sl: kernels.grid_acc_at(v[sl], grid_h[sl], n[sl], t[sl], out[sl]),
+                     kernels.chunks(len(v)))
+    return out
 
 
 def _periodic_balance(rule: balance.Rule, iterations, tol):
