@@ -396,3 +396,21 @@ def test_the_compiled_centre_of_mass_is_eq10_as_numpy_writes_it():
     np.testing.assert_allclose(cx, (rule.base_x + ux) / m, rtol=0, atol=1e-13)
     np.testing.assert_allclose(cy, (rule.base_y + uy) / m, rtol=0, atol=1e-13)
     np.testing.assert_allclose(cz, (rule.base_z[:, None] + uz) / m, rtol=0, atol=1e-13)
+
+
+def test_the_thread_count_comes_from_the_environment_or_every_core(caplog):
+    import os
+
+    from runner_usd.model import kernels
+
+    cores = os.cpu_count() or 1
+    assert kernels.thread_count(None) == cores and kernels.thread_count("3") == 3
+    for bad in ("abc", "0", "-2"):
+        with caplog.at_level("WARNING"):
+            assert kernels.thread_count(bad) == cores
+        assert "RUNNER_USD_THREADS" in caplog.text and "allowed" in caplog.text
+    # a batch is the same whatever the split
+    assert [(s.start, s.stop) for s in kernels.chunks(10)] == [(0, 10)]
+    parts = kernels.chunks(1000)
+    assert parts[0].start == 0 and parts[-1].stop == 1000
+    assert all(a.stop == b.start for a, b in zip(parts, parts[1:], strict=False))

@@ -16,19 +16,40 @@ this module (``cache=True``), so later processes load it.
 
 from __future__ import annotations
 
+import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
 
-__all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid", "THREADS",
-           "chunks", "parallel"]
+__all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
+           "phase_acc", "grid_acc_at", "balance_cm", "THREADS", "thread_count", "chunks",
+           "parallel"]
 
 # Threads that share a batch: the kernels release the GIL and every individual is computed on
 # its own, so a batch split over threads gives the same numbers as one thread. RUNNER_USD_THREADS
-# sets it (the farm's worker processes use 1 each: one process per core already).
-THREADS = max(1, int(os.environ.get("RUNNER_USD_THREADS", "0") or 0) or (os.cpu_count() or 1))
+# sets it (the farm's worker processes take their share of the cores); unset: every core.
+
+
+def thread_count(value: str | None) -> int:
+    """RUNNER_USD_THREADS read: a whole number ≥ 1, else every core (with one warning line)."""
+    cores = os.cpu_count() or 1
+    if not value:
+        return cores
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        logging.getLogger(__name__).warning(
+            "RUNNER_USD_THREADS = %r is not allowed; allowed: a whole number >= 1 (using %d)",
+            value, cores)
+        return cores
+    return n
+
+
+THREADS = thread_count(os.environ.get("RUNNER_USD_THREADS"))
 _MIN_CHUNK = 64  # individuals: below this a thread costs more than it saves
 _pool: list = []
 
