@@ -241,29 +241,21 @@ class Rule:
         thigh_l, thigh_r : (b, w) float64
             Thigh angles (rad), which drive the arms' counter-swing.
         """
-        col = (slice(None), None)
-        m_u, so = self.geo.mass[sl][col], self.geo.spine_offset[sl]
         # The trunk-free part of Σ m·p (eq 10): legs, plus the upper body's mass at the spine.
-        bx = lower[0] + m_u * so[:, 0:1]
-        by = lower[1] + m_u * (pelvis_y + so[:, 1:2])
-        w = bx.shape[1]
-        for dst, v in ((self.base_x, bx), (self.base_y, by)):
-            dst[sl, :w] = v
-            dst[sl, w:] = v[:, -1:]
         # Arms: Σ over both of R_z(s + b·Z)·w = cos(bZ)·(A1, A2) + sin(bZ)·(−A2, A1) with the
         # counter-swing s = −ARM_SWING·θ_thigh (trunk frame, x and y).
-        s_l, s_r = -ARM_SWING * thigh_l, -ARM_SWING * thigh_r
-        cl, sn_l, cr, sn_r = np.cos(s_l), np.sin(s_l), np.cos(s_r), np.sin(s_r)
-        (wlx, wly), (wrx, wry) = ((a[sl][col] for a in v[:2]) for v in (self.red.wl, self.red.wr))
-        hg, inv_m = self.half_gain[sl][col], self.inv_m[sl][col]
         # eq 11–13: zd/2 = (η h/ẋ)/2 · (target − (base + upper)/M) = P − Q·upper.
-        rows = (wlx * cl - wly * sn_l + wrx * cr - wry * sn_r,
-                wlx * sn_l + wly * cl + wrx * sn_r + wry * cr,
-                hg * (target[0] - bx * inv_m),
-                hg * (target[1] - self.base_z[sl][col] * inv_m))
-        for dst, v in zip((self.A1, self.A2, self.Px, self.Pz), rows, strict=True):
-            dst[:w, sl] = v.T
-            dst[w:, sl] = v[:, -1]
+        # Compiled (kernels.balance_fill); past its own grid each row holds its last value.
+        so = self.geo.spine_offset[sl]
+        per = np.stack([self.geo.mass[sl], so[:, 0], so[:, 1], self.red.wl[0][sl],
+                        self.red.wl[1][sl], self.red.wr[0][sl], self.red.wr[1][sl],
+                        self.half_gain[sl], self.inv_m[sl], self.base_z[sl]], axis=1)
+        cols = np.arange(self.size)[sl].astype(np.int64)
+        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in
+                  (lower[0], lower[1], pelvis_y, target[0], target[1], thigh_l, thigh_r)]
+        kernels.parallel(lambda q: kernels.balance_fill(
+            *(a[q] for a in arrays), per[q], cols[q], float(ARM_SWING), self.base_x,
+            self.base_y, self.A1, self.A2, self.Px, self.Pz), kernels.chunks(len(cols)))
 
     def run(self, state0, idx=None, keep=False):
         """Run eq 10–13 over the grid from ``state0``.

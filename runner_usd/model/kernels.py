@@ -556,3 +556,42 @@ def balance_cm(Z, X, thigh_l, thigh_r, red, base_x, base_y, base_z, mass, arm_sw
             out[0, i, n] = (base_x[i, n] + ux) / mass[i]
             out[1, i, n] = (base_y[i, n] + uy) / mass[i]
             out[2, i, n] = (base_z[i] + pz) / mass[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def balance_fill(lower_x, lower_y, pelvis_y, target_x, target_z, thigh_l, thigh_r, per, cols,
+                 arm_swing, base_x, base_y, A1, A2, Px, Pz):  # pragma: no cover - compiled
+    """The balance rule's grid terms: :meth:`runner_usd.model.balance.Rule.fill`.
+
+    Parameters
+    ----------
+    lower_x, lower_y, pelvis_y, target_x, target_z, thigh_l, thigh_r : (b, w) float64
+    per : (b, 10) float64
+        Per individual: upper-body mass, spine offset x and y, the arms' moments w_l x, y and
+        w_r x, y, the half gain of eq 13, 1 / total mass, the constant z moment.
+    cols : (b,) int64
+        Each individual's column in the batch's arrays.
+    arm_swing : float
+    base_x, base_y : (B, N+1) float64
+        Written at rows ``cols``, held past w.
+    A1, A2, Px, Pz : (N+1, B) float64
+        Written at columns ``cols``, held past w.
+    """
+    b, w = lower_x.shape
+    N1 = A1.shape[0]
+    for r in range(b):
+        c = cols[r]
+        m_u, so_x, so_y = per[r, 0], per[r, 1], per[r, 2]
+        wlx, wly, wrx, wry = per[r, 3], per[r, 4], per[r, 5], per[r, 6]
+        hg, inv_m, bz = per[r, 7], per[r, 8], per[r, 9]
+        for n in range(N1):
+            k = min(n, w - 1)  # past the slice's grid: its last column, held
+            bx = lower_x[r, k] + m_u * so_x
+            by = lower_y[r, k] + m_u * (pelvis_y[r, k] + so_y)
+            base_x[c, n], base_y[c, n] = bx, by
+            s_l, s_r = -arm_swing * thigh_l[r, k], -arm_swing * thigh_r[r, k]
+            cl, sn_l, cr, sn_r = np.cos(s_l), np.sin(s_l), np.cos(s_r), np.sin(s_r)
+            A1[n, c] = wlx * cl - wly * sn_l + wrx * cr - wry * sn_r
+            A2[n, c] = wlx * sn_l + wly * cl + wrx * sn_r + wry * cr
+            Px[n, c] = hg * (target_x[r, k] - bx * inv_m)
+            Pz[n, c] = hg * (target_z[r, k] - bz * inv_m)
