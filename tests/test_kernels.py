@@ -414,3 +414,4 @@ def test_the_thread_count_comes_from_the_environment_or_every_core(caplog):
     parts = kernels.chunks(1000)
     assert parts[0].start == 0 and parts[-1].stop == 1000
     assert all(a.stop == b.start for a, b in zip(parts, parts[1:], strict=False))
+
