@@ -168,6 +168,23 @@ def quintic(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
     return y, dy
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _eq2(x, y_cur, y_prev, l, k_over_m, h, gravity):  # pragma: no cover - compiled
+    """One step of eq 2: the leg length d and the next height, y_t = g h² + κ(l − d) h² cos θ /
+    m + 2 y_{t−h} − y_{t−2h}; the spring only pushes (a leg longer than l is off the ground)."""
+    d = np.sqrt(x * x + y_cur * y_cur)
+    cos_t = y_cur / max(d, 1e-12)
+    push = max(l - d, 0.0)
+    return d, gravity * h * h + k_over_m * push * h * h * cos_t + 2 * y_cur - y_prev
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _reach(theta_l, thigh, shank):  # pragma: no cover - compiled
+    """Hip-to-foot distance for a hip angle θ_l (legs.length_from_hip_angle)."""
+    st = np.sin(theta_l)
+    return thigh * np.cos(theta_l) + np.sqrt(max(shank * shank - (thigh * st) * (thigh * st), 0.0))
+
+
 @numba.njit(cache=True, nogil=True)
 def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: no cover
     """Eq 2 from touchdown to takeoff: :func:`runner_usd.model.hopper.stance`'s loop.
@@ -210,11 +227,8 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: n
         running = True
         stop = max_steps - 1
         for k in range(max_steps):
-            x = x0 + xdot[i] * (k * h)
-            d = np.sqrt(x * x + y_cur * y_cur)
-            cos_t = y_cur / max(d, 1e-12)
-            push = max(l[i] - d, 0.0)
-            y_next = gravity * h * h + k_over_m[i] * push * h * h * cos_t + 2 * y_cur - y_prev
+            d, y_next = _eq2(x0 + xdot[i] * (k * h), y_cur, y_prev, l[i], k_over_m[i], h,
+                             gravity)
             if k > 0:
                 if d > l[i]:
                     n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
@@ -263,11 +277,8 @@ def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K):  # pragma: n
         y_prev = y_cur - v_td[i] * h
         samples[i, 0], samples[i, 1] = y_prev, y_cur
         for k in range(K - 2):
-            x = x0 + xdot[i] * (k * h)
-            d = np.sqrt(x * x + y_cur * y_cur)
-            cos_t = y_cur / max(d, 1e-12)
-            push = max(l[i] - d, 0.0)
-            y_next = gravity * h * h + k_over_m[i] * push * h * h * cos_t + 2 * y_cur - y_prev
+            _, y_next = _eq2(x0 + xdot[i] * (k * h), y_cur, y_prev, l[i], k_over_m[i], h,
+                             gravity)
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
     return samples
@@ -364,12 +375,8 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
                 sup_phi = phi_sup0 + (phi_L - phi_sup0) * bc
                 land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
                 lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc
-                st = np.sin(trail_thl)  # d from θ_l: legs.length_from_hip_angle
-                sup_d = thigh * np.cos(trail_thl) + np.sqrt(max(shank * shank - (thigh * st)
-                                                                 * (thigh * st), 0.0))
-                sl_ = np.sin(land_thl)
-                lift_d = thigh * np.cos(land_thl) + np.sqrt(max(shank * shank - (thigh * sl_)
-                                                                 * (thigh * sl_), 0.0))
+                sup_d = _reach(trail_thl, thigh, shank)
+                lift_d = _reach(land_thl, thigh, shank)
             left_sup = support == 0
             fy_raw = np.empty(2)
             for leg in range(2):
