@@ -150,13 +150,12 @@ def from_data(d, where: str = "", default_name: str = "body") -> Character:
     if lengths is not None:
         body = _with_lengths(body, lengths, where)
     if "joint_names" in d:
-        body = _with_names(body, d["joint_names"], where)
+        body = body.with_joint_names(_joint_names(d["joint_names"], where))
     return body
 
 
-def _with_names(body: Character, table, where: str) -> Character:
-    """The body with its joints called as ``table`` (role -> name) says; other roles keep
-    their own names."""
+def _joint_names(table, where: str) -> tuple:
+    """One name per role from ``table`` (role -> name; other roles keep their own), checked."""
     if not isinstance(table, dict):
         raise InputError(f"{where}: joint_names: must be a table of role = joint name")
     for role in table:
@@ -167,7 +166,7 @@ def _with_names(body: Character, table, where: str) -> Character:
     why = check_names(names, f"{where}: joint_names")
     if why:
         raise InputError(why)
-    return body.with_joint_names(names)
+    return names
 
 
 def _mass_fractions(table, segments, where: str) -> tuple:
@@ -224,7 +223,7 @@ def _with_lengths(body: Character, table, where: str) -> Character:
 
 def _from_full(d: dict, where: str) -> Character:
     if "joint_names" in d:
-        _with_names(default_character(), d["joint_names"], where)  # checks the names
+        _joint_names(d["joint_names"], where)
     try:
         body = Character.from_dict(d)
     except (KeyError, TypeError, ValueError) as e:

@@ -39,7 +39,7 @@ from .animation import author_samples
 from .rig import Rig, read_rig
 from .skel_read import read_skel, to_model
 
-__all__ = ["retarget", "retarget_world", "write_retarget", "retarget_file", "rig_body", "CHAIN"]
+__all__ = ["retarget_world", "write_retarget", "retarget_file", "rig_body", "CHAIN"]
 
 # role -> the role down the chain whose joint gives the bone's direction
 CHAIN = {"pelvis": "spine", "spine": "neck", "neck": "head", "l_shoulder": "l_elbow",
@@ -59,21 +59,6 @@ def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
     f = 1.0 / np.maximum(1.0 + c, 1e-12)
     return np.eye(3) + k + (k @ k) * f[..., None, None]
-
-
-def retarget(motion, rig: Rig, mapping: dict[str, int]) -> dict:
-    """Retarget a Motion (e.g. :func:`runner_usd.usd.animation.read_animation`'s) onto a rig.
-
-    Returns
-    -------
-    dict
-        As :func:`retarget_world`.
-    """
-    rest = np.zeros((motion.num_joints, 3))
-    for j, p in enumerate(motion.parents):
-        rest[j] = motion.joint_offsets[j] + (rest[p] if p >= 0 else 0.0)
-    return retarget_world(motion.world_matrices(), rest, motion.joint_roles or motion.joint_names,
-                          rig, mapping)
 
 
 def retarget_world(src_w: np.ndarray, src_rest: np.ndarray, roles, rig: Rig,
