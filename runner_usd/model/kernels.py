@@ -3,9 +3,9 @@
 A recurrence over time (the balance rule's eq 12) runs as a Python loop of (B,)-vector numpy
 operations: about a dozen temporaries and a dozen interpreter round trips per time step, for
 every step of every cycle. Compiled, the same arithmetic runs in one pass with no temporaries.
-Each kernel here is written operation for operation as the numpy code it replaced (same order,
-same formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that
-numpy code as the reference: the stance and the phase-node and grid accelerations match it bit
+Each kernel here is written operation for operation as a numpy formulation (same order, same
+formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that numpy
+code as the reference: the stance and the phase-node and grid accelerations match it bit
 for bit; the leg kinematics to 1e-12 (numpy's SIMD ``arctan2`` and ``arccos`` differ from the C
 library's, which the kernels call, by an ulp); the centre of mass matches eq 10 in numpy
 (``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
