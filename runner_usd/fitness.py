@@ -335,5 +335,5 @@ def evaluate(genes, beta: float = 0.0, character=None, h: float | None = None,
     Scores
     """
     beta = check_beta(beta)
-    sim = simulate(genes, character=character, h=DEFAULT_H if h is None else h)
+    sim = simulate(genes, character=character, h=DEFAULT_H if h is None else h, grids=False)
     return score(sim, beta, reference)

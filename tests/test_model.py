@@ -13,6 +13,7 @@ from runner_usd import genes as G
 from runner_usd import run_spec as spec
 from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
+from runner_usd.fitness import evaluate, score
 from runner_usd.gait import metrics
 from runner_usd.model import balance, hopper, legs, simulate
 
@@ -226,6 +227,25 @@ def test_batch_composition_across_slices_is_bit_identical():
             for name in ("Z", "X", "cm", "target", "grid_t"):
                 assert np.array_equal(getattr(one, name)[0, :m], getattr(other, name)[k, :m]), name
             assert np.array_equal(one.angles[0, :, :m], other.angles[k, :, :m])
+
+
+def test_scoring_without_grids_gives_the_same_scores_and_no_motion():
+    # fitness.evaluate simulates with grids=False (the GA's call); the scores must be those of
+    # the full simulation bit for bit, and the grid-less simulation refuses to make a clip.
+    rng = np.random.default_rng(11)
+    X = np.repeat(G.default_gene()[None], 200, 0)
+    X[:, G.INDEX["stiffness"]] *= 1 + 0.08 * rng.standard_normal(200)
+    X[:, G.INDEX["landing_angle"]] *= 1 + 0.04 * rng.standard_normal(200)
+    full, lean = simulate(X), simulate(X, grids=False)
+    assert full.feasible.sum() > 150
+    a, b = score(full), evaluate(X)
+    for f in a.__dataclass_fields__:
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    for name in ("node_acc", "node_vacc", "node_knee", "node_dt", "balance_residual"):
+        assert np.array_equal(getattr(full, name), getattr(lean, name)), name
+    assert lean.angles.shape[-1] == 0 and lean.cm.shape[1] == 0
+    with pytest.raises(ParameterError, match="grids"):
+        lean.motion(int(np.argmax(lean.feasible)))
 
 
 def _balance_as_printed(ub, lower, lower_mass, pelvis_y, target, thigh_l, thigh_r, eta, xdot, h,

@@ -2,8 +2,11 @@
 
 The full model (two legs + balance, one steady gait cycle, h = 1/240 s) for a population near
 the default runner; one-at-a-time means the same genes simulated in a loop of batches of one,
-through the same code. Every timing is the best of ``repeats`` runs (the first run of a large
-batch also pays for the operating system's first touch of its memory; it is reported too).
+through the same code. Two calls are timed: ``simulate`` (everything a clip and the review
+read: the time-grid series too) and ``evaluate``, the genetic algorithm's call (simulate and
+score, with only what the scores read kept). Every timing is the best of ``repeats`` runs
+(the first run of a large batch also pays for the operating system's first touch of its
+memory; it is reported too).
 Peak memory is measured in one more run of each size, under tracemalloc, which is not timed
 because tracing slows every allocation. The machine may be shared: CPU seconds of this
 process are reported beside wall-clock seconds, and the ratio is given for both.
@@ -25,6 +28,7 @@ import numpy as np
 
 from .. import genes as G
 from ..errors import InputError
+from ..fitness import evaluate
 from ..model import simulate
 
 
@@ -74,6 +78,11 @@ def run(sizes=(1, 256, 4096), single_reps: int = 32, h: float = 1 / 240,
                             "ratio_vs_one_at_a_time": single / (dt / n),
                             "cpu_ratio_vs_one_at_a_time": single_cpu / (cpu / n),
                             "peak_mib": peak / 2**20, "feasible": int(sim.feasible.sum())})
+    out["evaluate"] = []
+    for n in sizes:
+        runs = [_seconds(lambda n=n: evaluate(X[:n], h=h)) for _ in range(repeats)]
+        dt = min(r[0] for r in runs)
+        out["evaluate"].append({"batch": n, "seconds": dt, "gene_cycles_per_s": n / dt})
     out["load_average_after"] = os.getloadavg()[0]
     return out
 
@@ -92,16 +101,38 @@ def report(res: dict) -> str:
                      f"{r['ratio_vs_one_at_a_time']:>17.1f} "
                      f"{r['cpu_ratio_vs_one_at_a_time']:>14.1f} {r['peak_mib']:>10.1f} "
                      f"{r['feasible']:>10}")
+    if res.get("evaluate"):
+        lines.append("  evaluate (the genetic algorithm's call: simulate and score): "
+                     + ", ".join(f"batch {r['batch']} {r['gene_cycles_per_s']:.0f} gene-cycles/s"
+                                 for r in res["evaluate"]))
     lines.append(f"  load average (1 min): {res['load_average_before']:.2f} before, "
                  f"{res['load_average_after']:.2f} after (timings are wall clock)")
     return "\n".join(lines)
 
 
+# One checkout's simulate and evaluate at one batch, timed in a fresh process; the genes are
+# those of :func:`population`, written out so that any checkout's own code runs them.
 _CHILD = """
-import json, sys
+import json, sys, time
 sys.path.insert(0, sys.argv[1])
-from runner_usd.bench.model import run
-print(json.dumps(run((int(sys.argv[2]),), single_reps=1, repeats=int(sys.argv[3]))["rows"][0]))
+import numpy as np
+from runner_usd import genes as G
+from runner_usd.fitness import evaluate
+from runner_usd.model import simulate
+n, reps = int(sys.argv[2]), int(sys.argv[3])
+rng = np.random.default_rng(0)
+X = np.repeat(G.default_gene()[None], n, 0)
+X[:, G.INDEX["stiffness"]] *= 1 + 0.05 * rng.standard_normal(n)
+X[:, G.INDEX["landing_angle"]] *= 1 + 0.02 * rng.standard_normal(n)
+simulate(X[:2]), evaluate(X[:2])
+def rate(fn):
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn(X)
+        best = min(best, time.perf_counter() - t)
+    return n / best
+print(json.dumps({"simulate": rate(simulate), "evaluate": rate(evaluate)}))
 """
 
 
@@ -116,12 +147,14 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
     Returns
     -------
     dict
-        ``commit``, ``batch``, ``ours`` and ``theirs`` (gene-cycles/s), ``ratio``.
+        ``commit``, ``batch``, ``ours`` and ``theirs`` (gene-cycles/s of ``simulate``),
+        ``ratio``; ``evaluate``: the same for the genetic algorithm's call.
     """
     here = Path(__file__).resolve().parents[2]
     if not (here / ".git").exists():
         raise InputError(f"{here}: not a git checkout; --against needs the repository")
     best = {"ours": 0.0, "theirs": 0.0}
+    best_eval = {"ours": 0.0, "theirs": 0.0}
     with tempfile.TemporaryDirectory(prefix="runner-usd-baseline-") as tmp:
         wt = Path(tmp) / "baseline"
         r = subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", str(wt),
@@ -139,11 +172,13 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
                         raise InputError(f"bench model at {path}: "
                                          f"{out.stderr.strip().splitlines()[-1]}")
                     row = json.loads(out.stdout.strip().splitlines()[-1])
-                    best[who] = max(best[who], row["gene_cycles_per_s"])
+                    best[who] = max(best[who], row["simulate"])
+                    best_eval[who] = max(best_eval[who], row["evaluate"])
         finally:
             subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(wt)],
                            capture_output=True)
-    return {"commit": commit, "batch": batch, **best, "ratio": best["ours"] / best["theirs"]}
+    return {"commit": commit, "batch": batch, **best, "ratio": best["ours"] / best["theirs"],
+            "evaluate": {**best_eval, "ratio": best_eval["ours"] / best_eval["theirs"]}}
 
 
 def roofline(batch: int = 4096, rate: float | None = None) -> dict:
@@ -203,9 +238,11 @@ def main(argv=None) -> int:
     text = report(r)
     if "against" in r:
         c = r["against"]
+        e = c["evaluate"]
         text += (f"\n  against {c['commit']} at batch {c['batch']} (side by side, fresh "
-                 f"processes, best of rounds): ours {c['ours']:.0f} gene-cycles/s, theirs "
-                 f"{c['theirs']:.0f}: {c['ratio']:.2f}x")
+                 f"processes, best of rounds): simulate: ours {c['ours']:.0f} gene-cycles/s, "
+                 f"theirs {c['theirs']:.0f}: {c['ratio']:.2f}x; evaluate: ours "
+                 f"{e['ours']:.0f}, theirs {e['theirs']:.0f}: {e['ratio']:.2f}x")
     if "roofline" in r:
         f = r["roofline"]
         text += (f"\n  memory-bound ceiling: {f['bandwidth_gb_s']:.1f} GB/s copy bandwidth / "

@@ -26,8 +26,8 @@ import numba
 import numpy as np
 
 __all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
-           "phase_acc", "grid_acc_at", "balance_cm", "THREADS", "thread_count", "chunks",
-           "parallel"]
+           "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "THREADS", "thread_count",
+           "chunks", "parallel"]
 
 # Threads that share a batch: the kernels release the GIL and every individual is computed on
 # its own, so a batch split over threads gives the same numbers as one thread. RUNNER_USD_THREADS
@@ -148,6 +148,22 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
         out[i, 0], out[i, 1], out[i, 2] = z[i], z1, z1 - d2[i]
         out[i, 3], out[i, 4], out[i, 5] = x[i], x[i] - e1[i], x[i] - e1[i] - e2[i]
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def put_rows(dst, rows, src):  # pragma: no cover - compiled
+    """``dst[rows, :w] = src`` and ``dst[rows, w:] = src[:, -1:]`` for a (b, w) ``src``: a copy,
+    as numpy's, without its generic path for scattered rows of strided views (the simulation's
+    result arrays are filled a slice of individuals at a time)."""
+    b, w = src.shape
+    W = dst.shape[1]
+    for r in range(b):
+        i = rows[r]
+        for c in range(w):
+            dst[i, c] = src[r, c]
+        last = src[r, w - 1]
+        for c in range(w, W):
+            dst[i, c] = last
 
 
 @numba.njit(cache=True, nogil=True)

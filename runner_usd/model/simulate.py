@@ -203,6 +203,9 @@ class Simulation:
                                  f"a feasible gene (this one: {REASONS[self.reason[i]]})")
         if not (np.isfinite(fps) and 1 <= fps <= 1000):
             raise ParameterError("fps", fps, "[1, 1000]")
+        if self.Z.shape[1] == 0:
+            raise ParameterError("simulation", "grids=False",
+                                 "a simulation with its grid series (simulate(..., grids=True))")
         st = self.steps.take(np.array([i]))
         geo = _take_geometry(self.geometry, i)
         P = float(st.duration[0])
@@ -330,7 +333,7 @@ def _switch_rates(steps: Steps, geo: Geometry, h: float):
 def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
              steady: bool = True, n_steps: int = 6, initial_velocity: float = 0.0,
              stiffness_scale=(1.0, 1.0), balance_iterations: int = 6,
-             balance_tol: float = 1e-9) -> Simulation:
+             balance_tol: float = 1e-9, grids: bool = True) -> Simulation:
     """Run the model for a population of genes.
 
     Parameters
@@ -348,6 +351,12 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         velocity ``initial_velocity`` (m/s) — the paper's Figures 6–9 and 12–13.
     stiffness_scale : (2,) floats
         Free runs only: κ multiplier of the left and right leg (a staggering leg).
+    grids : bool
+        Keep the time-grid series (``grid_t``, ``angles``, ``Z``, ``X``, ``cm``, ``target``)
+        that :meth:`Simulation.motion` and the review read. False keeps only what the scores
+        read (the phase nodes, switch rates, steps): the genetic algorithm's call
+        (:func:`runner_usd.fitness.evaluate`), which then skips writing those arrays; the
+        scores are bit for bit the same.
 
     Returns
     -------
@@ -394,11 +403,12 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     live = live[np.argsort(-n_grid[live], kind="stable")]
     K = len(FIT_ANGLES)
     W = 2 * steps.num_steps - (0 if steady else 1)
+    Wg = N + 1 if grids else 0  # the grid series' length (none kept for scoring only)
     out = {
-        "grid_t": np.zeros((B, N + 1)), "grid_h": np.full(B, h), "angles": np.zeros((B, K, N + 1)),
-        "Z": np.zeros((B, N + 1)),
-        "X": np.zeros((B, N + 1)), "cm": np.zeros((B, N + 1, 3)),
-        "target": np.zeros((B, N + 1, 3)), "residual": np.zeros(B),
+        "grid_t": np.zeros((B, Wg)), "grid_h": np.full(B, h), "angles": np.zeros((B, K, Wg)),
+        "Z": np.zeros((B, Wg)),
+        "X": np.zeros((B, Wg)), "cm": np.zeros((B, Wg, 3)),
+        "target": np.zeros((B, Wg, 3)), "residual": np.zeros(B),
         "rates": {k: np.zeros((B, W, _LEG_ANGLES)) for k in ("before", "before_acc", "after")},
         "node_acc": np.zeros((B, K, 2 * steps.num_steps * EFFORT_NODES)),
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
@@ -410,7 +420,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         idx = live[c:c + CHUNK]
         reason[idx] = _run_live(steps.take(idx), _take_geometry(geo, idx), genes[idx], character,
                                 n_grid[idx], h, steady, balance_iterations, balance_tol,
-                                out, idx)
+                                out, idx, grids)
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
     for arr in (out["angles"], out["node_acc"], out["node_vacc"],
@@ -440,21 +450,25 @@ def _finite(a):
 
 def _put(dst, rows, src):
     """dst[rows, :w] = src (b, w), holding its last column over the padding dst[rows, w:]."""
-    w = src.shape[1]
-    dst[rows, :w] = src
-    if dst.shape[1] > w:
-        dst[rows, w:] = src[:, -1:]
+    kernels.put_rows(dst, np.asarray(rows, dtype=np.int64), np.asarray(src, dtype=np.float64))
+
+
+def _hold(a, w):
+    """``a`` (b, v) cut or extended to width ``w``, its last column held over the extension."""
+    if a.shape[1] >= w:
+        return a[:, :w]
+    return np.concatenate([a, np.repeat(a[:, -1:], w - a.shape[1], axis=1)], axis=1)
 
 
 def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, iterations,
-              tol, out, idx):
+              tol, out, idx, grids=True):
     """Kinematics, feasibility of the swing, balance and scoring inputs for a live batch.
 
     The batch comes ordered longest grid first; its results go to the rows ``idx`` of the
     arrays in ``out`` (padded to the longest grid of the whole population, shorter grids
     holding their last value). The grid is worked through in slices of :data:`KIN_CHUNK`
     individuals, so that the temporaries stay in cache; only the balance rule runs the batch
-    at once.
+    at once. Without ``grids`` the grid series are not written (:func:`simulate`).
 
     Returns
     -------
@@ -464,7 +478,6 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     B = len(genes)
     grid_h = steps.duration / n_grid  # ≤ h
     out["grid_h"][idx] = grid_h
-    cols = np.arange(out["Z"].shape[1])
     eta = genes[:, G.INDEX["eta"]]
     xdot = genes[:, G.INDEX["speed"]]
     lower_mass, lower_z = _leg_mass(geo, character)
@@ -473,18 +486,22 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     blocks = [slice(a, min(a + KIN_CHUNK, B)) for a in range(0, B, KIN_CHUNK)]
     reach, low = np.empty(B), np.empty(B)
     node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
+    thighs = {}  # block start -> the thighs on its grid, read again after the balance rule
+    cols = np.arange(int(n_grid.max()) + 1 if B else 1)
     for sl in blocks:
         rows = idx[sl]
         w = int(n_grid[sl.start]) + 1  # the longest grid of the slice
         n_b = n_grid[sl, None]
         t = grid_h[sl, None] * np.minimum(cols[:w], n_b)  # padding holds the last time
-        _put(out["grid_t"], rows, t)
         st_sl, geo_sl = steps.take(sl), _take_geometry(geo, sl)
         g = _leg_grid(st_sl, geo_sl, character, t)
-        for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
-            _put(out["angles"][:, j], rows, g[k])
-        _put(out["target"][..., 0], rows, g["target_x"])
-        _put(out["target"][..., 2], rows, g["target_z"])
+        thighs[sl.start] = g["thigh_l"], g["thigh_r"]
+        if grids:
+            _put(out["grid_t"], rows, t)
+            for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
+                _put(out["angles"][:, j], rows, g[k])
+            _put(out["target"][..., 0], rows, g["target_x"])
+            _put(out["target"][..., 2], rows, g["target_z"])
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
         t_nodes, length = node_t[sl.start] = _phase_nodes(st_sl, EFFORT_NODES)
@@ -514,10 +531,11 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         rows = idx[sl]
         Z, X = rule.trajectory(sl)
         w = Z.shape[1]
-        thigh_l, thigh_r = out["angles"][rows, 0, :w], out["angles"][rows, 2, :w]
-        arm_l, arm_r = balance.arm_angles(thigh_l, thigh_r, Z)
-        for j, v in ((4, arm_l), (5, arm_r), (6, Z), (7, X)):
-            _put(out["angles"][:, j], rows, v)
+        thigh_l, thigh_r = (_hold(a, w) for a in thighs[sl.start])
+        if grids:
+            arm_l, arm_r = balance.arm_angles(thigh_l, thigh_r, Z)
+            for j, v in ((4, arm_l), (5, arm_r), (6, Z), (7, X)):
+                _put(out["angles"][:, j], rows, v)
         # The trunk is smooth: its θ̈ on the grid, interpolated to the nodes. The arms are linear
         # in the thighs (at the nodes) and the trunk.
         t_nodes, _ = node_t[sl.start]
@@ -525,10 +543,11 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         acc = out["node_acc"]
         acc[rows, 4], acc[rows, 5] = balance.arm_angles(acc[rows, 0], acc[rows, 2], Za)
         acc[rows, 6], acc[rows, 7] = Za, Xa
-        _put(out["Z"], rows, Z)
-        _put(out["X"], rows, X)
-        for j, v in enumerate(rule.cm(sl, Z, X, thigh_l, thigh_r)):
-            _put(out["cm"][..., j], rows, v)
+        if grids:
+            _put(out["Z"], rows, Z)
+            _put(out["X"], rows, X)
+            for j, v in enumerate(rule.cm(sl, Z, X, thigh_l, thigh_r)):
+                _put(out["cm"][..., j], rows, v)
         lean[sl] = np.maximum(np.max(np.abs(Z), axis=1), np.max(np.abs(X), axis=1))
     fallen = (lean > balance.MAX_LEAN) | ~np.isfinite(residual) | (residual > 1e-6)
     reason = np.where((reason == 0) & fallen, R_NO_BALANCE, reason)
