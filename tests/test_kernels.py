@@ -415,3 +415,35 @@ def test_the_thread_count_comes_from_the_environment_or_every_core(caplog):
     assert parts[0].start == 0 and parts[-1].stop == 1000
     assert all(a.stop == b.start for a, b in zip(parts, parts[1:], strict=False))
 
+
+
+_DIGEST = """
+import hashlib, sys
+import numpy as np
+from runner_usd.bench.model import population
+from runner_usd.fitness import evaluate
+from runner_usd.model import simulate
+X = population(600, seed=4)
+sim, sc = simulate(X), evaluate(X)
+h = hashlib.sha256()
+for a in (sim.Z, sim.X, sim.angles, sim.cm, sim.node_acc, sc.eval, sc.effort):
+    h.update(np.ascontiguousarray(a).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_one_thread_and_every_core_give_the_same_bits():
+    # Blocks of a batch and slices of a block run on threads (kernels.each, kernels.parallel);
+    # a run on one thread must give the very same arrays and scores.
+    import os
+    import subprocess
+    import sys
+
+    def digest(threads):
+        env = dict(os.environ, RUNNER_USD_THREADS=str(threads))
+        r = subprocess.run([sys.executable, "-c", _DIGEST], env=env, capture_output=True,
+                           text=True, check=True)
+        return r.stdout.strip()
+
+    one, many = digest(1), digest(max(2, os.cpu_count() or 1))
+    assert len(one) == 64 and one == many

@@ -51,7 +51,7 @@ def _seconds(fn) -> tuple[float, float]:
 def run(sizes=(1, 256, 4096), single_reps: int = 32, h: float = 1 / 240,
         repeats: int = 2) -> dict:
     """Measure; returns a dict (see :func:`report` for what is in it)."""
-    X = population(max(sizes))
+    X = population(max(max(sizes), single_reps))
     out = {"h": h, "repeats": repeats, "single_reps": single_reps,
            "load_average_before": os.getloadavg()[0], "rows": []}
     simulate(X[:2], h=h)  # warm-up: first-call costs are not the model's

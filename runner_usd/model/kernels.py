@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numba
@@ -27,7 +28,7 @@ import numpy as np
 
 __all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
            "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "THREADS", "thread_count",
-           "chunks", "parallel"]
+           "chunks", "parallel", "each"]
 
 # Threads that share a batch: the kernels release the GIL and every individual is computed on
 # its own, so a batch split over threads gives the same numbers as one thread. RUNNER_USD_THREADS
@@ -54,10 +55,15 @@ def thread_count(value: str | None) -> int:
 THREADS = thread_count(os.environ.get("RUNNER_USD_THREADS"))
 _MIN_CHUNK = 64  # individuals: below this a thread costs more than it saves
 _pool: list = []
+_block_pool: list = []
+_in_block = threading.local()  # set in the threads of :func:`each`
 
 
 def chunks(n: int) -> list[slice]:
-    """Contiguous slices of ``n`` individuals, one per thread (one when n is small)."""
+    """Contiguous slices of ``n`` individuals, one per thread (one when n is small, or when
+    called from a thread of :func:`each`, which already keeps the cores busy)."""
+    if getattr(_in_block, "on", False):
+        return [slice(0, n)]
     k = max(1, min(THREADS, n // _MIN_CHUNK))
     edges = np.linspace(0, n, k + 1).astype(int)
     return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
@@ -70,6 +76,28 @@ def parallel(fn, parts) -> list:
     if not _pool:
         _pool.append(ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="runner-model"))
     return list(_pool[0].map(fn, parts))
+
+
+def each(fn, items) -> list:
+    """``[fn(item) for item in items]`` with the items on threads, each running its kernels on
+    one thread (:func:`chunks`): for independent blocks of a batch whose work mixes kernels with
+    numpy, so that one block's numpy overlaps another's kernels. The items must write disjoint
+    places; the results are those of the plain loop."""
+    items = list(items)
+    if THREADS <= 1 or len(items) <= 1:
+        return [fn(i) for i in items]
+    if not _block_pool:
+        _block_pool.append(ThreadPoolExecutor(max_workers=THREADS,
+                                              thread_name_prefix="runner-block"))
+
+    def run(item):
+        _in_block.on = True
+        try:
+            return fn(item)
+        finally:
+            _in_block.on = False
+
+    return list(_block_pool[0].map(run, items))
 
 
 @numba.njit(cache=True, nogil=True)

@@ -488,7 +488,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
     thighs = {}  # block start -> the thighs on its grid, read again after the balance rule
     cols = np.arange(int(n_grid.max()) + 1 if B else 1)
-    for sl in blocks:
+    def kinematics(sl):  # one block: its grid and its phase nodes (blocks run on threads)
         rows = idx[sl]
         w = int(n_grid[sl.start]) + 1  # the longest grid of the slice
         n_b = n_grid[sl, None]
@@ -517,6 +517,8 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
                                                                           0.0))
         reach[sl], low[sl] = g["reach"], g["low"]
 
+    kernels.each(kinematics, blocks)
+
     # The lifted foot must stay within reach (eq 5) and above the ground.
     reason = np.where((reason == 0) & (reach > 1 + _REACH_TOL), R_NO_KNEE, reason)
     reason = np.where((reason == 0) & (low < -_FOOT_TOL), R_FOOT_GROUND, reason)
@@ -527,7 +529,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         rule.run(np.zeros((B, 6)), keep=True)
         residual = np.zeros(B)
     lean = np.empty(B)
-    for sl in blocks:
+    def trunk(sl):  # one block: the trunk's series and its accelerations at the nodes
         rows = idx[sl]
         Z, X = rule.trajectory(sl)
         w = Z.shape[1]
@@ -549,6 +551,8 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
             for j, v in enumerate(rule.cm(sl, Z, X, thigh_l, thigh_r)):
                 _put(out["cm"][..., j], rows, v)
         lean[sl] = np.maximum(np.max(np.abs(Z), axis=1), np.max(np.abs(X), axis=1))
+
+    kernels.each(trunk, blocks)
     fallen = (lean > balance.MAX_LEAN) | ~np.isfinite(residual) | (residual > 1e-6)
     reason = np.where((reason == 0) & fallen, R_NO_BALANCE, reason)
     out["residual"][idx] = residual
