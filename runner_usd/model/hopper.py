@@ -31,6 +31,10 @@ REASON_HIP_GROUND = 1  # the hip reached the ground during stance
 REASON_NO_FLIGHT = 2  # eq 4 has no positive real jump time
 REASON_NO_CYCLE = 3  # no touchdown velocity repeats itself (no steady run)
 
+# The fixed-point search stops once the bracket around the steady touchdown velocity is this
+# small relative to it: far below anything the kinematics or the scores resolve.
+REL_TOL = 1e-13  # 1
+
 
 @dataclass
 class Stance:
@@ -225,23 +229,31 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
     fa, fb = np.where(has, fa, -1.0), np.where(has, fb, 1.0)
     side = np.zeros(len(l))
     c = 0.5 * (a + b)
-    # Illinois regula falsi for a fixed number of rounds, the same for every individual, so a
-    # gene's result does not depend on the rest of its batch.
+    # Illinois regula falsi, each individual until its bracket has closed to REL_TOL of v (or
+    # for ``iters`` rounds): when to stop depends on the individual alone, so a gene's result
+    # does not depend on the rest of its batch.
+    todo = np.flatnonzero(has)
     for _ in range(iters):
-        den = fb - fa
-        c = np.where(den != 0, (a * fb - b * fa) / np.where(den != 0, den, 1.0), 0.5 * (a + b))
-        vc, _ = step_map(l, xdot, kappa, m, theta0, c, h)
-        fc = np.nan_to_num(vc - c)
-        right = fc * fb > 0  # c replaces b
-        left = ~right & (fc * fa > 0)  # c replaces a
+        if not len(todo):
+            break
+        at, bt, fat, fbt, st = a[todo], b[todo], fa[todo], fb[todo], side[todo]
+        den = fbt - fat
+        ct = np.where(den != 0, (at * fbt - bt * fat) / np.where(den != 0, den, 1.0),
+                      0.5 * (at + bt))
+        vc, _ = step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct, h)
+        fc = np.nan_to_num(vc - ct)
+        right = fc * fbt > 0  # c replaces b
+        left = ~right & (fc * fat > 0)  # c replaces a
         exact = ~right & ~left
-        fa = np.where(right & (side == -1), fa / 2, fa)
-        fb = np.where(left & (side == 1), fb / 2, fb)
-        b, fb = np.where(right, c, b), np.where(right, fc, fb)
-        a, fa = np.where(left, c, a), np.where(left, fc, fa)
-        a, b = np.where(exact, c, a), np.where(exact, c, b)
-        fa, fb = np.where(exact, 0.0, fa), np.where(exact, 0.0, fb)
-        side = np.where(right, -1.0, np.where(left, 1.0, side))
+        fat = np.where(right & (st == -1), fat / 2, fat)
+        fbt = np.where(left & (st == 1), fbt / 2, fbt)
+        bt, fbt = np.where(right, ct, bt), np.where(right, fc, fbt)
+        at, fat = np.where(left, ct, at), np.where(left, fc, fat)
+        at, bt = np.where(exact, ct, at), np.where(exact, ct, bt)
+        fat, fbt = np.where(exact, 0.0, fat), np.where(exact, 0.0, fbt)
+        a[todo], b[todo], fa[todo], fb[todo], c[todo] = at, bt, fat, fbt, ct
+        side[todo] = np.where(right, -1.0, np.where(left, 1.0, st))
+        todo = todo[np.abs(bt - at) > REL_TOL * np.abs(ct)]
     v = np.where(has, c, np.nan)
     # Report why a gene has no cycle: the failure seen for most candidates, else NO_CYCLE.
     fail = np.where((reason != REASON_OK).all(axis=1), reason[:, 0], REASON_NO_CYCLE)

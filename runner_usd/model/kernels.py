@@ -7,7 +7,9 @@ Each kernel here is written operation for operation as a numpy formulation (same
 formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that numpy
 code as the reference: the stance and the phase-node and grid accelerations match it bit
 for bit; the leg kinematics to 1e-12 (numpy's SIMD ``arctan2`` and ``arccos`` differ from the C
-library's, which the kernels call, by an ulp); the centre of mass matches eq 10 in numpy
+library's, which the kernels call, by an ulp, and in stance the kernel takes sin φ and cos φ
+from the leg's vector where the reference takes them of φ); the centre of mass matches eq 10
+in numpy
 (``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
 (``tests/test_model.py``). Kernels take plain arrays and know nothing of the model's objects;
 the modules that own the equations call them.
@@ -410,6 +412,10 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
                 lift_d_st = np.hypot(lift_dx, lift_dy)
                 lift_phi = np.arctan2(lift_dx, -lift_dy)
                 lift_d = min(lift_d_st, reach)
+                # sin φ and cos φ from the leg vectors themselves (no more trigonometry)
+                sup_sin, sup_cos = sup_dx / max(sup_d, 1e-300), y_hip / max(sup_d, 1e-300)
+                lift_sin = lift_dx / max(lift_d_st, 1e-300)
+                lift_cos = -lift_dy / max(lift_d_st, 1e-300)
             else:  # flight (eq 7, 8): θ_l linear, φ by B_c, from takeoff to the next touchdown
                 bl = s / T
                 uu = s / T
@@ -421,25 +427,28 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
                 lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc
                 sup_d = _reach(trail_thl, thigh, shank)
                 lift_d = _reach(land_thl, thigh, shank)
+                sup_sin, sup_cos = np.sin(sup_phi), np.cos(sup_phi)
+                lift_sin, lift_cos = np.sin(lift_phi), np.cos(lift_phi)
             left_sup = support == 0
-            fy_raw = np.empty(2)
+            fy_low = np.inf  # the lower raw foot height (no array: this runs per grid point)
             for leg in range(2):
                 mine = left_sup if leg == 0 else not left_sup
                 phi = sup_phi if mine else lift_phi
                 d = sup_d if mine else lift_d
-                sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+                sin_phi = sup_sin if mine else lift_sin
+                cos_phi = sup_cos if mine else lift_cos
                 fx = x_hip + d * sin_phi
                 fy = y_hip - d * cos_phi
                 contact = mine and in_stance  # the supporting foot is pinned where it landed
                 if contact:
                     fx, fy = foot_sup_x, 0.0
-                fy_raw[leg] = fy
+                fy_low = min(fy_low, fy)
                 o = 8 + 7 * leg
                 out_f[o, b, q], out_f[o + 1, b, q] = phi, d
                 out_f[o + 2, b, q], out_f[o + 3, b, q] = sin_phi, cos_phi
                 out_f[o + 4, b, q], out_f[o + 5, b, q] = fx, max(fy, 0.0)
                 out_f[o + 6, b, q] = 1.0 if contact else 0.0
-            fl_low = np.inf if in_stance else min(fy_raw[0], fy_raw[1])
+            fl_low = np.inf if in_stance else fy_low
             # eq 9: the CM target, at the supporting foot's mean CoP, then to the landing point
             z_sup = -w if left_sup else w
             z_lift = -z_sup
