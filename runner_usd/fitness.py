@@ -66,7 +66,7 @@ import numpy as np
 from . import genes as G
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
-from .model import DEFAULT_H, simulate
+from .model import DEFAULT_H, kernels, simulate
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
@@ -193,11 +193,12 @@ def angular_effort(sim) -> np.ndarray:
     for p in np.flatnonzero(stance):
         leg = (p // 2) % 2
         actuated[2 * leg:2 * leg + 2, p] = False
-    per_node = np.zeros((B, P, M))
-    for k in range(K):  # a fixed order: the sum does not depend on the batch
-        per_node += (sim.inertia[:, k, None, None] * actuated[k][None, :, None]
-                     * acc[:, k] ** 2)
-    work = np.sum((per_node * dt).reshape(B, -1), axis=1)  # ∫ Σ I θ̈² dt over the run
+    # ∫ Σ I θ̈² dt over the run, each gene on its own (compiled: kernels.effort_sum)
+    work = np.empty(B)
+    acc, dt = np.ascontiguousarray(acc), np.ascontiguousarray(dt)
+    inertia, act = np.ascontiguousarray(sim.inertia, dtype=np.float64), actuated.astype(np.float64)
+    kernels.parallel(lambda sl: kernels.effort_sum(acc[sl], inertia[sl], act, dt[sl], work[sl]),
+                     kernels.chunks(B))
     per_metre = work / sim.distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
     g = sim.genes
     unit = (EFFORT_SCALE * g[:, G.INDEX["mass"]] * g[:, G.INDEX["speed"]] * _G

@@ -447,3 +447,39 @@ def test_one_thread_and_every_core_give_the_same_bits():
 
     one, many = digest(1), digest(max(2, os.cpu_count() or 1))
     assert len(one) == 64 and one == many
+
+
+def test_the_effort_sum_is_the_numpy_sum_of_eq14():
+    # fitness.angular_effort's ∫ Σ I θ̈² dt (kernels.effort_sum) against the numpy formula it
+    # replaced: the same terms, summed node by node (numpy's pairwise sum rounds differently).
+    from runner_usd import fitness
+    from runner_usd.model import kernels, simulate
+
+    sim = simulate(population(300, seed=7), grids=False)
+    P, M, stance = fitness._phase_views(sim)
+    B, K, _ = sim.node_acc.shape
+    acc = sim.node_acc.reshape(B, K, P, M)
+    dt = sim.node_dt.reshape(B, P, M)
+    actuated = np.ones((K, P), dtype=bool)
+    for p in np.flatnonzero(stance):
+        leg = (p // 2) % 2
+        actuated[2 * leg:2 * leg + 2, p] = False
+    per_node = np.zeros((B, P, M))
+    for k in range(K):
+        per_node += sim.inertia[:, k, None, None] * actuated[k][None, :, None] * acc[:, k] ** 2
+    reference = np.sum((per_node * dt).reshape(B, -1), axis=1)
+    work = np.empty(B)
+    kernels.effort_sum(np.ascontiguousarray(acc), sim.inertia, actuated.astype(np.float64),
+                       np.ascontiguousarray(dt), work)
+    ok = sim.feasible
+    assert ok.sum() > 250
+    np.testing.assert_allclose(work[ok], reference[ok], rtol=1e-13, atol=0)
+    # and it is what E_θ is made of
+    from runner_usd import genes as G
+    from runner_usd.constants import STANDARD_GRAVITY
+
+    g = sim.genes
+    unit = (fitness.EFFORT_SCALE * g[:, G.INDEX["mass"]] * g[:, G.INDEX["speed"]]
+            * STANDARD_GRAVITY / g[:, G.INDEX["leg_length"]])
+    np.testing.assert_allclose(fitness.angular_effort(sim)[ok], (work / sim.distance / unit)[ok],
+                               rtol=1e-15)

@@ -29,7 +29,8 @@ import numba
 import numpy as np
 
 __all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
-           "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "THREADS", "thread_count",
+           "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum", "THREADS",
+           "thread_count",
            "chunks", "parallel", "each"]
 
 # Threads that share a batch: the kernels release the GIL and every individual is computed on
@@ -194,6 +195,36 @@ def put_rows(dst, rows, src):  # pragma: no cover - compiled
         last = src[r, w - 1]
         for c in range(w, W):
             dst[i, c] = last
+
+
+@numba.njit(cache=True, nogil=True)
+def effort_sum(acc, inertia, actuated, dt, out):  # pragma: no cover - compiled
+    """∫ Σ_k I_k θ̈_k² dt over the phase nodes: ``runner_usd.fitness.angular_effort``'s sum.
+
+    Parameters
+    ----------
+    acc : (b, K, P, M) float64
+        θ̈ at the nodes, rad/s².
+    inertia : (b, K) float64
+        kg·m².
+    actuated : (K, P) float64
+        1 where angle k is scored in phase p, else 0.
+    dt : (b, P, M) float64
+        The nodes' weights, s.
+    out : (b,) float64
+        Written, kg·m²/s³·s.
+    """
+    b, K, P, M = acc.shape
+    for i in range(b):
+        total = 0.0
+        for p in range(P):
+            for m in range(M):
+                node = 0.0
+                for k in range(K):  # a fixed order, as the numpy sum's
+                    a = acc[i, k, p, m]
+                    node += (inertia[i, k] * actuated[k, p]) * (a * a)
+                total += node * dt[i, p, m]
+        out[i] = total
 
 
 @numba.njit(cache=True, nogil=True)

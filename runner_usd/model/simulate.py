@@ -629,8 +629,10 @@ def _periodic_balance(rule: balance.Rule, iterations, tol):
     """The balance state that repeats after one cycle (vector Aitken on the slow mode).
 
     Within a cycle of N ≥ 8 grid steps the fast mode of eq 12 (|r| = 1/√2 per step) has died
-    out, so the cycle map is a contraction along one slow direction per axis: three iterates
-    give its ratio, and the extrapolated fixed point is checked by one more cycle, whose end
+    out, so the cycle map is a contraction along one slow direction per axis: after one plain
+    cycle from rest (its transient, which threw off the first ratio, gone; 7.9 cycles per gene
+    in all instead of 9.4), three iterates give its ratio, and the extrapolated fixed point is
+    checked by one more cycle, whose end
     state seeds the next round for the individuals not yet converged. Only the checking cycle
     keeps its trajectory (in ``rule.Z``, ``rule.X``).
 
@@ -640,7 +642,7 @@ def _periodic_balance(rule: balance.Rule, iterations, tol):
         max |state after the cycle − state before|, rad.
     """
     B = rule.size
-    s0 = np.zeros((B, 6))
+    s0 = rule.run(np.zeros((B, 6)))  # a plain cycle first: the transient from rest dies out
     s1 = rule.run(s0)
     residual = np.full(B, np.inf)
     todo = np.arange(B)
