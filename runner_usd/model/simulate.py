@@ -629,11 +629,11 @@ def _periodic_balance(rule: balance.Rule, iterations, tol):
     """The balance state that repeats after one cycle (vector Aitken on the slow mode).
 
     Within a cycle of N ≥ 8 grid steps the fast mode of eq 12 (|r| = 1/√2 per step) has died
-    out, so the cycle map is a contraction along one slow direction per axis: after one plain
-    cycle from rest (its transient, which threw off the first ratio, gone; 7.9 cycles per gene
-    in all instead of 9.4), three iterates give its ratio, and the extrapolated fixed point is
-    checked by one more cycle, whose end
-    state seeds the next round for the individuals not yet converged. Only the checking cycle
+    out, so the cycle map is a contraction along one slow direction per axis. After one plain
+    cycle from rest (whose transient would throw off the first ratio: 7.9 cycles per gene in
+    all with it, 9.4 without, on bench model's population), three iterates give its ratio, and
+    the extrapolated fixed point is checked by one more cycle, whose end state seeds the next
+    round for the individuals not yet converged. Only the checking cycle
     keeps its trajectory (in ``rule.Z``, ``rule.X``).
 
     Returns
