@@ -36,7 +36,7 @@ def metrics(motion: Motion) -> dict[str, float]:
     contact and flight time are per step; duty factor is one foot's contact share of the
     stride; peak vertical force is m·(ÿ − g) / (m·|g|) at the pelvis (the hopper's mass); trunk lean
     is the mean forward pitch of the spine (+: forward); foot slide is the largest horizontal
-    travel of an ankle while its foot is in contact (0 when the feet are pinned).
+    travel of a toe tip while its foot is in contact (0 when the feet are pinned).
     """
     fps = motion.fps
     dt = 1.0 / fps
@@ -64,10 +64,13 @@ def metrics(motion: Motion) -> dict[str, float]:
     up_x = 2 * (x * yq - z * w)
     up_y = 1 - 2 * (x * x + z * z)
     lean = float(np.degrees(np.mean(np.arctan2(up_x, up_y))))
+    # Slide at the toe tip: the foot in contact is flat on its ankle, then turns about its toe
+    # as the heel rises (runner_usd.model.foot), so the toe is the point that stays put.
     slide = 0.0
+    toes = motion.joint_positions()[:, [motion.joint("l_toe"), motion.joint("r_toe")]]
     for k in range(2):
         for a, b in _runs(motion.contact[:, k]):
-            p = motion.feet[a:b, k, [0, 2]]
+            p = toes[a:b, k][:, [0, 2]]
             slide = max(slide, float(np.max(np.linalg.norm(p - p[0], axis=1))))
     travel = motion.root_translation[-1, 0] - motion.root_translation[0, 0]
     span = motion.times[-1] - motion.times[0]

@@ -22,9 +22,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import genes as G
+from .constants import STANDARD_GRAVITY
 from .gait import metrics
 
-__all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "human_range_at", "gait_summary"]
+__all__ = ["METRICS", "RANGES", "SPEEDS", "human_range", "human_range_at", "leg_stiffness",
+           "gait_summary"]
 
 # metric -> (label, unit, source)
 METRICS = {
@@ -84,20 +86,49 @@ def human_range_at(speed: float, metric: str) -> tuple[float, float] | None:
     return (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
 
 
+def leg_stiffness(peak_force, drop, speed, contact_time, leg):
+    """Leg stiffness as runners' is measured, N/m: the peak vertical force over the leg's
+    compression ΔL = Δy + L₀ − √(L₀² − (ẋ·t_c/2)²), Δy the body's drop from touchdown to its
+    lowest point and L₀ the standing leg (McMahon & Cheng 1990, J Biomech 23 Suppl 1:65–78;
+    Farley & González 1996, J Biomech 29:181–186; Morin et al. 2005, J Appl Biomech
+    21:167–180).
+
+    Parameters
+    ----------
+    peak_force : float, N
+    drop : float, m
+    speed : float, m/s
+    contact_time : float, s
+    leg : float, m
+        Standing hip-joint height L₀.
+    """
+    half = 0.5 * speed * contact_time
+    dl = drop + leg - np.sqrt(max(leg * leg - half * half, 0.0))
+    return float(peak_force / dl) if dl > 0 else float("inf")
+
+
 def gait_summary(sim, i: int = 0) -> dict[str, float]:
     """The :data:`METRICS` of one individual of a Simulation, in their units.
 
     The gait metrics come from its 240 fps Motion (:func:`runner_usd.gait.metrics`); leg
-    stiffness is the spring constant κ (the hopper's leg force is κ·Δl, eq 2); the knee flexion
-    at touchdown is read from the Motion's knee rotation at the first frame of a contact, the
-    peak in stance over the contact frames.
+    stiffness as the sources measure it (:func:`leg_stiffness`; the spring's κ is the stiffness
+    of the model's leg from hip to ankle, not of the sources' leg from hip to ground); the knee
+    flexion at touchdown is read from the Motion's knee rotation at the first frame of a
+    contact, the peak in stance over the contact frames.
     """
     m = sim.motion(i, fps=240)
     out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
-    out["leg_stiffness"] = float(sim.genes[i, G.INDEX["stiffness"]]) / 1000.0
     knee = m.joint("l_knee")
     c = m.contact[:, 0]
     first = int(np.argmax(c[1:] & ~c[:-1]) + 1) if (c[1:] & ~c[:-1]).any() else 0
+    down = first + int(np.argmax(~c[first:])) if (~c[first:]).any() else len(c)
+    y = m.root_translation[first:down, 1]
+    hip = float(sim.character.rest_positions[sim.character.joint("l_hip")][1]
+                * sim.geometry.scale[i])
+    out["leg_stiffness"] = leg_stiffness(out["peak_vertical_force"] * m.mass * STANDARD_GRAVITY,
+                                         float(y[0] - y.min()) if len(y) else 0.0,
+                                         float(sim.genes[i, G.INDEX["speed"]]),
+                                         out["contact_time"], hip) / 1000.0
     q = m.joint_rotations[first, knee]  # x y z w, a rotation about z
     out["knee_flexion_touchdown"] = float(np.degrees(2 * np.arctan2(np.linalg.norm(q[:3]),
                                                                     abs(q[3]))))

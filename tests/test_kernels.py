@@ -12,7 +12,7 @@ import pytest
 
 from runner_usd.bench.model import population
 from runner_usd.character import default_character
-from runner_usd.model import balance, hopper, legs
+from runner_usd.model import balance, foot, hopper, legs
 from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
 from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
 from runner_usd.model.steps import LEFT, free_steps, steady_steps
@@ -194,9 +194,13 @@ def legs_at_numpy(self, t):
     fa_x = x_hip_td + p["Lx"] + p["xdot"] * p["Sx"] * tau
     fa_y_raw = y_td + p["Ly"] + p["Sy"] * (y_st - y_td)
     fa_y = np.maximum(fa_y_raw, 0.0)
-    sup_dx = foot_sup_x - x_hip
-    sup_phi_st = np.arctan2(sup_dx, y_hip)
-    sup_d_st = np.hypot(sup_dx, y_hip)
+    # the supporting ankle: flat where it landed, or lifted with the heel (foot.toe_pivot)
+    ank_x, ank_y, pitch, _, _ = foot.toe_pivot(x_hip - foot_sup_x, y_hip, l, self.toe_x[col],
+                                               self.toe_y[col], foot.soft_reach())
+    sup_dx = foot_sup_x + ank_x - x_hip
+    sup_dy = y_hip - ank_y
+    sup_phi_st = np.arctan2(sup_dx, sup_dy)
+    sup_d_st = np.hypot(sup_dx, sup_dy)
     lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
     lift_d_st = np.hypot(lift_dx, lift_dy)
     lift_phi_st = np.arctan2(lift_dx, -lift_dy)
@@ -204,13 +208,14 @@ def legs_at_numpy(self, t):
     # Flight (eq 7, 8): θ_l linear, φ by B_c, from the takeoff configuration to the next
     # touchdown's. Takeoff leg -> L⃗; lifted leg -> length l at θ₀.
     cfg = self._takeoff_configs()
-    phi_sup0, phi_lift0, thl_lift0 = (g(cfg[k]) for k in ("phi_sup", "phi_lift", "thl_lift"))
+    phi_sup0, phi_lift0, thl_lift0, thl_sup0 = (g(cfg[k]) for k in ("phi_sup", "phi_lift",
+                                                                     "thl_lift", "thl_sup"))
     phi_L = np.arctan2(p["Lx"], -p["Ly"])
     thl_L = legs.hip_angle(np.hypot(p["Lx"], p["Ly"]), p["thigh"], p["shank"])
     thl_l = legs.hip_angle(l, p["thigh"], p["shank"])  # the leg at rest length l
     bl = legs.blend_linear(s, T)
     bc = legs.blend_swing(s, T, p["alpha"])
-    trail_thl = thl_l + (thl_L - thl_l) * bl
+    trail_thl = thl_sup0 + (thl_L - thl_sup0) * bl
     trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc
     land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
     land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc
@@ -231,29 +236,32 @@ def legs_at_numpy(self, t):
         sin_phi, cos_phi = np.sin(phi), np.cos(phi)
         fx = x_hip + d * sin_phi
         fy = y_hip - d * cos_phi
-        # The supporting foot is pinned exactly where it landed (no sliding).
+        # The supporting foot is pinned where it landed, its heel rising late in stance.
         contact = mine & in_stance
-        fx = np.where(contact, foot_sup_x, fx)
-        fy = np.where(contact, 0.0, fy)
+        fx = np.where(contact, foot_sup_x + ank_x, fx)
+        fy = np.where(contact, ank_y, fy)
         out[name] = {"phi": phi, "d": d, "sin_phi": sin_phi, "cos_phi": cos_phi, "fx": fx,
-                     "fy": fy, "contact": contact}
+                     "fy": fy, "contact": contact, "pitch": np.where(contact, pitch, 0.0)}
     # Flight feet stay above the ground; how far below they would have gone is reported.
     fl_low = np.where(in_stance, np.inf, np.minimum(out["left"]["fy"], out["right"]["fy"]))
     for lg in out.values():
         lg["fy"] = np.maximum(lg["fy"], 0.0)
 
-    # eq 9: target CM at the supporting foot in stance, moving in flight from it to FOOT_a,
-    # read as the lifted foot's landing point (where it supports next). Its current position
-    # would drag the target behind the body for most of the flight (the swinging foot trails
-    # until late) and lean the trunk backwards. "The foot placed on the ground" is read as
-    # the foot's mean centre of pressure, support_x ahead of the ankle (FOOT), not the ankle
-    # joint: with the ankle the CM sat behind the foot's support and the trunk leaned back.
+    # eq 9: on the rolling foot, target CM on the spring's line (centre of pressure to hip) at
+    # the CM's height in stance, led by ẋ·TARGET_LEAD; on the paper's fixed foot its mean centre
+    # of pressure, support_x ahead of the ankle. In flight to the next touchdown's.
     w = self.half_width[col]
     z_sup = np.where(is_left_sup, -w, w)
     z_lift = -z_sup
     landing_x = foot_sup_x + p["xdot"] * (ts + T)
     frac = np.where(in_stance, 0.0, s / T)
-    target_x = foot_sup_x + (landing_x - foot_sup_x) * frac + self.support_x[col]
+    ratio, lead, offset = (a[col] for a in self._target_terms())
+    tau_st = np.minimum(tau, ts)
+    cop_x = foot_sup_x + self.cop[col] * p["xdot"] * tau_st
+    hip_x = foot_sup_x - l * np.sin(p["theta0"]) + p["xdot"] * tau_st
+    tgt = cop_x + (hip_x - cop_x) * ratio
+    tgt_next = landing_x - l * np.sin(p["theta0"]) * ratio
+    target_x = tgt + (tgt_next - tgt) * frac + p["xdot"] * lead + offset
     target_z = z_sup + (z_lift - z_sup) * frac
 
     mode = 2 * support + ~in_stance
@@ -281,7 +289,8 @@ def _geometry(genes):
     s = genes[:, 0] / ch.spring_length
     toe = ch.rest_positions[ch.joint("l_toe")] - ch.rest_positions[ch.joint("l_ankle")]
     return {"thigh": s * ch.thigh, "shank": s * ch.shank, "half_width": s * ch.hip_half_width,
-            "support_x": s * toe[0] * SUPPORT_SHARE}
+            "support_x": s * toe[0] * SUPPORT_SHARE, "toe_x": s * toe[0], "toe_y": s * toe[1],
+            "cm_ratio": np.full(len(genes), 1.12)}
 
 
 def test_the_compiled_stance_is_the_numpy_loop_bit_for_bit():
@@ -304,13 +313,15 @@ def test_the_compiled_stance_is_the_numpy_loop_bit_for_bit():
         np.testing.assert_array_equal(getattr(new, k), old[k], err_msg=k)
 
 
+@pytest.mark.parametrize("rolling", [False, True])
 @pytest.mark.parametrize("steady", [True, False])
-def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady):
+def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady, rolling, monkeypatch):
+    monkeypatch.setattr(foot, "ROLLING", rolling)  # the paper's flat foot, and the rolling one
     g = _genes(128)
     geo = _geometry(g)
     st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
     ok = st.reason == 0
-    assert ok.sum() > 50
+    assert ok.sum() > (20 if rolling else 50)  # fewer of these genes run on the rolling foot
     sub = st.take(np.flatnonzero(ok))
     t = np.linspace(0.0, 1.0, 301)[None, :] * (1.6 * sub.duration[:, None])  # past one cycle
     new, old = sub.legs_at(t), legs_at_numpy(sub, t)

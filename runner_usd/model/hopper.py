@@ -5,8 +5,11 @@ Everything is batched: parameters are arrays that broadcast together (a populati
 ``(B, M)`` when several candidate touchdown velocities are tried at once).
 
 A *step* starts at touchdown with the leg at rest length l and angle θ₀ (eq 1), compresses and
-rebounds on the fixed foot (eq 2) until the leg is longer than l again, then flies ballistically
-(eq 3) for the jump time T (eq 4) until the hip is back at the touchdown height l·cos θ₀.
+rebounds on the foot (eq 2) until the leg is longer than its rest length again, then flies
+ballistically (eq 3) for the jump time T (eq 4) until the hip is back at the touchdown height
+l·cos θ₀. The paper's foot is a fixed point with a constant rest length; the model's rolls and
+pushes off (:mod:`runner_usd.model.foot`; ``cop``, ``push`` and ``ramp`` of :func:`stance`,
+which default to the paper's).
 Because ẋ is held constant (§3.1.1) the step map v_td → v_td' does not conserve vertical energy;
 a steady run is a fixed point of it (:func:`steady_touchdown_velocity`).
 """
@@ -71,7 +74,8 @@ class Stance:
     reason: np.ndarray
 
 
-def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
+def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True, cop=0.0, push=0.0,
+           ramp=1.0, start=0.0) -> Stance:
     """Simulate standing phases by eq 2, from touchdown (eq 1) to takeoff, all at once.
 
     Parameters
@@ -85,16 +89,25 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
         Integration step, s.
     keep_samples : bool
         Keep the sampled trajectory (needed for kinematics; the fixed-point search does not).
+    cop, push, ramp, start : array-like, broadcastable
+        The rolling foot (:mod:`runner_usd.model.foot`): the centre of pressure moves forward
+        at cop·ẋ (1), and the rest length grows by push (m), complete when the hip is ramp
+        (m) past it, from where the hip was start × its touchdown place (1). The defaults, 0,
+        0, 1 and 0, are eq 2 as printed: a fixed foot and a constant rest length. x is
+        measured from the moving centre of pressure.
 
     Returns
     -------
     Stance
     """
-    l, xdot, kappa, m, theta0, v_td = np.broadcast_arrays(
-        *(np.asarray(a, dtype=np.float64) for a in (l, xdot, kappa, m, theta0, v_td)))
+    l, xdot, kappa, m, theta0, v_td, cop, push, ramp, start = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (l, xdot, kappa, m, theta0, v_td, cop,
+                                                     push, ramp, start)))
     shape = l.shape
-    # The hip passes the foot and the leg lengthens past l no later than x = l.
-    max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0))) / (xdot * h)))) + 3
+    # The hip passes the centre of pressure and the leg lengthens past its rest no later than
+    # x = l + push (the hip moves over it at (1 − cop)·ẋ).
+    max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0)) + push)
+                                   / (xdot * (1.0 - cop) * h)))) + 3
     k_over_m = kappa / m
     # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0); the touchdown velocity seeds the
     # two-step recursion of eq 2: y_t = g h² + κ(l − d) h² cos θ / m + 2 y_{t−h} − y_{t−2h},
@@ -106,9 +119,11 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
     # sees a continuous step map, and accurate to far below h, so takeoff and flight do not
     # wobble as the crossing slides past samples. The loop is compiled (kernels.stance).
     flat = [np.ascontiguousarray(a.ravel()) for a in (l, xdot, k_over_m, theta0, v_td)]
+    foot = [np.ascontiguousarray(a.ravel()) for a in (cop, push, ramp, start)]
     parts = kernels.chunks(len(flat[0]))
     res = kernels.parallel(lambda sl: kernels.stance(*(a[sl] for a in flat), float(h), max_steps,
-                                                     float(GRAVITY)), parts)
+                                                     float(GRAVITY), *(a[sl] for a in foot)),
+                           parts)
     reason, n = (np.concatenate([r[c] for r in res]).reshape(shape) for c in (0, 2))
     takeoff = np.concatenate([r[1] for r in res])
     duration, y_to, v_to, x_to = (takeoff[:, c].reshape(shape) for c in range(4))
@@ -117,7 +132,7 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True) -> Stance:
         K = max(r[3] for r in res) + 3
         samples = np.concatenate(kernels.parallel(
             lambda sl: kernels.stance_samples(*(a[sl] for a in flat), float(h), float(GRAVITY),
-                                              K), parts))
+                                              K, *(a[sl] for a in foot)), parts))
 
     if keep_samples:
         Yp = samples.reshape(shape + (samples.shape[1],))
@@ -173,8 +188,9 @@ def jump_time(y0, v0, y_f):
     return np.where(ok, T, np.nan), ok
 
 
-def step_map(l, xdot, kappa, m, theta0, v_td, h):
-    """The touchdown velocity of the next step for touchdown velocity ``v_td`` (eq 2–4).
+def step_map(l, xdot, kappa, m, theta0, v_td, h, cop=0.0, push=0.0, ramp=1.0, start=0.0):
+    """The touchdown velocity of the next step for touchdown velocity ``v_td`` (eq 2–4);
+    ``cop``, ``push``, ``ramp``, ``start``: the rolling foot, as in :func:`stance`.
 
     Returns
     -------
@@ -182,7 +198,7 @@ def step_map(l, xdot, kappa, m, theta0, v_td, h):
         NaN where the step fails.
     reason : ndarray of int
     """
-    st = stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=False)
+    st = stance(l, xdot, kappa, m, theta0, v_td, h, False, cop, push, ramp, start)
     y_f = np.asarray(l) * np.cos(theta0)
     T, ok = jump_time(st.y_takeoff, st.v_takeoff, y_f)
     reason = np.where(st.reason != REASON_OK, st.reason,
@@ -191,7 +207,8 @@ def step_map(l, xdot, kappa, m, theta0, v_td, h):
     return v_next, reason
 
 
-def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
+def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, cop=0.0,
+                              push=0.0, ramp=1.0, start=0.0):
     """The touchdown velocity that the step map returns unchanged (a steady run), batched.
 
     Scans v_td on a geometric grid from −0.01 m/s to about three times the free-fall speed
@@ -204,6 +221,8 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
     l, xdot, kappa, m, theta0 : (B,) float64
     h : float
         Integration step of eq 2, s.
+    cop, push, ramp, start : (B,) float64 or float
+        The rolling foot, as in :func:`stance`.
 
     Returns
     -------
@@ -214,11 +233,14 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
     """
     l, xdot, kappa, m, theta0 = (np.asarray(a, dtype=np.float64) for a in
                                  (l, xdot, kappa, m, theta0))
+    cop, push, ramp, start = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64)
+                                                   for a in (cop, push, ramp, start)), l)[:4]
     vmax = 3.0 * np.sqrt(2 * -GRAVITY * l) + 1.0
     frac = np.geomspace(0.01, 1.0, grid)
     cand = -(frac[None, :] * vmax[:, None])  # (B, M), from small |v| to large
     P = [a[:, None] for a in (l, xdot, kappa, m, theta0)]
-    vn, reason = step_map(*P, cand, h)
+    vn, reason = step_map(*P, cand, h, cop[:, None], push[:, None], ramp[:, None],
+                          start[:, None])
     f = vn - cand
     sign_change = (f[:, :-1] * f[:, 1:] <= 0) & np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:])
     has = sign_change.any(axis=1)
@@ -240,7 +262,8 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24):
         den = fbt - fat
         ct = np.where(den != 0, (at * fbt - bt * fat) / np.where(den != 0, den, 1.0),
                       0.5 * (at + bt))
-        vc, _ = step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct, h)
+        vc, _ = step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct, h,
+                         cop[todo], push[todo], ramp[todo], start[todo])
         fc = np.nan_to_num(vc - ct)
         right = fc * fbt > 0  # c replaces b
         left = ~right & (fc * fat > 0)  # c replaces a

@@ -248,11 +248,47 @@ def quintic(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
 @numba.njit(cache=True, nogil=True, inline="always")
 def _eq2(x, y_cur, y_prev, l, k_over_m, h, gravity):  # pragma: no cover - compiled
     """One step of eq 2: the leg length d and the next height, y_t = g h² + κ(l − d) h² cos θ /
-    m + 2 y_{t−h} − y_{t−2h}; the spring only pushes (a leg longer than l is off the ground)."""
+    m + 2 y_{t−h} − y_{t−2h}; the spring only pushes (a leg longer than l is off the ground).
+    ``l`` is the rest length at this sample (:func:`_rest`)."""
     d = np.sqrt(x * x + y_cur * y_cur)
     cos_t = y_cur / max(d, 1e-12)
     push = max(l - d, 0.0)
     return d, gravity * h * h + k_over_m * push * h * h * cos_t + 2 * y_cur - y_prev
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _rest(x, x_start, l, push, ramp):  # pragma: no cover - compiled
+    """The spring's rest length with the push-off (runner_usd.model.foot): l until the hip
+    passes x_start, then a smoothstep to l + push by x = ramp; and its derivative in x."""
+    if push == 0.0 or x <= x_start:
+        return l, 0.0
+    span = ramp - x_start
+    z = min((x - x_start) / span, 1.0)
+    if z >= 1.0:
+        return l + push, 0.0
+    return l + push * (z * z * (3.0 - 2.0 * z)), push * 6.0 * z * (1.0 - z) / span
+
+
+@numba.njit(cache=True, nogil=True)
+def _toe_pivot(hx, hy, reach, toe_x, toe_y, soft):  # pragma: no cover - compiled
+    """runner_usd.model.foot.toe_pivot for scalars, operation for operation: the supporting
+    ankle (from its flat place), the foot's pitch and the hip-to-ankle distance."""
+    d = np.hypot(hx, hy)
+    r0, delta = (1.0 - soft) * reach, soft * reach
+    if not (soft > 0 and hx > 0 and d > r0):
+        return 0.0, 0.0, 0.0, d
+    r = r0 + delta * np.tanh((d - r0) / delta)
+    ex, ey = hx - toe_x, hy - toe_y
+    D = max(np.hypot(ex, ey), 1e-12)
+    ex, ey = ex / D, ey / D
+    rb2 = toe_x * toe_x + toe_y * toe_y
+    rb = np.sqrt(rb2)
+    a = min(max((rb2 - r * r + D * D) / (2 * D), -rb), rb)
+    hh = np.sqrt(max(rb2 - a * a, 0.0))
+    ax = toe_x + a * ex - hh * ey
+    ay = toe_y + a * ey + hh * ex
+    ux, uy, vx, vy = ax - toe_x, ay - toe_y, -toe_x, -toe_y
+    return ax, ay, np.arctan2(ux * vy - uy * vx, ux * vx + uy * vy), r
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -263,7 +299,8 @@ def _reach(theta_l, thigh, shank):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: no cover
+def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ramp,
+           start):  # pragma: no cover - compiled
     """Eq 2 from touchdown to takeoff: :func:`runner_usd.model.hopper.stance`'s loop.
 
     Parameters
@@ -273,16 +310,23 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: n
     h : float
         Integration step, s.
     max_steps : int
-        The loop bound (the hip passes the foot and the leg lengthens past l by then).
+        The loop bound (the hip passes the foot and the leg lengthens past its rest by then).
     gravity : float
         Signed g, m/s².
+    cop, push, ramp, start : (N,) float64
+        The rolling foot (runner_usd.model.foot): the centre of pressure's speed as a share of
+        ẋ (1), the push-off's growth of the rest length (m), the hip's place over the centre
+        of pressure where it is complete (m) and where it starts, as a share of the
+        touchdown's (1: at touchdown, 0: over the centre of pressure). With cop = push = 0
+        this is eq 2 as printed.
 
     Returns
     -------
     reason : (N,) int64
         0, or 1 where the hip reached the ground.
     takeoff : (N, 4) float64
-        Duration (s), height y (m), vertical velocity (m/s) and x (m) at takeoff.
+        Duration (s), height y (m), vertical velocity (m/s) and x (m, from the centre of
+        pressure) at takeoff.
     n : (N,) int64
         The last compressed sample (0 where there is none).
     last_k : int
@@ -296,73 +340,83 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity):  # pragma: n
     last_k = -1  # the batch's loop: the iteration at which its last individual stopped
     for i in range(N):  # each individual's recursion, as far as it runs
         x0 = -l[i] * np.sin(theta0[i])
+        u = xdot[i] * (1.0 - cop[i])  # the hip's speed over the centre of pressure
         y_cur = l[i] * np.cos(theta0[i])
         y_prev = y_cur - v_td[i] * h
         y_prev2 = y_prev
         d_prev = l[i]
         n, y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        r_n, r_n1 = l[i], l[i]
         running = True
         stop = max_steps - 1
+        r_prev = l[i]
         for k in range(max_steps):
-            d, y_next = _eq2(x0 + xdot[i] * (k * h), y_cur, y_prev, l[i], k_over_m[i], h,
-                             gravity)
+            x = x0 + u * (k * h)
+            r, _ = _rest(x, x0 * start[i], l[i], push[i], ramp[i])
+            d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
             if k > 0:
-                if d > l[i]:
+                if d > r:
                     n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
-                    d_n, d_n1 = d_prev, d
+                    d_n, d_n1, r_n, r_n1 = d_prev, d, r_prev, r
                     running = False
                 elif y_cur <= 0:
                     reason[i] = 1
                     running = False
             y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
-            d_prev = d
+            d_prev, r_prev = d, r
             if not running:
                 stop = k
                 break
         if running:  # the loop bound guarantees a crossing: anything still running is degenerate
             reason[i] = 1
         last_k = max(last_k, stop)
-        # the crossing d = l on the quintic through samples n, n+1: a linear guess, then Newton
+        # the crossing d = rest on the quintic through samples n, n+1: a linear guess, then
+        # Newton
         v_n = (y_n1 - y_nm1) / (2 * h)
         v_n1 = (y_n2 - y_n) / (2 * h)
         a_n = (y_n1 - 2 * y_n + y_nm1) / (h * h)
         a_n1 = (y_n2 - 2 * y_n1 + y_n) / (h * h)
         n_safe = max(n, 0)
-        f = min(max((l[i] - d_n) / max(d_n1 - d_n, 1e-15), 0.0), 1.0)
+        f = min(max((r_n - d_n) / max((d_n1 - d_n) - (r_n1 - r_n), 1e-15), 0.0), 1.0)
         for _ in range(3):
             y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
-            x_f = x0 + xdot[i] * ((n_safe + f) * h)
+            x_f = x0 + u * ((n_safe + f) * h)
             d_f = np.sqrt(x_f * x_f + y_f * y_f)
-            slope = (x_f * xdot[i] + y_f * vy_f) / max(d_f, 1e-12) * h
-            f = min(max(f - (d_f - l[i]) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
+            r_f, dr_f = _rest(x_f, x0 * start[i], l[i], push[i], ramp[i])
+            slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
+            f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
         duration = (n_safe + f) * h
         y_to, v_to = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
         takeoff[i, 0], takeoff[i, 1], takeoff[i, 2] = duration, y_to, v_to
-        takeoff[i, 3] = x0 + xdot[i] * duration
+        takeoff[i, 3] = x0 + u * duration
         n_out[i] = n_safe
     return reason, takeoff, n_out, last_k
 
 
 @numba.njit(cache=True, nogil=True)
-def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K):  # pragma: no cover
+def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K, cop, push, ramp,
+                   start):  # pragma: no cover - compiled
     """The heights y₋₁, y₀, … y_{K−2} of eq 2's recursion (:func:`stance`'s), (N, K)."""
     N = len(l)
     samples = np.empty((N, K))
     for i in range(N):
         x0 = -l[i] * np.sin(theta0[i])
+        u = xdot[i] * (1.0 - cop[i])
         y_cur = l[i] * np.cos(theta0[i])
         y_prev = y_cur - v_td[i] * h
         samples[i, 0], samples[i, 1] = y_prev, y_cur
         for k in range(K - 2):
-            _, y_next = _eq2(x0 + xdot[i] * (k * h), y_cur, y_prev, l[i], k_over_m[i], h,
-                             gravity)
+            x = x0 + u * (k * h)
+            r, _ = _rest(x, x0 * start[i], l[i], push[i], ramp[i])
+            _, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
     return samples
 
 
 @numba.njit(cache=True, nogil=True)
-def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no cover - compiled
+def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
+            soft):  # pragma: no cover - compiled
     """Hip, legs, feet and CM target at times ``t``: :meth:`runner_usd.model.steps.Steps.legs_at`.
 
     Parameters
@@ -372,28 +426,34 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
     steady : bool
     h, gravity : float
         Integration step (s) and signed g (m/s²).
-    par : (B, 17) float64
-        Per individual: l, ẋ, θ₀, α, S_x, S_y, L_x, L_y, thigh, shank, half width, support x,
-        duration, stride, φ_L, θ_l(L⃗), θ_l(l) (m, m/s, rad).
-    step : (B, S, 9) float64
+    par : (B, 22) float64
+        Per individual: l, ẋ, θ₀, α, S_x, S_y, L_x, L_y, thigh, shank, half width,
+        duration, stride, φ_L, θ_l(L⃗), θ_l(l), toe x, toe y, the centre of pressure's speed
+        share, and eq 9's share of the spring's line, lead time and offset (m, m/s, rad, 1, s).
+    step : (B, S, 10) float64
         Per step: t0, ts, T, y_to, v_to, foot x, and the takeoff configuration φ_sup, φ_lift,
-        θ_l lift (s, m, m/s, rad).
+        θ_l lift, θ_l sup (s, m, m/s, rad).
     yva : (B, S, K, 3) float64
         The stance samples: height, velocity, acceleration.
-    out_f : (22, B, Q) float64
+    out_f : (24, B, Q) float64
         Written: x_hip, y_hip, vy_hip, target_x, target_z, swing_low, swing_reach, t_local,
-        then per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1).
+        then per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1), then each
+        leg's foot pitch (rad, heel up; 0 out of stance).
     out_i : (3, B, Q) int64
         Written: mode, step, in stance (0 or 1).
+    soft : float
+        runner_usd.model.foot.soft_reach() (0: the paper's flat foot).
     """
     B, Q = t.shape
     S, K = yva.shape[1], yva.shape[2]
     for b in range(B):
         l, xdot, theta0, alpha = par[b, 0], par[b, 1], par[b, 2], par[b, 3]
         Sx, Sy, Lx, Ly = par[b, 4], par[b, 5], par[b, 6], par[b, 7]
-        thigh, shank, w, support_x = par[b, 8], par[b, 9], par[b, 10], par[b, 11]
-        duration, stride, phi_L, thl_L, thl_l = (par[b, 12], par[b, 13], par[b, 14],
-                                                 par[b, 15], par[b, 16])
+        thigh, shank, w = par[b, 8], par[b, 9], par[b, 10]
+        duration, stride, phi_L, thl_L, thl_l = (par[b, 11], par[b, 12], par[b, 13],
+                                                 par[b, 14], par[b, 15])
+        toe_x, toe_y, cop, cm_ratio, lead, offset = (par[b, 16], par[b, 17], par[b, 18],
+                                                     par[b, 19], par[b, 20], par[b, 21])
         y_td = l * np.cos(theta0)
         sin_t0 = np.sin(theta0)
         reach = thigh + shank
@@ -432,19 +492,24 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
             foot_sup_x = step[b, j, 5] + shift
             fa_y_raw = y_td + Ly + Sy * (y_st - y_td)
             lift_d_st = 0.0
+            ank_x, ank_y, pitch = 0.0, 0.0, 0.0
             if in_stance:  # the lifted foot by eq 6, integrated exactly from HIP + L⃗
                 x_hip_td = foot_sup_x - l * sin_t0
                 fa_x = x_hip_td + Lx + xdot * Sx * tau
                 fa_y = max(fa_y_raw, 0.0)
-                sup_dx = foot_sup_x - x_hip
-                sup_phi = np.arctan2(sup_dx, y_hip)
-                sup_d = np.hypot(sup_dx, y_hip)
+                # the supporting ankle: flat where it landed, or lifted with the heel
+                ank_x, ank_y, pitch, _ = _toe_pivot(x_hip - foot_sup_x, y_hip, l, toe_x, toe_y,
+                                                    soft)
+                sup_dx = foot_sup_x + ank_x - x_hip
+                sup_dy = y_hip - ank_y
+                sup_phi = np.arctan2(sup_dx, sup_dy)
+                sup_d = np.hypot(sup_dx, sup_dy)
                 lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
                 lift_d_st = np.hypot(lift_dx, lift_dy)
                 lift_phi = np.arctan2(lift_dx, -lift_dy)
                 lift_d = min(lift_d_st, reach)
                 # sin φ and cos φ from the leg vectors themselves (no more trigonometry)
-                sup_sin, sup_cos = sup_dx / max(sup_d, 1e-300), y_hip / max(sup_d, 1e-300)
+                sup_sin, sup_cos = sup_dx / max(sup_d, 1e-300), sup_dy / max(sup_d, 1e-300)
                 lift_sin = lift_dx / max(lift_d_st, 1e-300)
                 lift_cos = -lift_dy / max(lift_d_st, 1e-300)
             else:  # flight (eq 7, 8): θ_l linear, φ by B_c, from takeoff to the next touchdown
@@ -452,7 +517,8 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
                 uu = s / T
                 bc = (uu * uu - 2 * alpha * uu) / (1 - 2 * alpha)
                 phi_sup0, phi_lift0, thl_lift0 = step[b, j, 6], step[b, j, 7], step[b, j, 8]
-                trail_thl = thl_l + (thl_L - thl_l) * bl
+                thl_sup0 = step[b, j, 9]
+                trail_thl = thl_sup0 + (thl_L - thl_sup0) * bl
                 sup_phi = phi_sup0 + (phi_L - phi_sup0) * bc
                 land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
                 lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc
@@ -472,13 +538,14 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
                 fy = y_hip - d * cos_phi
                 contact = mine and in_stance  # the supporting foot is pinned where it landed
                 if contact:
-                    fx, fy = foot_sup_x, 0.0
+                    fx, fy = foot_sup_x + ank_x, ank_y
                 fy_low = min(fy_low, fy)
                 o = 8 + 7 * leg
                 out_f[o, b, q], out_f[o + 1, b, q] = phi, d
                 out_f[o + 2, b, q], out_f[o + 3, b, q] = sin_phi, cos_phi
                 out_f[o + 4, b, q], out_f[o + 5, b, q] = fx, max(fy, 0.0)
                 out_f[o + 6, b, q] = 1.0 if contact else 0.0
+                out_f[22 + leg, b, q] = pitch if contact else 0.0
             fl_low = np.inf if in_stance else fy_low
             # eq 9: the CM target, at the supporting foot's mean CoP, then to the landing point
             z_sup = -w if left_sup else w
@@ -486,7 +553,16 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i):  # pragma: no 
             landing_x = foot_sup_x + xdot * (ts + T)
             frac = 0.0 if in_stance else s / T
             out_f[0, b, q], out_f[1, b, q], out_f[2, b, q] = x_hip, y_hip, vy_hip
-            out_f[3, b, q] = foot_sup_x + (landing_x - foot_sup_x) * frac + support_x
+            # eq 9: on the rolling foot (runner_usd.model.foot), on the spring's line at the
+            # CM's height (cm_ratio): the ground force of eq 2 runs from the centre of pressure
+            # through the hip, and a CM on that line feels no moment from it; on the paper's
+            # fixed foot (cop = cm_ratio = lead = 0) its mean centre of pressure, offset ahead
+            # of the ankle. In flight from the takeoff's point to the next touchdown's.
+            cop_x = foot_sup_x + cop * xdot * min(tau, ts)
+            hip_x = foot_sup_x - l * sin_t0 + xdot * min(tau, ts)
+            tgt = cop_x + (hip_x - cop_x) * cm_ratio
+            tgt_next = landing_x - l * sin_t0 * cm_ratio
+            out_f[3, b, q] = tgt + (tgt_next - tgt) * frac + xdot * lead + offset
             out_f[4, b, q] = z_sup + (z_lift - z_sup) * frac
             out_f[5, b, q] = min(fa_y_raw if in_stance else np.inf, fl_low)
             out_f[6, b, q] = lift_d_st / reach if in_stance else 0.0

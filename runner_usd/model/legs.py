@@ -133,10 +133,10 @@ def swing_share(t, stance_start, stance_end, period=None):
     return out
 
 
-def foot_pitch(share, ankle_y, toe, peak: float = TOE_OFF_PITCH):
-    """The foot's pitch in swing (toes down, rad): a smooth rise to ``peak`` by
-    :data:`PITCH_PEAK` of the swing and back to 0 at touchdown, no more than keeps the toe
-    tip on or above the ground.
+def foot_pitch(share, ankle_y, toe, peak: float = TOE_OFF_PITCH, start=0.0):
+    """The foot's pitch in swing (toes down, rad): a smooth change from ``start`` (the pitch at
+    takeoff) to ``peak`` by :data:`PITCH_PEAK` of the swing and back to 0 at touchdown, no more
+    than keeps the toe tip on or above the ground.
 
     Parameters
     ----------
@@ -146,6 +146,8 @@ def foot_pitch(share, ankle_y, toe, peak: float = TOE_OFF_PITCH):
         The ankle's height over the ground, m.
     toe : (2,) float64
         The toe tip from the ankle with the foot flat (x forward, y down to the ground), m.
+    start : float or (F,) float64
+        The pitch at takeoff, rad (the heel-up foot of runner_usd.model.foot).
 
     Returns
     -------
@@ -156,7 +158,7 @@ def foot_pitch(share, ankle_y, toe, peak: float = TOE_OFF_PITCH):
     down = np.clip((s - PITCH_PEAK) / (1.0 - PITCH_PEAK), 0.0, 1.0)
     smooth = np.where(s < PITCH_PEAK, up * up * (3 - 2 * up),
                       1.0 - down * down * (3 - 2 * down))
-    psi = peak * smooth
+    psi = np.where(s < PITCH_PEAK, start + (peak - start) * smooth, peak * smooth)
     # toe tip height ankle_y + toe_y cos ψ − toe_x sin ψ ≥ 0 (toe_y < 0): the largest ψ
     r = np.hypot(toe[0], toe[1])
     limit = np.arcsin(np.clip(np.asarray(ankle_y) / r, -1.0, 1.0)) - np.arctan2(-toe[1], toe[0])

@@ -72,10 +72,11 @@ _INERTIA_OF = (("l_hip", 2), ("l_knee", 2), ("r_hip", 2), ("r_knee", 2),
 # aliasing. On nodes placed per phase the sum is a smooth function of the genes.
 EFFORT_NODES = 96
 
-# Eq 9's supporting foot is its mean centre of pressure: for a heel-toe runner it travels from
-# heel to toe and averages near 45 % of the foot's length from the heel (Cavanagh & Lafortune
-# 1980, J Biomech 13:397–406). The character's ankle is 25 % of the foot from the heel and the
-# toe 75 % ahead of it, so the support lies (45 − 25)/75 of the ankle–toe offset ahead of FOOT.
+# Eq 9's supporting foot on the paper's fixed foot is its mean centre of pressure: for a
+# heel-toe runner it travels from heel to toe and averages near 45 % of the foot's length from
+# the heel (Cavanagh & Lafortune 1980, J Biomech 13:397–406). The character's ankle is 25 % of
+# the foot from the heel and the toe 75 % ahead of it, so the support lies (45 − 25)/75 of the
+# ankle–toe offset ahead of FOOT. (The rolling foot, runner_usd.model.foot, moves it instead.)
 SUPPORT_SHARE = (0.45 - 0.25) / 0.75  # 1
 
 CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
@@ -96,10 +97,13 @@ class Geometry:
     toe: np.ndarray  # (B, 2) toe offset from the ankle (x, y), foot flat
     mass: np.ndarray
     seg_mass: dict  # name -> (B,) kg
+    cm_ratio: float  # 1, the standing CM's height over the ankle plane per the hip's
 
     def as_dict(self):
         return {"thigh": self.thigh, "shank": self.shank, "half_width": self.half_width,
-                "support_x": self.toe[:, 0] * SUPPORT_SHARE}
+                "support_x": self.toe[:, 0] * SUPPORT_SHARE, "toe_x": self.toe[:, 0],
+                "toe_y": self.toe[:, 1],
+                "cm_ratio": np.full(len(self.scale), self.cm_ratio)}
 
 
 def _geometry(character: Character, genes: np.ndarray) -> Geometry:
@@ -109,11 +113,16 @@ def _geometry(character: Character, genes: np.ndarray) -> Geometry:
     P = character.rest_positions
     ix = character.joint  # joints by role
     toe = (P[ix("l_toe")] - P[ix("l_ankle")])[:2]
+    # eq 10's CM of the standing body, for eq 9's target on the spring's line
+    fractions = np.array([seg.mass_fraction for seg in character.segments])
+    cm_y = float(fractions @ character.segment_com(P[None])[0, :, 1] / fractions.sum())
+    ah = character.ankle_height
     return Geometry(
         scale=s, thigh=s * character.thigh, shank=s * character.shank,
         half_width=s * character.hip_half_width, ankle_height=s * character.ankle_height,
         toe=s[:, None] * toe[None, :], mass=m,
-        seg_mass={seg.name: m * seg.mass_fraction for seg in character.segments})
+        seg_mass={seg.name: m * seg.mass_fraction for seg in character.segments},
+        cm_ratio=(cm_y - ah) / (P[ix("l_hip")][1] - ah))
 
 
 @dataclass
@@ -237,7 +246,7 @@ def _take_geometry(geo: Geometry, idx) -> Geometry:
     return Geometry(scale=geo.scale[sl], thigh=geo.thigh[sl], shank=geo.shank[sl],
                     half_width=geo.half_width[sl], ankle_height=geo.ankle_height[sl],
                     toe=geo.toe[sl], mass=geo.mass[sl],
-                    seg_mass={k: v[sl] for k, v in geo.seg_mass.items()})
+                    seg_mass={k: v[sl] for k, v in geo.seg_mass.items()}, cm_ratio=geo.cm_ratio)
 
 
 def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
@@ -690,14 +699,20 @@ def _build_motion(sim: Simulation, i, st: Steps, geo: Geometry, kin, Z, X, times
     q[:, ix("l_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
     q[:, ix("r_elbow")] = axis_angle(2, np.full(F, balance.ELBOW_FLEXION))
     t0, ts = st.t0[0], st.ts[0]
+    pitch_to = st.takeoff_pitch()[0]  # (S,) the heel-up pitch at each takeoff
+    t_loc = kin["t_local"][0]
     for k, side in enumerate(("l", "r")):
         q[:, ix(f"{side}_hip")] = axis_angle(2, thigh_a[:, k])
         q[:, ix(f"{side}_knee")] = axis_angle(2, -knee[:, k])
-        # flat in stance; in swing toes down after toe-off, flat again for the landing
-        share = legs.swing_share(kin["t_local"][0], t0[k::2], t0[k::2] + ts[k::2],
-                                 P if st.steady else None)
+        # in stance flat, then heel up (foot.toe_pivot); in swing from the takeoff's pitch to
+        # toes down, and flat again for the landing
+        share = legs.swing_share(t_loc, t0[k::2], t0[k::2] + ts[k::2], P if st.steady else None)
+        ends = t0[k::2] + ts[k::2]  # the swing after takeoff j starts at the pitch of j
+        last = np.clip(np.searchsorted(ends, t_loc, side="right") - 1, 0, len(ends) - 1)
+        start = np.where(t_loc < ends[0], pitch_to[k::2][-1], pitch_to[k::2][last])
         pitch = legs.foot_pitch(share, kin["foot"][0][:, k, 1] + geo.ankle_height[0],
-                                geo.toe[0])
+                                geo.toe[0], start=start)
+        pitch = np.where(np.isnan(share), kin["pitch"][0][:, k], pitch)
         q[:, ix(f"{side}_ankle")] = axis_angle(2, -shank_a[:, k] - pitch)
     q = hemisphere_align(q, axis=0)
     ah = geo.ankle_height[0]

@@ -1,14 +1,17 @@
 """A run as a sequence of hopper steps, and the legs' kinematics at any time (eq 6, 7, 9).
 
 Step j starts at touchdown of its supporting leg (left for even j). During its stance the
-supporting FOOT is fixed and the other foot moves by eq 6; during its flight both legs are
-interpolated by eq 7 towards the next touchdown: the lifted leg to the landing configuration
-(straight, at θ₀) and the takeoff leg to the lifted configuration L⃗ = FOOT − HIP. Because every
-touchdown reproduces (θ₀, L⃗), successive steps join up, and a steady run (a fixed point of the
-step map) repeats exactly: its gait cycle is two mirrored steps.
+supporting FOOT is fixed (or, with :data:`runner_usd.model.foot.ROLLING`, stays where it landed,
+flat and then heel up about its toe, while its centre of pressure rolls forward) and the other
+foot moves by eq 6; during its flight both legs are interpolated by eq 7 towards the next
+touchdown: the lifted leg to the landing configuration (straight, at θ₀) and the takeoff leg to
+the lifted configuration L⃗ = FOOT − HIP. Because every touchdown reproduces (θ₀, L⃗),
+successive steps join up, and a steady run (a fixed point of the step map) repeats exactly: its
+gait cycle is two mirrored steps.
 
 Hopper coordinates are used throughout: x forward, y up from the ankle plane (the FOOT point is
-the ankle), z lateral (left leg at −w, right at +w). Arrays are ``(B, ...)`` over a population.
+the landed ankle; the spring stands on the centre of pressure in that plane), z lateral (left
+leg at −w, right at +w). Arrays are ``(B, ...)`` over a population.
 """
 
 from __future__ import annotations
@@ -18,11 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import genes as G
-from . import hopper, kernels, legs
+from . import foot, hopper, kernels, legs
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
 
 LEFT, RIGHT = 0, 1
+
+# Eq 9's target leads the spring's line by the distance the body covers in this time (a fit,
+# runner_usd.fitness): a CM kept on the line itself, where the ground force has no moment about
+# it, holds the trunk upright on average, while runners lean forward a few degrees, more at
+# speed (Novacheck 1998, Gait & Posture 7:77–95).
+TARGET_LEAD = 0.0038  # s
 
 
 @dataclass
@@ -34,7 +43,16 @@ class Steps:
     l, xdot, theta0, alpha, Sx, Sy, Lx, Ly, thigh, shank, half_width : (B,) float64
         Gene values and leg geometry (m, m/s, rad).
     support_x : (B,) float64
-        How far ahead of the ankle (FOOT) the foot's mean centre of pressure lies, m (eq 9).
+        On the paper's fixed foot, how far ahead of the ankle (FOOT) its mean centre of
+        pressure lies, m (eq 9).
+    toe_x, toe_y : (B,) float64
+        The toe tip from the ankle with the foot flat, m (toe_y < 0).
+    cm_ratio : (B,) float64
+        The standing body's centre of mass over the ankle plane, in units of the hip's height
+        over it (eq 9's target lies on the spring's line at that height).
+    cop, push, ramp, start : (B,) float64
+        The rolling foot (:mod:`runner_usd.model.foot`): the centre of pressure's speed share
+        (1), the push-off (m), where it is complete (m) and where it starts (1).
     h : float
         Integration step of eq 2, s.
     t0, ts, T : (B, S) float64
@@ -42,9 +60,9 @@ class Steps:
     y, v : (B, S, K) float64
         Hip height (m) and vertical velocity (m/s) in stance at t0 + k·h.
     y_to, v_to, x_to : (B, S) float64
-        Hip height, vertical velocity and x relative to the foot at takeoff.
+        Hip height, vertical velocity and x relative to the centre of pressure at takeoff.
     foot_x : (B, S) float64
-        x of the supporting foot, m.
+        x of the supporting foot's ankle where it landed (the centre of pressure's start), m.
     v_td : (B, S) float64
         Touchdown vertical velocity, m/s.
     duration : (B,) float64
@@ -67,6 +85,13 @@ class Steps:
     shank: np.ndarray
     half_width: np.ndarray
     support_x: np.ndarray
+    toe_x: np.ndarray
+    toe_y: np.ndarray
+    cm_ratio: np.ndarray
+    cop: np.ndarray
+    push: np.ndarray
+    ramp: np.ndarray
+    start: np.ndarray
     h: float
     t0: np.ndarray
     ts: np.ndarray
@@ -117,7 +142,8 @@ class Steps:
             (left, right); ``foot`` (B, Q, 2, 2) per leg x, y; ``contact`` (B, Q, 2) bool;
             ``mode`` int (see runner_usd.motion.MODE_NAMES); ``step`` int; ``in_stance`` bool;
             ``target`` (B, Q, 2) CM target x, z (eq 9); ``swing_low`` lowest lifted-foot
-            height before clamping, m; ``swing_reach`` lifted hip-foot distance / (thigh + shank).
+            height before clamping, m; ``swing_reach`` lifted hip-foot distance / (thigh + shank);
+            ``pitch`` (B, Q, 2) the supporting foot's pitch, rad (heel up; 0 in flight).
         """
         k = self.legs_at(t)
         legs2 = [k["left"], k["right"]]
@@ -133,6 +159,7 @@ class Steps:
             "in_stance": k["in_stance"],
             "target": np.stack([k["target_x"], k["target_z"]], axis=-1),
             "swing_low": k["swing_low"], "swing_reach": k["swing_reach"], "t_local": k["t_local"],
+            "pitch": both("pitch"),
         }
 
     def legs_at(self, t: np.ndarray) -> dict:
@@ -153,13 +180,15 @@ class Steps:
             ``swing_reach``, ``t_local`` (B, Q) float64; ``mode``, ``step`` (B, Q) int;
             ``in_stance`` (B, Q) bool; ``left`` and ``right``: dicts of (B, Q) arrays ``phi``,
             ``d`` (hip–foot angle from the downward vertical, rad, and distance, m), ``sin_phi``,
-            ``cos_phi``, ``fx``, ``fy`` (the foot, pinned in stance and clamped above the
-            ground, m) and ``contact`` (bool).
+            ``cos_phi``, ``fx``, ``fy`` (the ankle: in stance where it landed, or lifted with
+            the heel; in flight clamped above the ground, m), ``contact`` (bool) and ``pitch``
+            (the supporting foot's heel-up pitch, rad; 0 in flight).
         """
         f, i = self.legs_arrays(t)
         out = {name: {"phi": f[o], "d": f[o + 1], "sin_phi": f[o + 2], "cos_phi": f[o + 3],
-                      "fx": f[o + 4], "fy": f[o + 5], "contact": f[o + 6] > 0.5}
-               for name, o in (("left", 8), ("right", 15))}
+                      "fx": f[o + 4], "fy": f[o + 5], "contact": f[o + 6] > 0.5,
+                      "pitch": f[22 + k]}
+               for k, (name, o) in enumerate((("left", 8), ("right", 15)))}
         out.update(x_hip=f[0], y_hip=f[1], vy_hip=f[2], target_x=f[3], target_z=f[4],
                    swing_low=f[5], swing_reach=f[6], t_local=f[7], mode=i[0], step=i[1],
                    in_stance=i[2] > 0)
@@ -170,9 +199,10 @@ class Steps:
 
         Returns
         -------
-        f : (22, B, Q) float64
+        f : (24, B, Q) float64
             x_hip, y_hip, vy_hip, target_x, target_z, swing_low, swing_reach, t_local, then
-            per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1).
+            per leg (left, right) φ, d, sin φ, cos φ, fx, fy, contact (0 or 1), then the two
+            feet's pitch.
         i : (3, B, Q) int64
             mode, step, in stance (0 or 1).
         """
@@ -186,28 +216,44 @@ class Steps:
         # f_y = f_y0 + S_y (y(τ) − y(0)) from HIP + L⃗; in flight (eq 7, 8) θ_l linear and φ
         # by B_c from the takeoff configuration to the next touchdown's (takeoff leg -> L⃗,
         # lifted leg -> length l at θ₀); flight feet clamped above the ground.
-        # eq 9's target: at the supporting foot in stance, moving in flight from it to FOOT_a,
-        # read as the lifted foot's landing point (where it supports next). Its current
-        # position would drag the target behind the body for most of the flight (the swinging
-        # foot trails until late) and lean the trunk backwards. "The foot placed on the ground"
-        # is read as the foot's mean centre of pressure, support_x ahead of the ankle (FOOT),
-        # not the ankle joint: with the ankle the CM sat behind the foot's support and the
-        # trunk leaned back.
+        # eq 9's target: "the foot placed on the ground" in stance, moving in flight to FOOT_a,
+        # read as the lifted foot's landing point (where it supports next; its current
+        # position would drag the target behind the body for most of the flight and lean the
+        # trunk backwards). On the paper's fixed foot "the foot" is its mean centre of
+        # pressure, support_x ahead of the ankle (with the ankle the CM sat behind the foot's
+        # support and the trunk leaned back); on the rolling foot the point of the spring's
+        # line (centre of pressure to hip) at the CM's height (_target_terms).
         cfg = self._takeoff_configs()
         par = np.stack([self.l, self.xdot, self.theta0, self.alpha, self.Sx, self.Sy, self.Lx,
-                        self.Ly, self.thigh, self.shank, self.half_width, self.support_x,
+                        self.Ly, self.thigh, self.shank, self.half_width,
                         self.duration, self.stride, np.arctan2(self.Lx, -self.Ly),
                         legs.hip_angle(np.hypot(self.Lx, self.Ly), self.thigh, self.shank),
-                        legs.hip_angle(self.l, self.thigh, self.shank)], axis=1)
+                        legs.hip_angle(self.l, self.thigh, self.shank), self.toe_x, self.toe_y,
+                        self.cop] + self._target_terms(), axis=1)
         step = np.stack([self.t0, self.ts, self.T, self.y_to, self.v_to, self.foot_x,
-                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"]], axis=-1)
+                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"], cfg["thl_sup"]],
+                        axis=-1)
         yva = np.stack([self.y, self.v, self.a], axis=-1)
-        f = np.empty((22, B, Q))
+        f = np.empty((24, B, Q))
         i = np.empty((3, B, Q), dtype=np.int64)
         kernels.parallel(lambda sl: kernels.legs_at(
             t[sl], bool(self.steady), float(self.h), float(hopper.GRAVITY), par[sl], step[sl],
-            yva[sl], f[:, sl], i[:, sl]), kernels.chunks(B))
+            yva[sl], f[:, sl], i[:, sl], foot.soft_reach()), kernels.chunks(B))
         return f, i
+
+    def _target_terms(self) -> list:
+        """Eq 9's target terms for the kernel, (B,) each: the share of the spring's line at the
+        CM's height, the lead time (s) and a fixed offset ahead of the centre of pressure (m).
+        The rolling foot's target is on the spring's line; the paper's fixed foot's is its
+        mean centre of pressure, support_x ahead of the ankle."""
+        B = len(self.l)
+        if foot.ROLLING:
+            return [self.cm_ratio, np.full(B, TARGET_LEAD), np.zeros(B)]
+        return [np.zeros(B), np.zeros(B), self.support_x]
+
+    def takeoff_pitch(self) -> np.ndarray:
+        """The supporting foot's heel-up pitch at each step's takeoff, (B, S) rad."""
+        return self._takeoff_configs()["pitch"]
 
     def _stance_height(self, flat, tau):
         """Quintic Hermite interpolation of the stance samples at time tau, (B, Q).
@@ -233,15 +279,23 @@ class Steps:
         col = (slice(None), None)
         l = self.l[col]
         y_td = l * np.cos(self.theta0[col])
-        # Supporting leg: at rest length (d = l) with the foot behind the hip.
-        phi_sup = np.arctan2(-self.x_to, self.y_to)
+        # Supporting leg: the hip over the flat ankle is x_to over the centre of pressure plus
+        # the centre of pressure's travel; the heel has risen (foot.toe_pivot), and eq 7's
+        # blend starts from the leg as it leaves (its length is l to within a hair).
+        hx = self.x_to + self.cop[col] * self.xdot[col] * self.ts
+        ax, ay, pitch, d_sup, up = foot.toe_pivot(hx, self.y_to, l, self.toe_x[col],
+                                                  self.toe_y[col], foot.soft_reach())
+        phi_sup = np.arctan2(ax - hx, self.y_to - ay)
+        thl_l = legs.hip_angle(l, self.thigh[col], self.shank[col])
         # Lifted foot at the end of stance (eq 6), relative to the hip.
         dx = self.Lx[col] + self.xdot[col] * (self.Sx[col] - 1) * self.ts
         foot_y = np.maximum(y_td + self.Ly[col] + self.Sy[col] * (self.y_to - y_td), 0.0)
         dy = foot_y - self.y_to
         d_lift = np.minimum(np.hypot(dx, dy), self.thigh[col] + self.shank[col])
         return {
-            "phi_sup": phi_sup,
+            "phi_sup": phi_sup, "pitch": pitch,
+            "thl_sup": np.where(up, legs.hip_angle(d_sup, self.thigh[col], self.shank[col]),
+                                thl_l),
             "phi_lift": np.arctan2(dx, -dy),
             "thl_lift": legs.hip_angle(d_lift, self.thigh[col], self.shank[col]),
         }
@@ -253,7 +307,9 @@ def _params(genes: np.ndarray, geometry: dict):
                 alpha=c["alpha"], Sx=c["swing_scale_x"], Sy=c["swing_scale_y"],
                 Lx=c["swing_start_x"], Ly=c["swing_start_y"], thigh=geometry["thigh"],
                 shank=geometry["shank"], half_width=geometry["half_width"],
-                support_x=geometry["support_x"])
+                support_x=geometry["support_x"], toe_x=geometry["toe_x"],
+                toe_y=geometry["toe_y"], cm_ratio=geometry["cm_ratio"],
+                **foot.stance_foot(c["leg_length"]))
     return c, base
 
 
@@ -293,16 +349,18 @@ def steady_steps(genes: np.ndarray, geometry: dict, h: float) -> Steps:
     ----------
     genes : (B, G) float64
     geometry : dict
-        ``thigh``, ``shank``, ``half_width``, ``support_x`` (B,) m.
+        ``thigh``, ``shank``, ``half_width``, ``support_x``, ``toe_x``, ``toe_y`` (B,) m and
+        ``cm_ratio`` (B,) 1.
     h : float
         Integration step of eq 2, s.
     """
     c, base = _params(genes, geometry)
     args = (c["leg_length"], c["speed"], c["stiffness"], c["mass"], c["landing_angle"])
-    v, reason = hopper.steady_touchdown_velocity(*args, h)
+    rolling = {k: base[k] for k in ("cop", "push", "ramp", "start")}
+    v, reason = hopper.steady_touchdown_velocity(*args, h, **rolling)
     ok = reason == hopper.REASON_OK
     v_safe = np.where(ok, v, -1.0)
-    st = hopper.stance(*args, v_safe, h)
+    st = hopper.stance(*args, v_safe, h, **rolling)
     T, flight_ok = hopper.jump_time(st.y_takeoff, st.v_takeoff, c["leg_length"] *
                                     np.cos(c["landing_angle"]))
     reason = np.where(ok & (st.reason != 0), st.reason, reason)
@@ -328,7 +386,8 @@ def free_steps(genes: np.ndarray, geometry: dict, h: float, n_steps: int, v0=0.0
         ok = reason == 0
         v_safe = np.where(ok, v, -1.0)
         st = hopper.stance(c["leg_length"], c["speed"], kappa, c["mass"], c["landing_angle"],
-                           v_safe, h)
+                           v_safe, h, cop=base["cop"], push=base["push"], ramp=base["ramp"],
+                           start=base["start"])
         T, fok = hopper.jump_time(st.y_takeoff, st.v_takeoff,
                                   c["leg_length"] * np.cos(c["landing_angle"]))
         reason = np.where(ok & (st.reason != 0), st.reason, reason)

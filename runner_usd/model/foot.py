@@ -1,0 +1,143 @@
+"""The rolling foot: a centre of pressure that travels, a push-off, and the heel that rises.
+
+*Departure from the paper*, whose supporting FOOT is a fixed point. With a fixed pivot the
+contact length is about 2·l·sin θ₀, so a human contact (0.85–1.05 m at 5 m/s, Dorn, Schache &
+Pandy 2012, J Exp Biol 215:1944–1956) needs sin θ₀ ≥ 0.5; the hip then touches down about
+0.73 m over the ankle for a 0.86 m leg, and even with no dip the mid-stance knee is flexed
+about 63° (runners: 35–50°, Novacheck 1998, Gait & Posture 7:77–95). A runner's stance is
+longer than its leg's sweep for two reasons, and the model takes both:
+
+* **The centre of pressure rolls.** It travels from under the ankle to the forefoot during
+  stance, 0.1–0.2 m in shod heel-to-midfoot runners (Cavanagh & Lafortune 1980, J Biomech
+  13:397–406; De Cock et al. 2008, Gait & Posture 27:669–675). The spring of eq 2 stands on it:
+  it moves forward at :data:`COP_SHARE`·ẋ, a fifth of the contact length: 0.14–0.20 m at
+  human contact lengths (0.7–1.0 m), the last at the toe tip. Because eq 2 holds ẋ constant,
+  the stance over a centre of pressure moving at a constant speed is eq 2 itself at the hip's
+  speed over it, (1 − COP_SHARE)·ẋ (:func:`runner_usd.model.hopper.stance`).
+* **The leg pushes off.** The ankle plantarflexes and the hip extends, and the leg from the hip
+  to the ground is longer at toe-off than at touchdown: the stance is asymmetric, the foot
+  landing about 0.2–0.3 m ahead of the hip and leaving about 0.4–0.5 m behind it at 4–5 m/s
+  (Novacheck 1998; Dorn et al. 2012). The spring's rest length grows by :data:`PUSH_OFF`·l
+  (0.17 m for the adult: the ankle's rise on its toe, about 0.1 m at 25–30° of plantarflexion,
+  and the knee's extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l
+  past the centre of pressure; the spring does the push-off's positive work. A push that starts
+  only once the hip has passed the centre of pressure loads the leg late and hard: peak forces
+  were 3.1–3.4 body weights at 5 m/s where runners reach 2.5–2.9.
+
+The kinematic leg follows (:func:`toe_pivot`): the foot stays flat, its ankle where it landed,
+while the ankle is within the leg's reach l (the knee at its touchdown flexion); in late stance
+the heel rises, the foot turning about its toe, which stays on the ground. Eq 9's target lies
+on the spring's line at the centre of mass's height (the ground force then has no moment about
+the CM; under the centre of pressure itself the trunk leaned back 20–30°), led by
+ẋ·:data:`runner_usd.model.steps.TARGET_LEAD`. The balance rule's mass moments keep the foot's
+own offset flat (its 1.45 % of the mass moves by a few centimetres).
+
+**Off by default** (:data:`ROLLING`): the model runs the paper's fixed, flat foot, bit for bit.
+What the rolling foot does, measured (``runner-usd bench realism`` with ``ROLLING = True`` and
+the objective's weights refitted by CMA-ES at 3, 5 and 7 m/s, seed 0):
+
+* It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
+  and cadence also have a human stance knee (35–50°; the fixed foot: none), and 8 of the 9
+  realism metrics can hold at once. The missing one is the peak force (2.9–3.4 BW there).
+* The objective does not pick them at speed. At 3 m/s all nine metrics are inside for the
+  three seeds (knee 36–41°), but at 5–10 m/s the evolved runs land almost under the hip
+  (θ₀ ≈ 0.1) on a stiff leg: contacts too short, cadence too high, 3.7–5 BW, the knee 30–34°;
+  27 of 45 inside against the fixed foot's 34. γ and E_θ (the arms follow both thighs) favour a
+  small landing angle, and a larger one with this fixed push-off only has bounding cycles
+  (100–110 steps/min, 6.5 BW at 7 m/s): the push-off's work has to match the speed.
+* Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
+  impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
+  vertical (1.8 rad), which the swing's toe clearance then clips.
+
+The constants are the body's, not genes: with them as genes the genetic algorithm bought long,
+crouched stances from a big push-off. Their values are chosen within the published bands above;
+a sweep of 4,000 random genes at 5 m/s (COP_SHARE 0.08–0.25, PUSH_OFF 0.08–0.25) put the most
+human-like stances (the knee 35–50°, contact, cadence and force nearest the runners') at 0.2
+and 0.2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ROLLING", "COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
+           "soft_reach", "toe_pivot", "stance_foot"]
+
+# Off: the model runs the paper's fixed, flat foot (the module docstring says why).
+ROLLING = False
+COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
+PUSH_OFF = 0.2  # 1, growth of the spring's rest length by toe-off, in units of l
+PUSH_RAMP = 0.5  # 1, the hip's place past the centre of pressure where it is complete, in l
+PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
+# The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share
+# of the leg's reach l short of it; the leg then approaches l smoothly (toe_pivot).
+SOFT_REACH = 0.04  # 1
+
+
+def toe_pivot(hx, hy, reach, toe_x, toe_y, soft=None):
+    """The supporting foot's ankle and pitch for a hip at (hx, hy) from the flat ankle.
+
+    The foot is flat while the hip is within (1 − :data:`SOFT_REACH`)·``reach`` of its ankle,
+    or behind it; past that, with the hip ahead, it turns about its toe tip (on the ground) so
+    that the ankle is at r from the hip, r rising smoothly towards ``reach``:
+    r = r₀ + δ·tanh((d − r₀)/δ), r₀ = (1 − SOFT_REACH)·reach, δ = SOFT_REACH·reach, d the flat
+    ankle's distance. The ankle lies on both the circle of radius |toe| about the toe and the
+    circle of radius r about the hip (closed form), on the side that lifts the heel. r and its
+    first two derivatives in d are continuous where the heel starts to rise (with a hard switch
+    at r = reach the stance thigh's rate kinked there, and the arms that follow it reached
+    thousands of rad/s²).
+
+    Parameters
+    ----------
+    hx, hy : arrays, broadcastable
+        The hip from the flat foot's ankle, m (x forward, y up).
+    reach : array
+        The leg's reach l, m.
+    toe_x, toe_y : arrays
+        The toe tip from the ankle with the foot flat, m (toe_y < 0: down to the ground).
+    soft : float, optional
+        SOFT_REACH (the default); 0 keeps the foot flat (the paper's).
+
+    Returns
+    -------
+    ax, ay, pitch, d : arrays
+        The ankle from its flat place (m), the foot's pitch (rad, ≥ 0: heel up, toes down) and
+        the hip-to-ankle distance, m.
+    up : array of bool
+        Where the heel is up.
+    """
+    soft = SOFT_REACH if soft is None else float(soft)
+    hx, hy, reach, toe_x, toe_y = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (hx, hy, reach, toe_x, toe_y)))
+    d = np.hypot(hx, hy)
+    r0, delta = (1.0 - soft) * reach, soft * reach
+    up = (soft > 0) & (hx > 0) & (d > r0)
+    r = np.where(up, r0 + delta * np.tanh((d - r0) / np.where(up, delta, 1.0)), d)
+    ex, ey = hx - toe_x, hy - toe_y  # toe → hip
+    D = np.maximum(np.hypot(ex, ey), 1e-12)
+    ex, ey = ex / D, ey / D
+    rb2 = toe_x * toe_x + toe_y * toe_y
+    a = np.clip((rb2 - r * r + D * D) / (2 * D), -np.sqrt(rb2), np.sqrt(rb2))
+    hh = np.sqrt(np.maximum(rb2 - a * a, 0.0))
+    ax = toe_x + a * ex - hh * ey
+    ay = toe_y + a * ey + hh * ex
+    # the turn from the flat ankle (−toe) to the lifted one, both seen from the toe
+    ux, uy, vx, vy = ax - toe_x, ay - toe_y, -toe_x, -toe_y
+    pitch = np.arctan2(ux * vy - uy * vx, ux * vx + uy * vy)
+    zero = np.zeros_like(hx)
+    return np.where(up, ax, zero), np.where(up, ay, zero), np.where(up, pitch, zero), r, up
+
+
+def soft_reach() -> float:
+    """:data:`SOFT_REACH` when the foot rolls (:data:`ROLLING`), else 0 (a flat foot)."""
+    return SOFT_REACH if ROLLING else 0.0
+
+
+def stance_foot(l):
+    """Per-individual rolling-foot parameters for :func:`runner_usd.model.hopper.stance` from
+    the leg lengths l (B,) m: ``cop`` (1), ``push`` (m), ``ramp`` (m) and ``start`` (1),
+    each (B,)."""
+    l = np.asarray(l, dtype=np.float64)
+    on = 1.0 if ROLLING else 0.0
+    return {"cop": np.full(l.shape, on * COP_SHARE), "push": on * PUSH_OFF * l,
+            "ramp": PUSH_RAMP * l, "start": np.full(l.shape, PUSH_START)}

@@ -1,0 +1,83 @@
+"""The rolling foot (runner_usd.model.foot): the stance over a moving centre of pressure, the
+push-off, and the heel that rises about the toe."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from runner_usd import genes as G
+from runner_usd.model import DEFAULT_H, foot, hopper, simulate
+
+TOE = (0.20, -0.068)  # m, the default adult's toe tip from the ankle, about
+# A 5 m/s gene with a steady cycle on the rolling foot (the default gene runs the paper's).
+ROLLING_GENE = dict(stiffness=14460.0, landing_angle=0.141, alpha=1.03, swing_scale_x=1.0,
+                    swing_scale_y=0.6, swing_start_x=0.17, swing_start_y=-0.8)
+
+
+@pytest.fixture
+def rolling(monkeypatch):
+    monkeypatch.setattr(foot, "ROLLING", True)
+
+
+def test_the_foot_stays_flat_within_reach_and_turns_about_its_toe_beyond():
+    reach = 0.846
+    r0 = (1 - foot.SOFT_REACH) * reach
+    ang = np.linspace(-0.6, 0.9, 41)
+    for r in (0.5, r0 * 0.999):  # within reach: flat
+        ax, ay, pitch, d, _ = foot.toe_pivot(r * np.sin(ang), r * np.cos(ang), reach, *TOE)
+        assert not ax.any() and not ay.any() and not pitch.any()
+        np.testing.assert_allclose(d, r)
+    # the hip behind the ankle (early stance, touchdown at d = reach): flat
+    ax, ay, pitch, d, _ = foot.toe_pivot(-0.3, np.sqrt(reach**2 - 0.09), reach, *TOE)
+    assert ax == ay == pitch == 0.0
+    hx, hy = 0.2 + 0.4 * np.linspace(0, 1, 50), np.full(50, 0.80)  # hips ahead, out of reach
+    ax, ay, pitch, d, _ = foot.toe_pivot(hx, hy, reach, *TOE)
+    flat = np.hypot(hx, hy)
+    r = r0 + (reach - r0) * np.tanh((flat - r0) / (reach - r0))
+    np.testing.assert_allclose(np.hypot(hx - ax, hy - ay), r, atol=1e-12)  # the leg at r
+    np.testing.assert_allclose(d, r, atol=1e-15)
+    assert (r < reach).all() and (np.diff(r) > 0).all()
+    np.testing.assert_allclose(np.hypot(ax - TOE[0], ay - TOE[1]), np.hypot(*TOE), atol=1e-12)
+    assert (ay > 0).all() and (pitch > 0).all() and (np.diff(pitch) > 0).all()  # heel up
+    # continuous where the heel starts to rise: just past it the ankle has hardly moved
+    edge = r0 * (1 + 1e-9) / np.hypot(0.35, 0.8)
+    ax, ay, pitch, d, _ = foot.toe_pivot(0.35 * edge, 0.8 * edge, reach, *TOE)
+    assert abs(ax) < 1e-6 and abs(ay) < 1e-6 and 0 <= pitch < 1e-5
+
+
+def test_a_rolling_stance_is_eq2_at_the_hips_speed_over_the_centre_of_pressure():
+    # eq 2 holds ẋ constant, so over a centre of pressure moving at cop·ẋ it is the fixed-foot
+    # stance at (1 − cop)·ẋ, bit for bit
+    l, xdot, kappa, m, th, v = 0.846, 5.0, 12000.0, 70.0, 0.35, -0.6
+    rolled = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, cop=0.14)
+    fixed = hopper.stance(l, xdot * (1.0 - 0.14), kappa, m, th, v, DEFAULT_H)
+    for k in ("duration", "y_takeoff", "v_takeoff", "x_takeoff"):
+        np.testing.assert_array_equal(getattr(rolled, k), getattr(fixed, k), err_msg=k)
+
+
+def test_the_push_off_lengthens_the_leg_and_the_stance_continuously():
+    l, xdot, kappa, m, th, v = 0.846, 5.0, 12000.0, 70.0, 0.35, -0.6
+    base = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H)
+    pushes = np.array([1e-7, 0.02, 0.05, 0.1])
+    st = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, push=pushes, ramp=0.5 * l)
+    d_to = np.hypot(st.x_takeoff, st.y_takeoff)
+    z = np.clip(st.x_takeoff / (0.5 * l), 0, 1)
+    np.testing.assert_allclose(d_to, l + pushes * z * z * (3 - 2 * z), atol=1e-9)  # at rest
+    assert (np.diff(d_to) > 0).all() and (np.diff(st.duration) > 0).all()
+    assert abs(st.duration[0] - base.duration) < 1e-6  # a vanishing push is the paper's stance
+
+
+def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(rolling):
+    sim = simulate(G.default_gene(**ROLLING_GENE)[None])
+    assert sim.feasible[0], sim.reason_names()
+    m = sim.motion(0, fps=240)
+    toes = m.joint_positions()[:, [m.joint("l_toe"), m.joint("r_toe")]]
+    for k in range(2):
+        down = m.contact[:-1, k]  # the last frame is the seam, frame 0 again
+        toes_k, feet_k = toes[:-1, k], m.feet[:-1, k]
+        assert np.abs(toes_k[down, 1]).max() < 1e-6  # the toe tip on the ground throughout
+        heel_up = feet_k[down, 1] > sim.geometry.ankle_height[0] + 1e-4
+        assert heel_up.any() and not heel_up.all()  # flat first, heel up before takeoff
+        first_up = np.flatnonzero(heel_up)[0]
+        assert heel_up[first_up:].all()  # once the heel rises it stays up until takeoff
