@@ -44,7 +44,10 @@ the objective's weights refitted by CMA-ES at 3, 5 and 7 m/s, seed 0):
   (θ₀ ≈ 0.1) on a stiff leg: contacts too short, cadence too high, 3.7–5 BW, the knee 30–34°;
   27 of 45 inside against the fixed foot's 34. γ and E_θ (the arms follow both thighs) favour a
   small landing angle, and a larger one with this fixed push-off only has bounding cycles
-  (100–110 steps/min, 6.5 BW at 7 m/s): the push-off's work has to match the speed.
+  (100–110 steps/min, 6.5 BW at 7 m/s). With less push-off (PUSH_OFF 0.05–0.1, the same
+  weights) the evolved runs flip to the other side: landing angles 0.5–0.8 and the crouch
+  again (knee 57–99°). The push-off's work has to match the speed, which a body constant
+  cannot.
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
