@@ -66,11 +66,12 @@ import numpy as np
 from . import genes as G
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
-from .model import DEFAULT_H, kernels, simulate
+from .model import DEFAULT_H, foot, kernels, simulate
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
-           "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "KNEE_REFERENCE"]
+           "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "ROLLING_WEIGHTS",
+           "KNEE_REFERENCE"]
 
 GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
 EFFORT_SCALE = 60.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
@@ -79,6 +80,10 @@ SWING_WEIGHT = 8.12  # 1
 FORCE_WEIGHT = 0.0513  # 1
 KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
+# The same four for the rolling foot (runner_usd.model.foot, off by default), fitted the same
+# way on it (CMA-ES over the weights and eq 9's lead, fresh 128 × 40 evolutions at 3, 5 and
+# 7 m/s, seed 0, PUSH_OFF 0.175).
+ROLLING_WEIGHTS = (6.12, 0.108, 0.0191, 0.00351)  # swing, force, knee, support; 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 _G = STANDARD_GRAVITY  # m/s²
 _DEFAULT_LEG = 0.846  # m, about the default gene's l (γ's floor when no leg length is given)
@@ -223,7 +228,7 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     ``support``: l / (ẋ·t_c) — Kram & Taylor's (1990, Nature 346:265–267) cost of supporting
     body weight, ∝ 1/t_c, per metre.
     ``total``: Σ weight · term with :data:`SWING_WEIGHT`, :data:`FORCE_WEIGHT`,
-    :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT`.
+    :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT` (:data:`ROLLING_WEIGHTS` on the rolling foot).
     Lengths are in units of l and times of √(l/g), so one set of weights serves every body
     and speed (Froude scaling).
     """
@@ -242,8 +247,9 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     arm = np.sin(0.5 * sim.node_knee.reshape(B, P, M)[:, stance]) / np.sin(0.5 * KNEE_REFERENCE)
     knee = unit * np.sum(((F * arm) ** 3 * dt).reshape(B, -1), axis=1)
     support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
-    total = (SWING_WEIGHT * swing + FORCE_WEIGHT * force + KNEE_WEIGHT * knee
-             + SUPPORT_WEIGHT * support)
+    w = ROLLING_WEIGHTS if foot.ROLLING else (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT,
+                                              SUPPORT_WEIGHT)
+    total = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
     return {"swing": swing, "force": force, "knee": knee, "support": support, "total": total}
 
 

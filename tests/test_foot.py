@@ -81,3 +81,15 @@ def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(rolling
         assert heel_up.any() and not heel_up.all()  # flat first, heel up before takeoff
         first_up = np.flatnonzero(heel_up)[0]
         assert heel_up[first_up:].all()  # once the heel rises it stays up until takeoff
+
+
+def test_the_rolling_foot_is_scored_with_its_own_weights(rolling):
+    from runner_usd import fitness
+
+    sim = simulate(G.default_gene(**ROLLING_GENE)[None], grids=False)
+    m = fitness.metabolic(sim)
+    w = fitness.ROLLING_WEIGHTS
+    expect = w[0] * m["swing"] + w[1] * m["force"] + w[2] * m["knee"] + w[3] * m["support"]
+    np.testing.assert_allclose(m["total"], expect, rtol=1e-15)
+    assert w != (fitness.SWING_WEIGHT, fitness.FORCE_WEIGHT, fitness.KNEE_WEIGHT,
+                 fitness.SUPPORT_WEIGHT)

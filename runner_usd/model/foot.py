@@ -18,7 +18,7 @@ longer than its leg's sweep for two reasons, and the model takes both:
   to the ground is longer at toe-off than at touchdown: the stance is asymmetric, the foot
   landing about 0.2–0.3 m ahead of the hip and leaving about 0.4–0.5 m behind it at 4–5 m/s
   (Novacheck 1998; Dorn et al. 2012). The spring's rest length grows by :data:`PUSH_OFF`·l
-  (0.17 m for the adult: the ankle's rise on its toe, about 0.1 m at 25–30° of plantarflexion,
+  (0.15 m for the adult: the ankle's rise on its toe, about 0.1 m at 25–30° of plantarflexion,
   and the knee's extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l
   past the centre of pressure; the spring does the push-off's positive work. A push that starts
   only once the hip has passed the centre of pressure loads the leg late and hard: peak forces
@@ -32,31 +32,33 @@ the CM; under the centre of pressure itself the trunk leaned back 20–30°), le
 ẋ·:data:`runner_usd.model.steps.TARGET_LEAD`. The balance rule's mass moments keep the foot's
 own offset flat (its 1.45 % of the mass moves by a few centimetres).
 
+The constants are the body's, not genes (as genes, the genetic algorithm bought long, crouched
+stances from a big push-off): COP_SHARE within the published band, PUSH_OFF where the
+objective itself puts it (below).
+
 **Off by default** (:data:`ROLLING`): the model runs the paper's fixed, flat foot, bit for bit.
-What the rolling foot does, measured (``runner-usd bench realism`` with ``ROLLING = True`` and
-the objective's weights refitted by CMA-ES at 3, 5 and 7 m/s, seed 0):
+What the rolling foot does, measured with ``ROLLING = True`` (the objective's own weights for
+it, :data:`runner_usd.fitness.ROLLING_WEIGHTS`):
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
-  and cadence also have a human stance knee (35–50°; the fixed foot: none), and 8 of the 9
-  realism metrics can hold at once. The missing one is the peak force (2.9–3.4 BW there).
-* The objective does not pick them at speed. At 3 m/s all nine metrics are inside for the
-  three seeds (knee 36–41°), but at 5–10 m/s the evolved runs land almost under the hip
-  (θ₀ ≈ 0.1) on a stiff leg: contacts too short, cadence too high, 3.7–5 BW, the knee 30–34°;
-  27 of 45 inside against the fixed foot's 34. γ and E_θ (the arms follow both thighs) favour a
-  small landing angle, and a larger one with this fixed push-off only has bounding cycles
-  (100–110 steps/min, 6.5 BW at 7 m/s). With less push-off (PUSH_OFF 0.05–0.1, the same
-  weights) the evolved runs flip to the other side: landing angles 0.5–0.8 and the crouch
-  again (knee 57–99°). The push-off's work has to match the speed, which a body constant
-  cannot.
+  and cadence also have a human stance knee (35–50°; the fixed foot: none).
+* PUSH_OFF is where the objective itself puts it: with the push-off swept over 0.1–0.25 (the
+  other weights fixed), the best eval of 128 × 40 evolutions lies at 0.175 at 3, 5 and 10 m/s
+  alike. Less push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more,
+  and they land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound.
+* ``runner-usd bench realism`` (its ``run`` with ROLLING on, seeds 0–2): 32 of 45 inside, the
+  stance knee inside at 5, 7 and 10 m/s (43–48°; 2 and 3 m/s: 52° and 57°), where the fixed
+  foot has 34 of 45 and the knee outside at every speed (72–84°). The other misses: cadence a
+  little high at 5 and 7 m/s (196, 213) and low at 2 and 3 m/s (127, 151) with long contacts
+  there (0.39, 0.35 s), the CoM's excursion just over the band at 2, 7 and 10 m/s.
+* Looked at (a strobe at 5 m/s): upright, on a foot that lands flat and leaves on its toe, but
+  the swing foot stays low (L⃗y ≈ −0.8 m: the lifted foot near the ground at touchdown), so it
+  reads as a shuffling jog rather than a run. Nothing in the objective pays for a swing leg that
+  does not fold (a runner's folds to about 90–120° at the knee, which makes the swing cheaper).
+  That, and not the count, is why the default stays the paper's foot.
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
-
-The constants are the body's, not genes: with them as genes the genetic algorithm bought long,
-crouched stances from a big push-off. Their values are chosen within the published bands above;
-a sweep of 4,000 random genes at 5 m/s (COP_SHARE 0.08–0.25, PUSH_OFF 0.08–0.25) put the most
-human-like stances (the knee 35–50°, contact, cadence and force nearest the runners') at 0.2
-and 0.2.
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ __all__ = ["ROLLING", "COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_
 # Off: the model runs the paper's fixed, flat foot (the module docstring says why).
 ROLLING = False
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
-PUSH_OFF = 0.2  # 1, growth of the spring's rest length by toe-off, in units of l
+PUSH_OFF = 0.175  # 1, growth of the spring's rest length by toe-off, in units of l
 PUSH_RAMP = 0.5  # 1, the hip's place past the centre of pressure where it is complete, in l
 PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
 # The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share

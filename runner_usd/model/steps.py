@@ -31,7 +31,7 @@ LEFT, RIGHT = 0, 1
 # runner_usd.fitness): a CM kept on the line itself, where the ground force has no moment about
 # it, holds the trunk upright on average, while runners lean forward a few degrees, more at
 # speed (Novacheck 1998, Gait & Posture 7:77–95).
-TARGET_LEAD = 0.0038  # s
+TARGET_LEAD = 0.0039  # s
 
 
 @dataclass
