@@ -56,6 +56,12 @@ it, :data:`runner_usd.fitness.ROLLING_WEIGHTS`):
   reads as a shuffling jog rather than a run. Nothing in the objective pays for a swing leg that
   does not fold (a runner's folds to about 90–120° at the knee, which makes the swing cheaper).
   That, and not the count, is why the default stays the paper's foot.
+* With the swing held folded (L⃗y fixed at −0.4 m, the other genes evolved; seeds 0–2) it reads
+  as a run in its strobe (knee lift, the heel kicked up behind, arms countering, toe-off) and
+  36 of 45 are inside: all nine at 7 and 10 m/s, 8 at 5 m/s (knee 52°); the jog end stays slow
+  (124 and 145 steps/min at 2 and 3 m/s, contacts 0.40 and 0.32 s, knee 54–56°). γ and E_θ are
+  what prefer the low swing: at 5 m/s eval 0.277 folded against 0.245 free (γ 0.24 against
+  0.18), with the metabolic part equal.
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
