@@ -36,7 +36,8 @@ def metrics(motion: Motion) -> dict[str, float]:
     contact and flight time are per step; duty factor is one foot's contact share of the
     stride; peak vertical force is m·(ÿ − g) / (m·|g|) at the pelvis (the hopper's mass); trunk lean
     is the mean forward pitch of the spine (+: forward); foot slide is the largest horizontal
-    travel of a toe tip while its foot is in contact (0 when the feet are pinned).
+    travel of a foot's pinned point while it is in contact, the ankle or the toe tip, whichever
+    moved less (0 when the feet are pinned).
     """
     fps = motion.fps
     dt = 1.0 / fps
@@ -64,14 +65,17 @@ def metrics(motion: Motion) -> dict[str, float]:
     up_x = 2 * (x * yq - z * w)
     up_y = 1 - 2 * (x * x + z * z)
     lean = float(np.degrees(np.mean(np.arctan2(up_x, up_y))))
-    # Slide at the toe tip: the foot in contact is flat on its ankle, then turns about its toe
-    # as the heel rises (runner_usd.model.foot), so the toe is the point that stays put.
+    # The slide of the point a foot in contact is pinned at: its ankle while it is flat, its
+    # toe tip once the heel rises (runner_usd.model.foot); a foot that slides moves both.
     slide = 0.0
-    toes = motion.joint_positions()[:, [motion.joint("l_toe"), motion.joint("r_toe")]]
+    points = [motion.feet]
+    if motion.has_joints("l_toe", "r_toe"):
+        points.append(motion.joint_positions()[:, [motion.joint("l_toe"), motion.joint("r_toe")]])
     for k in range(2):
         for a, b in _runs(motion.contact[:, k]):
-            p = toes[a:b, k][:, [0, 2]]
-            slide = max(slide, float(np.max(np.linalg.norm(p - p[0], axis=1))))
+            travel = [float(np.max(np.linalg.norm(p[a:b, k][:, [0, 2]] - p[a, k][[0, 2]],
+                                                  axis=1))) for p in points]
+            slide = max(slide, min(travel))
     travel = motion.root_translation[-1, 0] - motion.root_translation[0, 0]
     span = motion.times[-1] - motion.times[0]
     return {

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from runner_usd import genes as G
+from runner_usd.gait import metrics
 from runner_usd.model import DEFAULT_H, foot, hopper, simulate
 
 TOE = (0.20, -0.068)  # m, the default adult's toe tip from the ankle, about
@@ -81,6 +82,7 @@ def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(rolling
         assert heel_up.any() and not heel_up.all()  # flat first, heel up before takeoff
         first_up = np.flatnonzero(heel_up)[0]
         assert heel_up[first_up:].all()  # once the heel rises it stays up until takeoff
+    assert metrics(m)["foot_slide"] < 1e-9  # pinned at the ankle, then at the toe
 
 
 def test_the_rolling_foot_is_scored_with_its_own_weights(rolling):

@@ -58,7 +58,7 @@ class Stance:
     y_takeoff, v_takeoff : (*S,) float64
         Hip height (m) and vertical velocity (m/s) at takeoff.
     x_takeoff : (*S,) float64
-        Hip x relative to the foot at takeoff, m (negative: the foot is ahead).
+        Hip x relative to the centre of pressure at takeoff, m (negative: it is ahead).
     reason : (*S,) int
         REASON_OK or REASON_HIP_GROUND.
     """

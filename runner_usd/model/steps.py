@@ -27,10 +27,11 @@ __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
 
 LEFT, RIGHT = 0, 1
 
-# Eq 9's target leads the spring's line by the distance the body covers in this time (a fit,
-# runner_usd.fitness): a CM kept on the line itself, where the ground force has no moment about
-# it, holds the trunk upright on average, while runners lean forward a few degrees, more at
-# speed (Novacheck 1998, Gait & Posture 7:77–95).
+# On the rolling foot (runner_usd.model.foot), eq 9's target leads the spring's line by the
+# distance the body covers in this time (fitted with runner_usd.fitness.ROLLING_WEIGHTS): a CM
+# kept on the line itself, where the ground force has no moment about it, holds the trunk
+# upright on average, while runners lean forward a few degrees, more at speed (Novacheck 1998,
+# Gait & Posture 7:77–95).
 TARGET_LEAD = 0.0039  # s
 
 
