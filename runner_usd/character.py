@@ -367,6 +367,38 @@ class Character:
             total += m * ((a["gyration"][k] * seg_len) ** 2 + perp2)
         return total
 
+    def swing_inertia(self) -> tuple[float, float]:
+        """The leg's moment of inertia about the hip (sagittal axis) as the knee folds:
+        I(θ_k) = A + B·cos θ_k, θ_k the knee flexion (0 straight).
+
+        The shank and foot are taken as one body whose centre of mass lies on the shank's line
+        at its rest distance from the knee (the foot's small forward offset is left out).
+
+        Returns
+        -------
+        A, B : float, kg·m²
+        """
+        P = self.rest_positions
+        a = self.segment_arrays()
+        com = self.segment_com(P)
+        seg = {s.name: k for k, s in enumerate(self.segments)}
+
+        def own(k):  # mass and inertia about its own centre, kg and kg·m²
+            m = a["mass_fraction"][k] * self.mass
+            L = np.linalg.norm(P[a["distal"][k]] - P[a["proximal"][k]])
+            return m, m * (a["gyration"][k] * L) ** 2
+
+        hip, knee = P[_P["l_hip"]], P[_P["l_knee"]]
+        m_t, i_t = own(seg["l_thigh"])
+        i_t += m_t * float(np.sum((com[seg["l_thigh"]] - hip)[:2] ** 2))
+        parts = [seg["l_shank"], seg["l_foot"]]
+        m = np.array([own(k)[0] for k in parts])
+        r = np.array([(com[k] - knee)[:2] for k in parts])
+        c = (m[:, None] * r).sum(axis=0) / m.sum()
+        i_own = sum(own(k)[1] for k in parts) + float(np.sum(m * np.sum((r - c) ** 2, axis=1)))
+        t, dc = float(np.linalg.norm((knee - hip)[:2])), float(np.linalg.norm(c))
+        return i_t + i_own + m.sum() * (t * t + dc * dc), 2.0 * m.sum() * t * dc
+
     def _descendants(self, j: int) -> set[int]:
         out = {j}
         for i, p in enumerate(self.parents):  # parents precede children in JOINTS

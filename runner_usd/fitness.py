@@ -35,6 +35,17 @@ E_r = E_θ + E_m:
   out and land inside too; adding the chosen weights' own evolutions (87,000 genes) left the
   picks inside (``runner-usd bench realism`` measures it with fresh evolutions).
   Among the terms tried, a bounce term (Cavagna's vertical work per metre) took weight 0.
+* **The natural model** (:mod:`runner_usd.model.variant`) departs in three more places. The
+  leg is cheaper to swing as it folds: the hip's θ̈ is weighted by the whole leg's inertia
+  about the hip at each node (:meth:`runner_usd.character.Character.swing_inertia`, A + B·cos of
+  the knee flexion; a straight leg's is the rest inertia), and the swing cost by the swinging
+  legs' mean inertia share (distal mass costs runners more: Myers & Steudel 1985, J Exp Biol
+  116:363–373). A bounce cost, the body's rise from its lowest point in stance to its peak in
+  flight per metre (the vertical work of Cavagna et al. 1988), is added. Its weights,
+  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 14 iterations) of the four weights, the
+  bounce weight and eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`), each loss the
+  distance outside the human ranges of :mod:`runner_usd.realism` of fresh 128 × 40 evolutions
+  at **3, 5 and 7 m/s, seed 0**; 2 and 10 m/s and seeds 1–2 are held out.
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
@@ -66,11 +77,11 @@ import numpy as np
 from . import genes as G
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
-from .model import DEFAULT_H, foot, kernels, simulate
+from .model import DEFAULT_H, kernels, simulate, variant
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
-           "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "ROLLING_WEIGHTS",
+           "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "NATURAL_WEIGHTS",
            "KNEE_REFERENCE"]
 
 GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
@@ -80,10 +91,9 @@ SWING_WEIGHT = 8.12  # 1
 FORCE_WEIGHT = 0.0513  # 1
 KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
-# The same four for the rolling foot (runner_usd.model.foot, off by default), fitted the same
-# way on it (CMA-ES over the weights and eq 9's lead, fresh 128 × 40 evolutions at 3, 5 and
-# 7 m/s, seed 0, PUSH_OFF 0.175).
-ROLLING_WEIGHTS = (6.12, 0.108, 0.0191, 0.00351)  # swing, force, knee, support; 1
+# The same four and a bounce weight for the natural model (runner_usd.model.variant; the fit is
+# in the module docstring).
+NATURAL_WEIGHTS = (7.78, 0.0865, 0.0214, 0.00234, 1.12)  # swing, force, knee, support, bounce; 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 _G = STANDARD_GRAVITY  # m/s²
 _DEFAULT_LEG = 0.846  # m, about the default gene's l (γ's floor when no leg length is given)
@@ -198,6 +208,10 @@ def angular_effort(sim) -> np.ndarray:
     for p in np.flatnonzero(stance):
         leg = (p // 2) % 2
         actuated[2 * leg:2 * leg + 2, p] = False
+    if variant.natural():
+        # the hip turns the whole leg, whose inertia falls as the knee folds
+        acc = acc.copy()
+        acc[:, (0, 2)] *= np.sqrt(sim.node_fold.reshape(B, 2, P, M))
     # ∫ Σ I θ̈² dt over the run, each gene on its own (compiled: kernels.effort_sum)
     work = np.empty(B)
     acc, dt = np.ascontiguousarray(acc), np.ascontiguousarray(dt)
@@ -227,8 +241,11 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     Frederick 1987, J Appl Physiol 62:2326–2337). θ_ref = :data:`KNEE_REFERENCE`.
     ``support``: l / (ẋ·t_c) — Kram & Taylor's (1990, Nature 346:265–267) cost of supporting
     body weight, ∝ 1/t_c, per metre.
+    ``bounce``: the body's rise from its lowest point in stance to its peak in flight, per
+    metre (Cavagna et al. 1988, J Physiol 399:81–92), scored on the natural model only.
     ``total``: Σ weight · term with :data:`SWING_WEIGHT`, :data:`FORCE_WEIGHT`,
-    :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT` (:data:`ROLLING_WEIGHTS` on the rolling foot).
+    :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT` (:data:`NATURAL_WEIGHTS` on the natural model,
+    where the swing is weighted by the swinging legs' inertia share too).
     Lengths are in units of l and times of √(l/g), so one set of weights serves every body
     and speed (Froude scaling).
     """
@@ -240,6 +257,15 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     dist = sim.distance
     f = st.num_steps / (2.0 * st.duration)  # strides per second
     swing = (f * np.sqrt(l / _G)) ** 4 * np.sqrt(_G * l) / xdot
+    if variant.natural():
+        # a folded leg is cheaper to swing: the cost scales with its inertia about the hip,
+        # the lifted leg's in stance and both legs' in flight
+        fold = sim.node_fold.reshape(B, 2, P, M)
+        on = np.zeros((P, 2))
+        on[~stance] = 0.5
+        on[np.flatnonzero(stance), 1 - (np.flatnonzero(stance) // 2) % 2] = 1.0
+        share = np.einsum("bkpm,pk,bpm->b", fold, on, sim.node_dt.reshape(B, P, M))
+        swing = swing * share / np.maximum(np.sum(sim.node_dt, axis=1), 1e-12)
     F = np.maximum(1.0 + sim.node_vacc.reshape(B, P, M)[:, stance] / _G, 0.0)  # (B, S, M), BW
     dt = sim.node_dt.reshape(B, P, M)[:, stance]
     unit = np.sqrt(_G * l) / dist
@@ -247,10 +273,25 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     arm = np.sin(0.5 * sim.node_knee.reshape(B, P, M)[:, stance]) / np.sin(0.5 * KNEE_REFERENCE)
     knee = unit * np.sum(((F * arm) ** 3 * dt).reshape(B, -1), axis=1)
     support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
-    w = ROLLING_WEIGHTS if foot.ROLLING else (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT,
-                                              SUPPORT_WEIGHT)
-    total = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
-    return {"swing": swing, "force": force, "knee": knee, "support": support, "total": total}
+    # the body's rise from its lowest point in stance to its peak in flight, per metre; the
+    # low point from the stance sample nearest it, y − v²/(2a) (smooth in the genes), over the
+    # samples inside the stance only (those past takeoff depend on the batch's longest stance)
+    inside = np.arange(st.y.shape[-1]) * st.h <= st.ts[..., None]
+    k = np.argmin(np.where(inside, st.y, np.inf), axis=-1)[..., None]
+    y, v, a = (np.take_along_axis(x, k, axis=-1)[..., 0] for x in (st.y, st.v, st.a))
+    # (the vertex lies within a sample of it; none where the low point is an end of the stance)
+    low = y - np.where(a > 0, np.minimum(v * v / (2 * np.maximum(a, 1e-9)), np.abs(v) * st.h), 0)
+    peak = np.maximum(st.y_to + np.maximum(st.v_to, 0.0) ** 2 / (2 * _G), st.y[..., 0])
+    bounce = (np.max(peak, axis=1) - np.min(low, axis=1)) * st.num_steps / dist
+    if variant.natural():
+        w = NATURAL_WEIGHTS
+        total = (w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
+                 + w[4] * bounce)
+    else:
+        w = (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT, SUPPORT_WEIGHT)
+        total = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
+    return {"swing": swing, "force": force, "knee": knee, "support": support,
+            "bounce": bounce, "total": total}
 
 
 def eval_eq15(gamma_, effort_):

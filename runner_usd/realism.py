@@ -12,7 +12,8 @@ Sources:
   [K96] Keller et al. 1996, Clin Biomech 11:253–259 (vertical ground reaction force vs speed).
   [FG96] Farley & González 1996, J Biomech 29:181–186; [MC90] McMahon & Cheng 1990, J Biomech
   23 Suppl 1:65–78 (leg stiffness nearly constant with speed).
-  [N98] Novacheck 1998, Gait & Posture 7:77–95 (trunk and knee kinematics).
+  [N98] Novacheck 1998, Gait & Posture 7:77–95 (trunk and knee kinematics; the swing knee
+  folds to about 90° running and 105° sprinting, more in elite sprinters).
   [F17] Fukuchi, Fukuchi & Duarte 2017, PeerJ 5:e3298 (running kinematics, 2.5–4.5 m/s: peak
   stance knee flexion about 40–47°).
 """
@@ -39,13 +40,15 @@ METRICS = {
     "trunk_lean": ("trunk lean (+ forward)", "deg", "N98"),
     "knee_flexion_touchdown": ("knee flexion at touchdown", "deg", "N98"),
     "knee_flexion_stance": ("peak knee flexion in stance", "deg", "N98, F17"),
+    "knee_flexion_swing": ("peak knee flexion in swing", "deg", "N98"),
 }
 
 # speed (m/s) -> metric -> (low, high). 2 m/s, a slow jog, continues the 3 m/s trend of the same
 # sources (longer contacts, lower cadence and force); leg stiffness, trunk lean and knee flexion
 # at touchdown and in stance are bands for all speeds.
 _ALL = {"leg_stiffness": (7.0, 20.0), "trunk_lean": (2.0, 15.0),
-        "knee_flexion_touchdown": (10.0, 30.0), "knee_flexion_stance": (35.0, 50.0)}
+        "knee_flexion_touchdown": (10.0, 30.0), "knee_flexion_stance": (35.0, 50.0),
+        "knee_flexion_swing": (75.0, 130.0)}
 RANGES = {
     2.0: {"contact_time": (0.28, 0.36), "step_frequency": (150, 170),
           "peak_vertical_force": (2.0, 2.6), "duty_factor": (0.35, 0.45),
@@ -114,7 +117,7 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     stiffness as the sources measure it (:func:`leg_stiffness`; the spring's κ is the stiffness
     of the model's leg from hip to ankle, not of the sources' leg from hip to ground); the knee
     flexion at touchdown is read from the Motion's knee rotation at the first frame of a
-    contact, the peak in stance over the contact frames.
+    contact, its peaks in stance (the contact frames) and in swing (the others).
     """
     m = sim.motion(i, fps=240)
     out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
@@ -135,4 +138,7 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     qs = m.joint_rotations[:, knee][c]  # the left knee while its foot is down
     flex = 2 * np.arctan2(np.linalg.norm(qs[:, :3], axis=1), np.abs(qs[:, 3]))
     out["knee_flexion_stance"] = float(np.degrees(flex.max())) if len(flex) else 0.0
+    qw = m.joint_rotations[:, knee][~c]  # and while it swings
+    fold = 2 * np.arctan2(np.linalg.norm(qw[:, :3], axis=1), np.abs(qw[:, 3]))
+    out["knee_flexion_swing"] = float(np.degrees(fold.max())) if len(fold) else 0.0
     return out

@@ -50,3 +50,22 @@ def run_cli(name: str, argv: list[str]) -> int:
 def cli_run():
     """``cli_run(name, argv) -> exit code`` (see :func:`run_cli`)."""
     return run_cli
+
+
+@pytest.fixture
+def model(request):
+    """Run the test under the model its parameter names (``indirect=True``; default: the
+    natural model), restoring the previous one after it (runner_usd.model.variant)."""
+    from runner_usd.model import variant
+
+    with variant.using(getattr(request, "param", variant.NATURAL)) as name:
+        yield name
+
+
+@pytest.fixture
+def paper_model():
+    """Run the test under the paper's model as printed (a fixed flat foot, eq 7's blends)."""
+    from runner_usd.model import variant
+
+    with variant.using(variant.PAPER) as name:
+        yield name

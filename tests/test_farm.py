@@ -19,6 +19,7 @@ from runner_usd import farm
 from runner_usd.errors import InputError, ParameterError
 from runner_usd.evolve import EvolveSpec, evolve
 from runner_usd.farm import selftest
+from runner_usd.model import variant
 
 ALLOWED_FAILURES = 2
 
@@ -197,6 +198,17 @@ def test_daskmap_is_bit_identical(client):
     assert np.array_equal(here.gene, there.gene)
     assert here.history == there.history
     assert farm.DaskMap(client).threads == 2
+
+
+def test_daskmap_runs_the_model_the_caller_runs(client):
+    # the workers' own default is the paper's model; the evaluation carries the caller's
+    spec = EvolveSpec(speed=5.0, population=32, generations=3)
+    with variant.using(variant.NATURAL):
+        here = evolve(spec, seed=2, progress=False)
+        there = evolve(spec, seed=2, map=farm.DaskMap(client), chunks=4, progress=False)
+    assert here.feasible and np.array_equal(here.gene, there.gene)
+    assert here.history == there.history
+    assert not np.array_equal(evolve(spec, seed=2, progress=False).gene, here.gene)
 
 
 def _evolve_in_task(spec_dict, seed):  # runs on a worker, splitting its own population

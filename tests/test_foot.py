@@ -4,21 +4,15 @@ push-off, and the heel that rises about the toe."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from runner_usd import genes as G
 from runner_usd.gait import metrics
 from runner_usd.model import DEFAULT_H, foot, hopper, simulate
 
 TOE = (0.20, -0.068)  # m, the default adult's toe tip from the ankle, about
-# A 5 m/s gene with a steady cycle on the rolling foot (the default gene runs the paper's).
+# A 5 m/s gene with a steady cycle on the rolling foot.
 ROLLING_GENE = dict(stiffness=14460.0, landing_angle=0.141, alpha=1.03, swing_scale_x=1.0,
                     swing_scale_y=0.6, swing_start_x=0.17, swing_start_y=-0.8)
-
-
-@pytest.fixture
-def rolling(monkeypatch):
-    monkeypatch.setattr(foot, "ROLLING", True)
 
 
 def test_the_foot_stays_flat_within_reach_and_turns_about_its_toe_beyond():
@@ -69,7 +63,7 @@ def test_the_push_off_lengthens_the_leg_and_the_stance_continuously():
     assert abs(st.duration[0] - base.duration) < 1e-6  # a vanishing push is the paper's stance
 
 
-def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(rolling):
+def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(model):
     sim = simulate(G.default_gene(**ROLLING_GENE)[None])
     assert sim.feasible[0], sim.reason_names()
     m = sim.motion(0, fps=240)
@@ -85,13 +79,14 @@ def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(rolling
     assert metrics(m)["foot_slide"] < 1e-9  # pinned at the ankle, then at the toe
 
 
-def test_the_rolling_foot_is_scored_with_its_own_weights(rolling):
+def test_the_natural_model_is_scored_with_its_own_weights(model):
     from runner_usd import fitness
 
     sim = simulate(G.default_gene(**ROLLING_GENE)[None], grids=False)
     m = fitness.metabolic(sim)
-    w = fitness.ROLLING_WEIGHTS
-    expect = w[0] * m["swing"] + w[1] * m["force"] + w[2] * m["knee"] + w[3] * m["support"]
+    w = fitness.NATURAL_WEIGHTS
+    expect = (w[0] * m["swing"] + w[1] * m["force"] + w[2] * m["knee"] + w[3] * m["support"]
+              + w[4] * m["bounce"])
     np.testing.assert_allclose(m["total"], expect, rtol=1e-15)
-    assert w != (fitness.SWING_WEIGHT, fitness.FORCE_WEIGHT, fitness.KNEE_WEIGHT,
-                 fitness.SUPPORT_WEIGHT)
+    assert w[:4] != (fitness.SWING_WEIGHT, fitness.FORCE_WEIGHT, fitness.KNEE_WEIGHT,
+                     fitness.SUPPORT_WEIGHT)

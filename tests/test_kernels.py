@@ -12,7 +12,7 @@ import pytest
 
 from runner_usd.bench.model import population
 from runner_usd.character import default_character
-from runner_usd.model import balance, foot, hopper, legs
+from runner_usd.model import balance, foot, hopper, legs, variant
 from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
 from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
 from runner_usd.model.steps import LEFT, free_steps, steady_steps
@@ -215,10 +215,18 @@ def legs_at_numpy(self, t):
     thl_l = legs.hip_angle(l, p["thigh"], p["shank"])  # the leg at rest length l
     bl = legs.blend_linear(s, T)
     bc = legs.blend_swing(s, T, p["alpha"])
-    trail_thl = thl_sup0 + (thl_L - thl_sup0) * bl
-    trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc
-    land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
-    land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc
+    # the cubic Hermite terms that join the blends' rates to the stances' (0 on the paper's
+    # model)
+    u = s / T
+    h0, h1 = s * (1 - u) ** 2, -T * (1 - u) * u * u
+
+    def join(n):
+        return g(cfg[f"m0_{n}"]) * h0 + g(cfg[f"m1_{n}"]) * h1
+
+    trail_thl = np.maximum(thl_sup0 + (thl_L - thl_sup0) * bl + join("thl_sup"), 0.0)
+    trail_phi = phi_sup0 + (phi_L - phi_sup0) * bc + join("phi_sup")
+    land_thl = np.maximum(thl_lift0 + (thl_l - thl_lift0) * bl + join("thl_lift"), 0.0)
+    land_phi = phi_lift0 + (p["theta0"] - phi_lift0) * bc + join("phi_lift")
     trail_d = legs.length_from_hip_angle(trail_thl, p["thigh"], p["shank"])
     land_d = legs.length_from_hip_angle(land_thl, p["thigh"], p["shank"])
 
@@ -313,15 +321,14 @@ def test_the_compiled_stance_is_the_numpy_loop_bit_for_bit():
         np.testing.assert_array_equal(getattr(new, k), old[k], err_msg=k)
 
 
-@pytest.mark.parametrize("rolling", [False, True])
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
 @pytest.mark.parametrize("steady", [True, False])
-def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady, rolling, monkeypatch):
-    monkeypatch.setattr(foot, "ROLLING", rolling)  # the paper's flat foot, and the rolling one
+def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady, model):
     g = _genes(128)
     geo = _geometry(g)
     st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
     ok = st.reason == 0
-    assert ok.sum() > (20 if rolling else 50)  # fewer of these genes run on the rolling foot
+    assert ok.sum() > (20 if model == variant.NATURAL else 50)  # fewer run on its foot
     sub = st.take(np.flatnonzero(ok))
     t = np.linspace(0.0, 1.0, 301)[None, :] * (1.6 * sub.duration[:, None])  # past one cycle
     new, old = sub.legs_at(t), legs_at_numpy(sub, t)

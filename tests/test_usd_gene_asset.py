@@ -31,7 +31,7 @@ def test_byte_stable_and_one_line_diff(tmp_path):
     text = a.read_text()
     assert "Gene" in text and "RunnerGeneAPI" in text
     names = [ln.split()[1] for ln in text.splitlines() if " runner:" in ln]
-    assert names == sorted(names) and len(names) == genes.G + 1 + 4 + 6 + 3
+    assert names == sorted(names) and len(names) == genes.G + 1 + 4 + 7 + 3
     c = _write(tmp_path / "c.usda", genes.default_gene(speed=6.5))
     diff = [ln for ln in difflib.unified_diff(text.splitlines(), c.read_text().splitlines(),
                                               lineterm="", n=0) if ln[:1] in "+-"]
@@ -74,6 +74,7 @@ LINE = {
     "mass": "    double runner:gene:mass = 70\n",
     "beta": "    double runner:beta = 0.2\n",
     "alpha": "    double runner:gene:alpha = 0.9\n",
+    "model": '    string runner:provenance:model = "paper"\n',
 }
 
 CASES = [  # (name, old text, new text, error type, every part the one line must name)
@@ -93,6 +94,8 @@ CASES = [  # (name, old text, new text, error type, every part the one line must
      ["runner:beta = -0.1", "[0, 1)"]),
     ("alpha singular", LINE["alpha"], LINE["alpha"].replace("0.9", "0.5"), ParameterError,
      ["/Gene.runner:gene:alpha = 0.5", "singular"]),
+    ("unknown model", LINE["model"], LINE["model"].replace("paper", "mocap"), ParameterError,
+     ["/Gene.runner:provenance:model = 'mocap'", "'natural' or 'paper'"]),
     ("typo", LINE["mass"], LINE["mass"].replace("mass", "mas"), InputError,
      ["runner:gene:mas", "did you mean runner:gene:mass"]),
     ("sublayer", "(\n", "(\n    subLayers = [@base.usda@]\n", InputError,
@@ -158,10 +161,22 @@ def test_an_asset_from_before_the_metabolic_terms_reads_with_one_line(tmp_path, 
     with caplog.at_level(logging.WARNING):
         a = read_gene_asset(src)
     assert "angular" not in a.scores and "effort" in a.scores
+    assert a.model == "paper"  # written before the natural model: it ran the paper's
     lines = [r.getMessage() for r in caplog.records]
-    assert len(lines) == 1 and "runner:score:angular" in lines[0] and str(src) in lines[0]
+    assert len(lines) == 1 and str(src) in lines[0]
+    assert "runner:score:angular" in lines[0] and "runner:provenance:model" in lines[0]
     # replay still rebuilds it, byte for byte the same on a second run
     out1, out2 = tmp_path / "a.usda", tmp_path / "b.usda"
     assert cli_run("replay", [str(src), "--out", str(out1)]) == 0
     assert cli_run("replay", [str(src), "--out", str(out2)]) == 0
     assert out1.read_bytes() == out2.read_bytes()
+
+
+def test_an_asset_records_the_model_that_ran(tmp_path):
+    from runner_usd.model import variant
+
+    assert read_gene_asset(_write(tmp_path / "p.usda")).model == "paper"  # the default
+    with variant.using(variant.NATURAL):
+        path = _write(tmp_path / "n.usda")
+    assert 'runner:provenance:model = "natural"' in path.read_text()
+    assert read_gene_asset(path).model == "natural"

@@ -18,7 +18,7 @@ import numpy as np
 from .. import genes as gt
 from ..evolve import EvolveSpec, evolve
 from ..fitness import eval_eq15, evaluate
-from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
+from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate, variant
 from ..realism import METRICS, RANGES, SPEEDS, gait_summary
 
 __all__ = ["run", "report", "main"]
@@ -27,7 +27,7 @@ __all__ = ["run", "report", "main"]
 def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 40) -> dict:
     speeds = SPEEDS if speeds is None else tuple(float(s) for s in speeds)
     out = {"population": population, "generations": generations, "seeds": list(seeds),
-           "load_average_before": os.getloadavg()[0], "speeds": []}
+           "model": variant.current(), "load_average_before": os.getloadavg()[0], "speeds": []}
     lo_cad, hi_cad = 120.0 / MAX_CYCLE_PERIOD, 120.0 / MIN_CYCLE_PERIOD  # steps/min
     for v in speeds:
         t = time.perf_counter()
@@ -115,8 +115,9 @@ def _fmt(x, unit):
 
 
 def report(res: dict) -> str:
-    lines = [f"realism benchmark: beta = 0, default adult, {res['population']} x "
-             f"{res['generations']} per run, seeds {res['seeds']} (ours: median [min..max])"]
+    lines = [f"realism benchmark: beta = 0, default adult, {res['model']} model, "
+             f"{res['population']} x {res['generations']} per run, seeds {res['seeds']} "
+             "(ours: median [min..max])"]
     for sp in res["speeds"]:
         inside = sum(r["inside"] for r in sp["rows"])
         lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s): "

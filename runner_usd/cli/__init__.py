@@ -20,6 +20,7 @@ from .. import __version__
 from ..bodies import resolve
 from ..errors import RunnerError
 from ..genes import for_body
+from ..model import variant
 
 __all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
 
@@ -92,6 +93,14 @@ def add_character(p: argparse.ArgumentParser) -> None:
                         "file (.toml or .json); default adult")
 
 
+def add_model(p: argparse.ArgumentParser) -> None:
+    """``--model paper|natural``: the model that runs (:mod:`runner_usd.model.variant`)."""
+    p.add_argument("--model", default=variant.PAPER, choices=variant.NAMES,
+                   help="the model: 'paper' (the paper's, a fixed flat foot; default) or "
+                        "'natural' (a rolling foot, smooth blends, a folding swing); recorded "
+                        "in the gene assets, and replay runs it")
+
+
 def character_of(args):
     """The body ``--character`` names (the default adult when not given)."""
     return resolve(getattr(args, "character", None), "--character")
@@ -124,7 +133,8 @@ def dispatch(args) -> int:
     """Run a parsed command, turning errors into one line and an exit code."""
     _setup_logging(args)
     try:
-        return int(args._run(args) or 0)
+        with variant.using(getattr(args, "model", None) or variant.current()):
+            return int(args._run(args) or 0)
     except RunnerError as e:
         print(f"runner-usd {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code

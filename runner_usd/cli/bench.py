@@ -8,12 +8,14 @@ import json
 import sys
 
 from ..errors import InputError
-from . import subcommand_main
+from ..model import variant
+from . import add_model, subcommand_main
 
 HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
         "print what it measured")
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
+  runner-usd bench realism --model natural  # the same on the natural model
   runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
   runner-usd bench retarget       # 10,000 frames onto a 60-joint rig vs our writer
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5
@@ -28,11 +30,21 @@ BENCHES = {"model": "model", "optimizers": "optimizers", "usd-write": "usd_write
 def add_arguments(p):
     p.add_argument("name", choices=sorted(BENCHES), help="which benchmark")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    add_model(p)
     p.add_argument("options", nargs=argparse.REMAINDER,
                    help="the benchmark's own options (runner-usd bench NAME --help)")
 
 
 def run(args) -> int:
+    # --model may come after NAME too, among the benchmark's own options
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--model", default=None, choices=variant.NAMES)
+    known, args.options = pre.parse_known_args(args.options)
+    with variant.using(known.model or args.model):
+        return _run(args)
+
+
+def _run(args) -> int:
     try:
         mod = importlib.import_module(f"runner_usd.bench.{BENCHES[args.name]}")
     except ModuleNotFoundError as e:

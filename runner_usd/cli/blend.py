@@ -10,7 +10,7 @@ import numpy as np
 from .. import genes
 from ..errors import ParameterError
 from ..evolve.evaluation import score_gene
-from ..model import REASONS
+from ..model import REASONS, variant
 from ..ramp import blend_genes as blend
 from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
@@ -54,34 +54,35 @@ def run(args) -> int:
     stage.check_output(args.out, args.force)
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
     body = assets_body(args, a, b)  # one body (or --character's), or one line and exit 2
-    gene = blend_genes(a.gene, b.gene, w)
-    beta = (1 - w) * a.beta + w * b.beta
-    try:
-        genes.check(gene[None, :])
-    except ParameterError as e:
-        print(f"runner-usd blend: the blend at weight {w:g} is invalid ({e}); nothing written",
-              file=sys.stderr)
-        return EXIT_FAILURE
+    with variant.using(gene_asset.common_model(a, b)):  # the model both ran on
+        gene = blend_genes(a.gene, b.gene, w)
+        beta = (1 - w) * a.beta + w * b.beta
+        try:
+            genes.check(gene[None, :])
+        except ParameterError as e:
+            print(f"runner-usd blend: the blend at weight {w:g} is invalid ({e}); nothing written",
+                  file=sys.stderr)
+            return EXIT_FAILURE
 
 
-    sc = score_gene(gene, beta, args.fitness, character=body)
-    if not sc["feasible"]:
-        why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
-        print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
-              "nothing written", file=sys.stderr)
-        return EXIT_FAILURE
-    scores = {k: v for k, v in sc.items() if k != "reason"}
-    dl, _ = delivery.read_delivery_options(args.a)
-    spec = f"blend {a.path} {b.path} weight {w:g}"
-    path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
-                                       provenance={"spec": spec}, force=args.force,
-                                       extra={"delivery": dl.to_dict()}, character=body)
-    if args.json:
-        print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
-                          "scores": scores}, indent=2))
-    elif not args.quiet:
-        print(path)
-    return EXIT_OK
+        sc = score_gene(gene, beta, args.fitness, character=body)
+        if not sc["feasible"]:
+            why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
+            print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
+                  "nothing written", file=sys.stderr)
+            return EXIT_FAILURE
+        scores = {k: v for k, v in sc.items() if k != "reason"}
+        dl, _ = delivery.read_delivery_options(args.a)
+        spec = f"blend {a.path} {b.path} weight {w:g}"
+        path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
+                                           provenance={"spec": spec}, force=args.force,
+                                           extra={"delivery": dl.to_dict()}, character=body)
+        if args.json:
+            print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
+                              "scores": scores}, indent=2))
+        elif not args.quiet:
+            print(path)
+        return EXIT_OK
 
 
 def main(argv=None) -> int:

@@ -16,7 +16,7 @@ from .. import genes as gt
 from ..errors import OutputExistsError, ParameterError
 from ..fitness import check_beta
 from ..review.render import parse_size
-from . import subcommand_main
+from . import add_model, subcommand_main
 
 HELP = "evolve a 5 m/s run, write its gene asset, animation and loop, render review frames"
 EXAMPLES = """  runner-usd demo                      # writes ./runner-usd-demo/
@@ -30,6 +30,7 @@ def add_arguments(p):
     p.add_argument("--out", default="runner-usd-demo", help="output folder")
     p.add_argument("--speed", type=float, default=5.0, help="requested speed, m/s")
     p.add_argument("--beta", type=float, default=0.0, help="emotion dial, 0 <= beta < 1")
+    add_model(p)
     p.add_argument("--seed", type=int, default=1)
     # 256 x 60 finds a gait of natural cadence (~190 steps/min at 5 m/s) in ~12 s here;
     # 128 x 30 stops at a stiff, high-cadence one (~340 steps/min)

@@ -15,7 +15,7 @@ from ..evolve import EvolveSpec, evolve, load_evaluate
 from ..evolve.result import delivered_effort_parts
 from ..farm import add_cluster_arguments, evolve_map
 from ..model import REASONS, simulate
-from . import EXIT_FAILURE, EXIT_OK, add_character, character_of, subcommand_main
+from . import EXIT_FAILURE, EXIT_OK, add_character, add_model, character_of, subcommand_main
 
 HELP = "evolve the genes of a run for a speed and beta (genetic algorithm, paper §4)"
 EXAMPLES = """\
@@ -69,6 +69,7 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
 
     add_character(p)
+    add_model(p)
     p.add_argument("--deliver-on", metavar="RIG.usd", default=None,
                    help="evolve with this UsdSkel rig's proportions and also write the run "
                         "retargeted onto it, NAME.<rig>.usda in the --usd folder")

@@ -12,7 +12,7 @@ from ..errors import ParameterError
 from ..evolve.evaluation import score_gene
 from ..gait import METRIC_UNITS, metrics
 from ..model import REASONS, simulate
-from . import add_character, character_of, subcommand_main
+from . import add_character, add_model, character_of, subcommand_main
 
 HELP = "simulate one gene (defaults, overrides or a spec file) and report gait metrics"
 EXAMPLES = """  runner-usd simulate                         # the default adult runner at 5 m/s
@@ -33,6 +33,7 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print JSON")
 
     add_character(p)
+    add_model(p)
 
 
 def parse_sets(items) -> dict[str, float]:

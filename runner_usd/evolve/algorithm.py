@@ -61,6 +61,7 @@ import numpy as np
 
 from .. import genes as gt
 from ..errors import InputError, ParameterError
+from ..model import variant
 from . import checkpoint as ckpt
 from .evaluation import as_scores, concat_scores, empty_scores, take_scores
 from .evolve_spec import Encoding, EvolveSpec
@@ -469,7 +470,8 @@ class GeneticAlgorithm:
         meta = {"spec": self.spec.to_dict(), "seed": self.seed, "fixed": self.fixed,
                 "plan": self.plan, "generation": self.generation,
                 "evaluations": self.evaluations, "history": self.history,
-                "rng": self.rng.bit_generator.state, "start": self.start}
+                "rng": self.rng.bit_generator.state, "start": self.start,
+                "model": variant.current()}
         meta["strategy"] = []
         for k, es in enumerate(self._es):
             es_arrays, es_meta = es.state()
@@ -484,6 +486,11 @@ class GeneticAlgorithm:
     @classmethod
     def from_state(cls, arrays: dict, meta: dict) -> GeneticAlgorithm:
         spec = EvolveSpec.from_dict(meta["spec"])
+        model = meta.get("model", variant.PAPER)  # checkpoints from before record none
+        if model != variant.current():
+            raise InputError(f"checkpoint model = {model!r} is not allowed; allowed: a "
+                             f"checkpoint of the {variant.current()!r} model that runs now "
+                             "(start over with --force)")
         ga = cls(spec, int(meta["seed"]), prior=arrays.get("prior"), _fixed=meta["fixed"],
                  _plan=int(meta["plan"]))
         bg = np.random.PCG64()

@@ -15,8 +15,9 @@ import numpy as np
 from .. import genes as gt
 from ..character import Character, default_character
 from ..errors import OutputExistsError
+from ..model import variant
 from .algorithm import GeneticAlgorithm
-from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body
+from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body, on_model
 from .evolve_spec import Encoding, EvolveSpec
 from .result import EvolveResult
 
@@ -76,7 +77,8 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
         evaluate = default_evaluate()
     body = character if character is not None else default_character()
     key = _least_key(spec, seed, evaluate, body)
-    evaluate = on_body(evaluate, body)
+    # bound to the body and to the model that runs here, on every worker
+    evaluate = on_model(on_body(evaluate, body))
     reference = None
     if spec.beta > 0 and not spec.pareto and _takes_reference(evaluate):
         reference = least_effort(spec, seed, evaluate, map=map, chunks=chunks, character=body,
@@ -219,7 +221,8 @@ def least_effort(spec: EvolveSpec, seed: int, evaluate: Callable, *, map=None, c
 
 def _least_key(spec: EvolveSpec, seed: int, evaluate: Callable, body: Character) -> tuple:
     base = dataclasses.replace(spec, beta=0.0)
-    return (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, body.content_hash())
+    return (json.dumps(base.to_dict(), sort_keys=True), int(seed), evaluate, body.content_hash(),
+            variant.current())
 
 
 def _reference_of(result: EvolveResult, evaluate: Callable) -> dict | None:

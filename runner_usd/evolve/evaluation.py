@@ -20,10 +20,11 @@ import numpy as np
 
 from ..character import default_character
 from ..errors import ParameterError
+from ..model import variant
 
 __all__ = ["on_body", "SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
            "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate",
-           "score_gene"]
+           "score_gene", "OnModel", "on_model"]
 
 # The project's fitness function, as "module:function".
 DEFAULT_EVALUATE = "runner_usd.fitness:evaluate"
@@ -173,6 +174,35 @@ def on_body(evaluate: Callable, body) -> Callable:
         raise ParameterError("fitness", name, f"a function with a character= parameter (the "
                              f"run's body is {body.name!r}, not the default adult)")
     return functools.partial(evaluate, character=body)
+
+
+class OnModel:
+    """``evaluate`` run under a model (:mod:`runner_usd.model.variant`) wherever it is called:
+    picklable, so a Dask worker runs the model the caller asked for, not its own default.
+    Its signature is ``evaluate``'s."""
+
+    def __init__(self, evaluate: Callable, model: str):
+        self.evaluate, self.model = evaluate, variant.check(model)
+        try:
+            self.__signature__ = inspect.signature(evaluate)
+        except (TypeError, ValueError):
+            pass
+
+    def __call__(self, *args, **kwargs):
+        with variant.using(self.model):
+            return self.evaluate(*args, **kwargs)
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, OnModel) and other.model == self.model
+                and other.evaluate == self.evaluate)
+
+    def __hash__(self) -> int:
+        return hash((OnModel, self.model, self.evaluate))
+
+
+def on_model(evaluate: Callable, model: str | None = None) -> Callable:
+    """``evaluate`` bound to ``model`` (default: the one that runs now), see :class:`OnModel`."""
+    return OnModel(evaluate, variant.current() if model is None else model)
 
 
 def score_gene(gene, beta: float = 0.0, fitness: str | None = None, character=None) -> dict:

@@ -36,9 +36,8 @@ The constants are the body's, not genes (as genes, the genetic algorithm bought 
 stances from a big push-off): COP_SHARE within the published band, PUSH_OFF where the
 objective itself puts it (below).
 
-**Off by default** (:data:`ROLLING`): the model runs the paper's fixed, flat foot, bit for bit.
-What the rolling foot does, measured with ``ROLLING = True`` (the objective's own weights for
-it, :data:`runner_usd.fitness.ROLLING_WEIGHTS`):
+**Part of the natural model** (:mod:`runner_usd.model.variant`, ``--model natural``); the paper's
+model, the default, keeps the fixed, flat foot bit for bit. What the rolling foot does:
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
   and cadence also have a human stance knee (35–50°; the fixed foot: none).
@@ -46,22 +45,10 @@ it, :data:`runner_usd.fitness.ROLLING_WEIGHTS`):
   other weights fixed), the best eval of 128 × 40 evolutions lies at 0.175 at 3, 5 and 10 m/s
   alike. Less push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more,
   and they land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound.
-* ``runner-usd bench realism`` (its ``run`` with ROLLING on, seeds 0–2): 32 of 45 inside, the
-  stance knee inside at 5, 7 and 10 m/s (43–48°; 2 and 3 m/s: 52° and 57°), where the fixed
-  foot has 34 of 45 and the knee outside at every speed (72–84°). The other misses: cadence a
-  little high at 5 and 7 m/s (196, 213) and low at 2 and 3 m/s (127, 151) with long contacts
-  there (0.39, 0.35 s), the CoM's excursion just over the band at 2, 7 and 10 m/s.
-* Looked at (a strobe at 5 m/s): upright, on a foot that lands flat and leaves on its toe, but
-  the swing foot stays low (L⃗y ≈ −0.8 m: the lifted foot near the ground at touchdown), so it
-  reads as a shuffling jog rather than a run. Nothing in the objective pays for a swing leg that
-  does not fold (a runner's folds to about 90–120° at the knee, which makes the swing cheaper).
-  That, and not the count, is why the default stays the paper's foot.
-* With the swing held folded (L⃗y fixed at −0.4 m, the other genes evolved; seeds 0–2) it reads
-  as a run in its strobe (knee lift, the heel kicked up behind, arms countering, toe-off) and
-  36 of 45 are inside: all nine at 7 and 10 m/s, 8 at 5 m/s (knee 52°); the jog end stays slow
-  (124 and 145 steps/min at 2 and 3 m/s, contacts 0.40 and 0.32 s, knee 54–56°). γ and E_θ are
-  what prefer the low swing: at 5 m/s eval 0.277 folded against 0.245 free (γ 0.24 against
-  0.18), with the metabolic part equal.
+* On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
+  jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
+  natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
+  with ``runner-usd bench realism --model natural`` and looked at, the README has the table.
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
@@ -71,11 +58,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ROLLING", "COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
+from . import variant
+
+__all__ = ["COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
 
-# Off: the model runs the paper's fixed, flat foot (the module docstring says why).
-ROLLING = False
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
 PUSH_OFF = 0.175  # 1, growth of the spring's rest length by toe-off, in units of l
 PUSH_RAMP = 0.5  # 1, the hip's place past the centre of pressure where it is complete, in l
@@ -143,8 +130,9 @@ def toe_pivot(hx, hy, reach, toe_x, toe_y, soft=None):
 
 
 def soft_reach() -> float:
-    """:data:`SOFT_REACH` when the foot rolls (:data:`ROLLING`), else 0 (a flat foot)."""
-    return SOFT_REACH if ROLLING else 0.0
+    """:data:`SOFT_REACH` when the foot rolls (the natural model,
+    :mod:`runner_usd.model.variant`), else 0 (the paper's flat foot)."""
+    return SOFT_REACH if variant.natural() else 0.0
 
 
 def stance_foot(l):
@@ -152,6 +140,6 @@ def stance_foot(l):
     the leg lengths l (B,) m: ``cop`` (1), ``push`` (m), ``ramp`` (m) and ``start`` (1),
     each (B,)."""
     l = np.asarray(l, dtype=np.float64)
-    on = 1.0 if ROLLING else 0.0
+    on = 1.0 if variant.natural() else 0.0
     return {"cop": np.full(l.shape, on * COP_SHARE), "push": on * PUSH_OFF * l,
             "ramp": PUSH_RAMP * l, "start": np.full(l.shape, PUSH_START)}

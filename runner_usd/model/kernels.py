@@ -430,9 +430,10 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
         Per individual: l, ẋ, θ₀, α, S_x, S_y, L_x, L_y, thigh, shank, half width,
         duration, stride, φ_L, θ_l(L⃗), θ_l(l), toe x, toe y, the centre of pressure's speed
         share, and eq 9's share of the spring's line, lead time and offset (m, m/s, rad, 1, s).
-    step : (B, S, 10) float64
-        Per step: t0, ts, T, y_to, v_to, foot x, and the takeoff configuration φ_sup, φ_lift,
-        θ_l lift, θ_l sup (s, m, m/s, rad).
+    step : (B, S, 18) float64
+        Per step: t0, ts, T, y_to, v_to, foot x, the takeoff configuration φ_sup, φ_lift,
+        θ_l lift, θ_l sup (s, m, m/s, rad), and the rate corrections of eq 7's blends at
+        takeoff, then at touchdown, for φ_sup, θ_l sup, φ_lift, θ_l lift (rad/s).
     yva : (B, S, K, 3) float64
         The stance samples: height, velocity, acceleration.
     out_f : (24, B, Q) float64
@@ -518,10 +519,19 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
                 bc = (uu * uu - 2 * alpha * uu) / (1 - 2 * alpha)
                 phi_sup0, phi_lift0, thl_lift0 = step[b, j, 6], step[b, j, 7], step[b, j, 8]
                 thl_sup0 = step[b, j, 9]
-                trail_thl = thl_sup0 + (thl_L - thl_sup0) * bl
-                sup_phi = phi_sup0 + (phi_L - phi_sup0) * bc
-                land_thl = thl_lift0 + (thl_l - thl_lift0) * bl
-                lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc
+                # the cubic Hermite terms that join each blend's rates to the stances' (0 on
+                # the paper's model: runner_usd.model.steps.Steps._takeoff_configs)
+                h0 = s * (1.0 - uu) * (1.0 - uu)
+                h1 = -T * (1.0 - uu) * uu * uu
+                trail_thl = (thl_sup0 + (thl_L - thl_sup0) * bl + step[b, j, 11] * h0
+                             + step[b, j, 15] * h1)
+                sup_phi = (phi_sup0 + (phi_L - phi_sup0) * bc + step[b, j, 10] * h0
+                           + step[b, j, 14] * h1)
+                land_thl = (thl_lift0 + (thl_l - thl_lift0) * bl + step[b, j, 13] * h0
+                            + step[b, j, 17] * h1)
+                lift_phi = (phi_lift0 + (theta0 - phi_lift0) * bc + step[b, j, 12] * h0
+                            + step[b, j, 16] * h1)
+                trail_thl, land_thl = max(trail_thl, 0.0), max(land_thl, 0.0)
                 sup_d = _reach(trail_thl, thigh, shank)
                 lift_d = _reach(land_thl, thigh, shank)
                 sup_sin, sup_cos = np.sin(sup_phi), np.cos(sup_phi)

@@ -156,6 +156,9 @@ class Simulation:
         in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
     node_knee : (B, P·M) float64
         Knee flexion of the supporting leg at the stance nodes, rad (0 at flight nodes).
+    node_fold : (B, 2, P·M) float64
+        Each leg's (left, right) moment of inertia about the hip at the nodes, as a share of
+        the straight leg's (:meth:`runner_usd.character.Character.swing_inertia`).
     inertia : (B, K) float64
         Moment of inertia of each scored angle, kg·m².
     switch_rates : dict of (B, W, 4) float64
@@ -183,6 +186,7 @@ class Simulation:
     node_dt: np.ndarray
     node_vacc: np.ndarray
     node_knee: np.ndarray
+    node_fold: np.ndarray
     inertia: np.ndarray
     switch_rates: dict
     distance: np.ndarray
@@ -423,6 +427,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_knee": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_fold": np.zeros((B, 2, 2 * steps.num_steps * EFFORT_NODES)),
     }
     # Chunks bound memory; results do not depend on them.
     for c in range(0, len(live), CHUNK):
@@ -433,7 +438,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
     for arr in (out["angles"], out["node_acc"], out["node_vacc"],
-                out["node_knee"],
+                out["node_knee"], out["node_fold"],
                 *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
@@ -444,7 +449,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
-        node_vacc=out["node_vacc"], node_knee=out["node_knee"],
+        node_vacc=out["node_vacc"], node_knee=out["node_knee"], node_fold=out["node_fold"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -497,6 +502,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
     thighs = {}  # block start -> the thighs on its grid, read again after the balance rule
     cols = np.arange(int(n_grid.max()) + 1 if B else 1)
+    I_a, I_b = character.swing_inertia()
     def kinematics(sl):  # one block: its grid and its phase nodes (blocks run on threads)
         rows = idx[sl]
         w = int(n_grid[sl.start]) + 1  # the longest grid of the slice
@@ -524,6 +530,9 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         on_right = (phase % 2 == 0) & ((phase // 2) % 2 == 1)
         out["node_knee"][rows] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"],
                                                                           0.0))
+        # each leg's inertia about the hip as a share of the straight leg's
+        for j, k in enumerate(("knee_l", "knee_r")):
+            out["node_fold"][rows, j] = (I_a + I_b * np.cos(gn[k])) / (I_a + I_b)
         reach[sl], low[sl] = g["reach"], g["low"]
 
     kernels.each(kinematics, blocks)

@@ -1,11 +1,13 @@
 """A run as a sequence of hopper steps, and the legs' kinematics at any time (eq 6, 7, 9).
 
 Step j starts at touchdown of its supporting leg (left for even j). During its stance the
-supporting FOOT is fixed (or, with :data:`runner_usd.model.foot.ROLLING`, stays where it landed,
-flat and then heel up about its toe, while its centre of pressure rolls forward) and the other
-foot moves by eq 6; during its flight both legs are interpolated by eq 7 towards the next
-touchdown: the lifted leg to the landing configuration (straight, at θ₀) and the takeoff leg to
-the lifted configuration L⃗ = FOOT − HIP. Because every touchdown reproduces (θ₀, L⃗),
+supporting FOOT is fixed (or, on the natural model of :mod:`runner_usd.model.variant`, stays
+where it landed, flat and then heel up about its toe, while its centre of pressure rolls
+forward) and the other foot moves by eq 6; during its flight both legs are interpolated by eq 7
+towards the next touchdown: the lifted leg to the landing configuration (straight, at θ₀) and
+the takeoff leg to the lifted configuration L⃗ = FOOT − HIP (on the natural model with the
+stances' rates at both ends, :meth:`Steps._takeoff_configs`). Because every touchdown
+reproduces (θ₀, L⃗),
 successive steps join up, and a steady run (a fixed point of the step map) repeats exactly: its
 gait cycle is two mirrored steps.
 
@@ -21,18 +23,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import genes as G
-from . import foot, hopper, kernels, legs
+from . import foot, hopper, kernels, legs, variant
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
 
 LEFT, RIGHT = 0, 1
 
 # On the rolling foot (runner_usd.model.foot), eq 9's target leads the spring's line by the
-# distance the body covers in this time (fitted with runner_usd.fitness.ROLLING_WEIGHTS): a CM
+# distance the body covers in this time (fitted with runner_usd.fitness.NATURAL_WEIGHTS): a CM
 # kept on the line itself, where the ground force has no moment about it, holds the trunk
 # upright on average, while runners lean forward a few degrees, more at speed (Novacheck 1998,
 # Gait & Posture 7:77–95).
-TARGET_LEAD = 0.0039  # s
+TARGET_LEAD = 0.0034  # s
+_RATE_DT = 1e-6  # s, the one-sided difference for a stance's rates at its ends
 
 
 @dataclass
@@ -232,8 +235,9 @@ class Steps:
                         legs.hip_angle(self.l, self.thigh, self.shank), self.toe_x, self.toe_y,
                         self.cop] + self._target_terms(), axis=1)
         step = np.stack([self.t0, self.ts, self.T, self.y_to, self.v_to, self.foot_x,
-                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"], cfg["thl_sup"]],
-                        axis=-1)
+                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"], cfg["thl_sup"]]
+                        + [cfg[f"m{e}_{n}"] for e in (0, 1)
+                           for n in ("phi_sup", "thl_sup", "phi_lift", "thl_lift")], axis=-1)
         yva = np.stack([self.y, self.v, self.a], axis=-1)
         f = np.empty((24, B, Q))
         i = np.empty((3, B, Q), dtype=np.int64)
@@ -248,7 +252,7 @@ class Steps:
         The rolling foot's target is on the spring's line; the paper's fixed foot's is its
         mean centre of pressure, support_x ahead of the ankle."""
         B = len(self.l)
-        if foot.ROLLING:
+        if variant.natural():
             return [self.cm_ratio, np.full(B, TARGET_LEAD), np.zeros(B)]
         return [np.zeros(B), np.zeros(B), self.support_x]
 
@@ -275,31 +279,86 @@ class Steps:
         return hopper.quintic(f, h, np.take(y, at), np.take(v, at), np.take(a, at),
                               np.take(y, at + 1), np.take(v, at + 1), np.take(a, at + 1))
 
-    def _takeoff_configs(self) -> dict[str, np.ndarray]:
-        """Leg configurations at each step's takeoff, (B, S) each (the start values of eq 7)."""
+    def _stance_legs(self, hx, hy, tau):
+        """Both legs in stance with the hip at (hx, hy) over the supporting flat ankle (m) at
+        time tau from touchdown (s), (B, S) each: the supporting leg from its foot
+        (foot.toe_pivot) and the lifted one by eq 6 (φ rad, θ_l rad, the foot's pitch, heel
+        up)."""
         col = (slice(None), None)
-        l = self.l[col]
+        l, th, sh = self.l[col], self.thigh[col], self.shank[col]
         y_td = l * np.cos(self.theta0[col])
-        # Supporting leg: the hip over the flat ankle is x_to over the centre of pressure plus
-        # the centre of pressure's travel; the heel has risen (foot.toe_pivot), and eq 7's
-        # blend starts from the leg as it leaves (its length is l to within a hair).
-        hx = self.x_to + self.cop[col] * self.xdot[col] * self.ts
-        ax, ay, pitch, d_sup, up = foot.toe_pivot(hx, self.y_to, l, self.toe_x[col],
-                                                  self.toe_y[col], foot.soft_reach())
-        phi_sup = np.arctan2(ax - hx, self.y_to - ay)
-        thl_l = legs.hip_angle(l, self.thigh[col], self.shank[col])
-        # Lifted foot at the end of stance (eq 6), relative to the hip.
-        dx = self.Lx[col] + self.xdot[col] * (self.Sx[col] - 1) * self.ts
-        foot_y = np.maximum(y_td + self.Ly[col] + self.Sy[col] * (self.y_to - y_td), 0.0)
-        dy = foot_y - self.y_to
-        d_lift = np.minimum(np.hypot(dx, dy), self.thigh[col] + self.shank[col])
+        ax, ay, pitch, d_sup, up = foot.toe_pivot(hx, hy, l, self.toe_x[col], self.toe_y[col],
+                                                  foot.soft_reach())
+        # eq 6, relative to the hip: f_x − x = L_x + ẋ (S_x − 1) τ, f_y = y_td + L_y + S_y Δy
+        dx = self.Lx[col] + self.xdot[col] * (self.Sx[col] - 1) * tau
+        dy = np.maximum(y_td + self.Ly[col] + self.Sy[col] * (hy - y_td), 0.0) - hy
+        d_lift = np.minimum(np.hypot(dx, dy), th + sh)
         return {
-            "phi_sup": phi_sup, "pitch": pitch,
-            "thl_sup": np.where(up, legs.hip_angle(d_sup, self.thigh[col], self.shank[col]),
-                                thl_l),
-            "phi_lift": np.arctan2(dx, -dy),
-            "thl_lift": legs.hip_angle(d_lift, self.thigh[col], self.shank[col]),
+            "phi_sup": np.arctan2(ax - hx, hy - ay), "pitch": pitch,
+            # eq 7's blend starts from the leg as it leaves (its length is l to within a hair)
+            "thl_sup": np.where(up, legs.hip_angle(d_sup, th, sh), legs.hip_angle(l, th, sh)),
+            # the same from the leg's length itself, for the rates at either end of a stance
+            "thl_sup_d": legs.hip_angle(np.hypot(ax - hx, hy - ay), th, sh),
+            "phi_lift": np.arctan2(dx, -dy), "thl_lift": legs.hip_angle(d_lift, th, sh),
         }
+
+    def _takeoff_configs(self) -> dict[str, np.ndarray]:
+        """Leg configurations at each step's takeoff, (B, S) each (the start values of eq 7),
+        and the rate corrections of eq 7's blends at takeoff (``m0_*``) and at touchdown
+        (``m1_*``), rad/s: zero on the paper's model."""
+        col = (slice(None), None)
+        l, xdot = self.l[col], self.xdot[col]
+        # Supporting leg: the hip over the flat ankle is x_to over the centre of pressure plus
+        # the centre of pressure's travel; the heel has risen (foot.toe_pivot).
+        hx = self.x_to + self.cop[col] * xdot * self.ts
+        out = self._stance_legs(hx, self.y_to, self.ts)
+        names = ("phi_sup", "thl_sup", "phi_lift", "thl_lift")
+        if not variant.natural():
+            return out | {f"m{e}_{n}": np.zeros_like(hx) for e in (0, 1) for n in names}
+        # Departure (eq 7, the natural model): the paper's blends start and end at rates of
+        # their own, so every joint's rate jumps at every phase switch (the knee of the leg
+        # leaving the ground from 0 to 10–20 rad/s), which no joint does without an impact.
+        # Each blend gets the cubic Hermite terms s(1 − u)² and −T(1 − u)u² (u = s/T) that
+        # match the rate its leg's stance ends with (takeoff) and, for the swinging leg, the
+        # rate eq 6 starts the next stance with (touchdown), keeping eq 7/8's shape in between.
+        # The landing leg keeps eq 7's end: touchdown is an impact. Rates by a one-sided
+        # difference over _RATE_DT. Made C¹, eq 14's γ (a rate jump) scores the landings.
+        dt = _RATE_DT
+        before = self._stance_legs(hx - xdot * dt, self.y_to - self.v_to * dt, self.ts - dt)
+        x_td, y_td = -l * np.sin(self.theta0[col]), l * np.cos(self.theta0[col])
+        # the next stance's vertical velocity at its start (its quintic's, as the kernel reads it)
+        v_next = np.roll(self.v[:, :, 0], -1, axis=1)
+        at = np.broadcast_to(x_td, hx.shape), np.broadcast_to(y_td, hx.shape)
+        td = self._stance_legs(at[0], at[1], np.zeros_like(hx))
+        after = self._stance_legs(at[0] + xdot * dt, at[1] + v_next * dt, np.full_like(hx, dt))
+        T, a = self.T, self.alpha[col]
+        bc0, bc1 = -2 * a / (T * (1 - 2 * a)), (2 - 2 * a) / (T * (1 - 2 * a))  # B_c'(0), B_c'(T)
+        th, sh = self.thigh[col], self.shank[col]
+        ends = {"phi_sup": np.arctan2(self.Lx, -self.Ly)[col],  # takeoff leg -> L⃗
+                "thl_sup": legs.hip_angle(np.hypot(self.Lx, self.Ly)[col], th, sh),
+                "phi_lift": self.theta0[col],  # lifted leg -> landing, straight at θ₀
+                "thl_lift": legs.hip_angle(l, th, sh)}
+        slope = {"phi_sup": (bc0, bc1), "phi_lift": (bc0, bc1),
+                 "thl_sup": (1 / T, 1 / T), "thl_lift": (1 / T, 1 / T)}
+        swap = {"phi_sup": "phi_lift", "thl_sup": "thl_lift", "phi_lift": "phi_sup",
+                "thl_lift": "thl_sup"}  # at touchdown the legs change roles
+        last = np.zeros(self.T.shape, dtype=bool)
+        if not self.steady:
+            last[:, -1] = True  # the run ends in this flight: nothing to join at its end
+        for n in names:
+            span = ends[n] - out[n]
+            r0 = (out[n + "_d" if n == "thl_sup" else n]
+                  - before[n + "_d" if n == "thl_sup" else n]) / dt
+            out[f"m0_{n}"] = r0 - span * slope[n][0]
+            if n in ("phi_lift", "thl_lift"):
+                # the landing leg keeps eq 7's end: touchdown is an impact, where a rate may
+                # jump (γ scores that jump)
+                out[f"m1_{n}"] = np.zeros_like(span)
+                continue
+            m = swap[n] + "_d" if swap[n] == "thl_sup" else swap[n]
+            r1 = (after[m] - td[m]) / dt
+            out[f"m1_{n}"] = np.where(last, 0.0, r1 - span * slope[n][1])
+        return out
 
 
 def _params(genes: np.ndarray, geometry: dict):

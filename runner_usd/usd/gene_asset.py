@@ -29,12 +29,13 @@ from ..bodies import from_data
 from ..character import Character, default_character
 from ..errors import InputError, ParameterError
 from ..fitness import check_beta
+from ..model import variant
 from . import schema
 from . import stage as _stage
 from .animation import custom_value
 
 __all__ = ["PRIM", "GeneAsset", "write_gene_asset", "read_gene_asset", "common_body",
-           "check_beta"]
+           "common_model", "check_beta"]
 
 PRIM = "Gene"  # the asset's root prim (its defaultPrim)
 _DOC = ("runner_usd gene asset (RunnerGeneAPI). Regenerate the animation with "
@@ -61,7 +62,7 @@ class GeneAsset:
         ``feasible`` (bool).
     provenance : dict
         Any of ``seed``, ``generation`` (int), ``toolkitVersion``, ``usdVersion``,
-        ``numpyVersion``, ``spec`` (str).
+        ``numpyVersion``, ``spec``, ``model`` (str; read as ``"paper"`` where a file has none).
     character : runner_usd.character.Character
         The body the gene runs on (the default adult for assets that record none).
     path : str
@@ -76,6 +77,11 @@ class GeneAsset:
     character: Character = field(default_factory=default_character)
     path: str = ""
     prim: str = "/" + PRIM
+
+    @property
+    def model(self) -> str:
+        """The model the gene ran on (:mod:`runner_usd.model.variant`); replay runs it."""
+        return self.provenance.get("model", variant.PAPER)
 
 
 def write_gene_asset(path, gene, *, beta: float = 0.0, scores=None, provenance=None,
@@ -253,13 +259,23 @@ def read_gene_asset(path, composed: bool = False) -> GeneAsset:
                       f"{spec.path.pathString}.{schema.BETA_ATTR.name}")
     scores = {a.key: values[a.name] for a in schema.SCORE_ATTRS if a.name in values}
     prov = {a.key: values[a.name] for a in schema.PROVENANCE_ATTRS if a.name in values}
+    missing = []  # fields an asset written before them lacks: one line for them all
+    if "model" in prov:
+        variant.check(prov["model"], str(p), f"{spec.path.pathString}.runner:provenance:model")
+    else:
+        missing.append(("runner:provenance:model", "the model that ran",
+                        "it runs on the paper's model"))
+        prov["model"] = variant.PAPER
     if "effort" in scores:
         # E_r gained two parts (angular, metabolic); an asset written before has E_r alone
         gone = [a.name for a in schema.SCORE_ATTRS if a.key in PART_KEYS and a.key not in scores]
         if gone:
-            log.warning("%s: %s.%s missing (written before E_r had its angular and metabolic "
-                        "parts); its scores read as they are", p, spec.path.pathString,
-                        " and ".join(gone))
+            missing.append((" and ".join(gone), "E_r's angular and metabolic parts",
+                            "its scores read as they are"))
+    if missing:
+        log.warning("%s: %s.%s missing (written before %s); %s", p, spec.path.pathString,
+                    ", ".join(m[0] for m in missing), " and ".join(m[1] for m in missing),
+                    "; ".join(m[2] for m in missing))
     body = _read_body(values, f"{p}: {spec.path.pathString}")
     return GeneAsset(gene=gene, beta=beta, scores=scores, provenance=prov, character=body,
                      path=str(p), prim=spec.path.pathString)
@@ -275,6 +291,17 @@ def common_body(*assets: GeneAsset) -> Character:
                 f"{first.character.content_hash()}, {other.character.name} "
                 f"{other.character.content_hash()}); allowed: gene assets of one body")
     return first.character
+
+
+def common_model(*assets: GeneAsset) -> str:
+    """The model all ``assets`` ran on (:mod:`runner_usd.model.variant`); InputError (one
+    line) when two differ."""
+    first = assets[0]
+    for other in assets[1:]:
+        if other.model != first.model:
+            raise InputError(f"{first.path} and {other.path}: different models ({first.model}, "
+                             f"{other.model}); allowed: gene assets of one model")
+    return first.model
 
 
 def _read_body(values: dict, where: str) -> Character:

@@ -38,6 +38,7 @@ from pxr import Plug, Sdf, Usd
 from .. import __version__
 from .. import genes as _genes
 from ..errors import RunnerError
+from ..model import variant
 
 __all__ = [
     "SCHEMA_NAME", "PLUGIN_NAME", "Attr", "ATTRIBUTES", "GENE_ATTRS", "BETA_ATTR", "SCORE_ATTRS",
@@ -121,6 +122,11 @@ PROVENANCE_ATTRS: tuple[Attr, ...] = (
     Attr("spec", "runner:provenance:spec", "string",
          "Name of the run spec (or command) that produced the gene. Unit: none (name).",
          "provenance"),
+    Attr("model", "runner:provenance:model", "string",
+         "The model that ran the gene (runner_usd.model.variant): 'natural' (the rolling foot "
+         "and the departures that go with it) or 'paper' (the paper's model as printed); "
+         "replay runs the same one. Files without it were written by the paper's model. "
+         "Unit: none (name).", "provenance"),
 )
 CHARACTER_ATTRS: tuple[Attr, ...] = (
     Attr("name", "runner:character:name", "string",
@@ -201,13 +207,14 @@ def require() -> None:
 
 
 def provenance(seed=None, generation=None, spec=None) -> dict:
-    """Provenance values: the library versions, plus seed, generation and spec when known.
+    """Provenance values: the library versions and the model that runs now
+    (:func:`runner_usd.model.variant.current`), plus seed, generation and spec when known.
 
     No time stamps or host names: the same inputs give the same bytes.
     """
     out = {"toolkitVersion": __version__,
            "usdVersion": ".".join(str(v) for v in Usd.GetVersion()),
-           "numpyVersion": numpy.__version__}
+           "numpyVersion": numpy.__version__, "model": variant.current()}
     if seed is not None:
         out["seed"] = int(seed)
     if generation is not None:

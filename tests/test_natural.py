@@ -1,0 +1,130 @@
+"""The natural model's departures besides the foot (runner_usd.model.variant): eq 7's blends
+joined to the stances' rates, a leg that is cheaper to swing as it folds, and the switch
+between the natural model and the paper's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from runner_usd import fitness
+from runner_usd import genes as G
+from runner_usd.character import default_character
+from runner_usd.errors import ParameterError
+from runner_usd.model import legs, simulate, variant
+
+# A 5 m/s gene with a steady cycle on both models and a folded swing (L⃗y −0.45 m).
+GENE = dict(stiffness=12000.0, landing_angle=0.26, alpha=0.7, swing_scale_x=1.5,
+            swing_scale_y=0.3, swing_start_x=-0.15, swing_start_y=-0.45)
+# A 5 m/s gene with a steady cycle on the paper's fixed foot.
+PAPER_GENE: dict = {}  # the paper model's default gene
+
+
+def _rates(sim, delta=1e-6):
+    """One-sided rates of the four leg angles just before and just after each phase switch,
+    (2, W, 4) rad/s: rows takeoff 0, touchdown 0, takeoff 1, touchdown 1; columns thigh and
+    knee of the left leg, then of the right."""
+    st = sim.steps
+    to = st.t0 + st.ts
+    t_sw = np.stack([to[:, 0], to[:, 0] + st.T[:, 0], to[:, 1], to[:, 1] + st.T[:, 1]], axis=1)
+    t = np.concatenate([t_sw - delta, t_sw, t_sw + delta], axis=1)
+    k = st.kinematics(t)
+    geo = sim.geometry
+    thigh, _, knee = legs.leg_angles(k["phi"], k["d"], geo.thigh[:, None, None],
+                                     geo.shank[:, None, None])
+    ang = np.stack([thigh[..., 0], knee[..., 0], thigh[..., 1], knee[..., 1]], axis=-1)[0]
+    a, b, c = np.split(ang, 3)
+    return np.stack([(b - a) / delta, (c - b) / delta])
+
+
+def _jump(sim):
+    """|rate after − rate before| at each switch and leg angle, (W, 4) rad/s."""
+    before, after = _rates(sim)
+    return np.abs(after - before)
+
+
+@pytest.mark.parametrize("model", [variant.NATURAL], indirect=True)
+def test_the_blends_start_at_the_stances_rates_and_the_swing_lands_on_its_own(model):
+    sim = simulate(G.default_gene(**GENE)[None], grids=False)
+    assert sim.feasible[0], sim.reason_names()
+    jump = _jump(sim)
+    # takeoff (rows 0, 2): every leg angle leaves the stance at the rate it had (to the
+    # rates' one-sided difference, O(δ·θ̈))
+    assert jump[[0, 2]].max() < 0.01, jump
+    # touchdown: the swinging leg (left at the touchdown ending step 0's flight, right after
+    # step 1's) goes on at its rate; the landing leg's knee takes the impact
+    assert jump[1, :2].max() < 0.01 and jump[3, 2:].max() < 0.01, jump
+    assert jump[1, 3] > 5 and jump[3, 1] > 5, jump  # rad/s
+
+
+def test_the_papers_blends_jump_at_takeoff(paper_model):
+    sim = simulate(G.default_gene(**PAPER_GENE)[None], grids=False)
+    assert sim.feasible[0], sim.reason_names()
+    jump = _jump(sim)
+    assert jump[[0, 2]].max() > 5  # rad/s: eq 7 starts each flight at a rate of its own
+
+
+def test_a_folded_leg_has_less_inertia_about_the_hip():
+    body = default_character()
+    A, B = body.swing_inertia()
+    assert A + B == pytest.approx(body.inertia_about("l_hip", 2), rel=0.01)  # straight: at rest
+    assert 0.55 < A / (A + B) < 0.7  # folded to 90°: about 60 % (Winter's segments)
+
+
+@pytest.mark.parametrize("model", [variant.NATURAL], indirect=True)
+def test_the_swing_costs_less_on_a_folded_leg(model):
+    g = np.stack([G.default_gene(**GENE), G.default_gene(**dict(GENE, swing_start_y=-0.7))])
+    sim = simulate(g, grids=False)
+    assert sim.feasible.all(), sim.reason_names()
+    fold = sim.node_fold
+    assert ((fold > 0) & (fold <= 1 + 1e-12)).all()
+    with variant.using(variant.PAPER):  # the same runs, each swing at the straight leg's cost
+        flat = fitness.metabolic(simulate(g, grids=False))["swing"]
+    share = fitness.metabolic(sim)["swing"] / flat
+    assert (share < 1).all() and share[0] < share[1]  # the more folded swing costs less
+
+
+def test_the_model_switch_is_checked_scoped_and_restored():
+    before = variant.current()
+    with variant.using(variant.PAPER):
+        assert variant.current() == variant.PAPER and not variant.natural()
+        with variant.using(variant.NATURAL):
+            assert variant.natural()
+        assert variant.current() == variant.PAPER
+    assert variant.current() == before == variant.PAPER  # the default
+    with pytest.raises(ParameterError, match="model = 'mocap' is not allowed; allowed: "):
+        with variant.using("mocap"):
+            pass
+    assert variant.current() == before
+
+
+def test_a_natural_run_replays_byte_identically_on_its_own_model(tmp_path, cli_run):
+    from runner_usd.usd import delivery, gene_asset
+
+    with variant.using(variant.NATURAL):
+        sim = simulate(G.default_gene(**GENE)[None])
+        files = delivery.write_delivery(tmp_path, "nat5", sim.motion(0, fps=24.0),
+                                        provenance={"seed": 0, "spec": "test"})
+    assert variant.current() == variant.PAPER  # the command below runs the default
+    assert gene_asset.read_gene_asset(files["gene"]).model == variant.NATURAL
+    out = tmp_path / "replayed.usda"
+    assert cli_run("replay", [str(files["gene"]), "--out", str(out)]) == 0
+    assert out.read_bytes() == files["animation"].read_bytes()
+    # on the paper's model the same gene has no steady cycle at all
+    with variant.using(variant.PAPER):
+        assert not simulate(G.default_gene(**GENE)[None], grids=False).feasible[0]
+
+
+def test_a_checkpoint_resumes_only_on_the_model_that_wrote_it(tmp_path):
+    from runner_usd.errors import InputError
+    from runner_usd.evolve import EvolveSpec
+    from runner_usd.evolve.algorithm import GeneticAlgorithm
+
+    ck = tmp_path / "run.ckpt.npz"
+    spec, body = EvolveSpec(speed=5.0, population=8, generations=2), default_character()
+    with variant.using(variant.NATURAL):
+        GeneticAlgorithm(spec, 0, body).save(ck)
+        assert GeneticAlgorithm.load(ck, spec, 0, body).generation == 0
+    with pytest.raises(InputError, match="checkpoint model = 'natural' is not allowed; "
+                                         "allowed: a checkpoint of the 'paper' model"):
+        GeneticAlgorithm.load(ck, spec, 0, body)
