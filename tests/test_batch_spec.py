@@ -2,7 +2,8 @@
 
 Fixtures: tests/data/batch_bad_toml.toml, batch_bad_key.toml, batch_bad_range.toml,
 batch_bad_duplicate.toml, batch_bad_name.toml, batch_bad_type.toml, batch_tiny.toml; the
-samples/batch_small.toml, samples/library.toml and samples/section5.toml specs.
+samples/batch_small.toml, samples/library.toml, samples/section5.toml and
+samples/natural_model.toml specs.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def test_bad_spec_is_one_line_exit_2_and_nothing_written(fixture, expect, tmp_pa
     ('[[run]]\nname="a"\nfps=0', "run[0].fps", "[1, 1000]"),
     ('[[run]]\nname="a"\nformat="fbx"', "run[0].format", "'usda' or 'usdc'"),
     ('[[run]]\nname="a"\nmeters_per_unit=0', "run[0].meters_per_unit", "> 0"),
+    ('[[run]]\nname="a"\nmodel="mocap"', "run[0].model", "'natural' or 'paper'"),
     ('[batch]\nspeed=99\n[[run]]\nname="a"\nspeed=3', "batch.speed", "[0.3, 15]"),
     ('[batch]\nsed=1\n[[run]]\nname="a"', "batch.sed", "did you mean 'seed'"),
     ('[batch]\n[run]\nname="a"', "run", "[[run]]"),
@@ -103,6 +105,13 @@ def test_a_run_takes_batch_defaults_and_merges_tables_key_by_key():
     assert c["evolve"]["fixed"] == {"alpha": 0.8, "eta": 5.0, "leg_length": 0.9, "mass": 60.0,
                                    "stiffness": 9000.0}
     assert a["emotion"] == "beta_0"  # the default variant name follows β
+    assert a["model"] == "paper"  # the default model
+
+
+def test_the_natural_models_sample_runs_every_run_on_it():
+    # fixture: samples/natural_model.toml
+    b = load(SAMPLES / "natural_model.toml")
+    assert [r["model"] for r in b.runs] == ["natural"] * 3
 
 
 def test_an_error_in_an_inherited_default_names_the_batch_key():
@@ -148,7 +157,8 @@ def test_relative_out_is_resolved_against_the_spec_folder(tmp_path):
     assert Path(load(spec).out) == tmp_path / "shots"
 
 
-@pytest.mark.parametrize("sample", ["batch_small.toml", "library.toml", "section5.toml"])
+@pytest.mark.parametrize("sample", ["batch_small.toml", "library.toml", "section5.toml",
+                                    "natural_model.toml"])
 def test_samples_check_and_nothing_is_written(sample, tmp_path, capsys, cli_run):
     out = tmp_path / "never"
     assert cli_run("batch", [str(SAMPLES / sample), "--check", "--out", str(out)]) == 0

@@ -128,3 +128,17 @@ def test_a_checkpoint_resumes_only_on_the_model_that_wrote_it(tmp_path):
     with pytest.raises(InputError, match="checkpoint model = 'natural' is not allowed; "
                                          "allowed: a checkpoint of the 'paper' model"):
         GeneticAlgorithm.load(ck, spec, 0, body)
+
+
+def test_a_batch_run_on_the_natural_model_records_it(tmp_path, cli_run):
+    spec = tmp_path / "nat.toml"
+    spec.write_text('[batch]\nseed = 1\npopulation = 16\ngenerations = 3\nformats = "none"\n'
+                    'sheet = false\nstrobe = false\nloop_cycles = 0\n'
+                    '[[run]]\nname = "nat"\nspeed = 5.0\nmodel = "natural"\n')
+    assert cli_run("batch", [str(spec), "--out", str(tmp_path / "out"), "--serial", "-q"]) == 0
+    from runner_usd.usd import gene_asset
+
+    asset = gene_asset.read_gene_asset(tmp_path / "out" / "nat" / "nat.gene.usda")
+    assert asset.model == variant.NATURAL
+    with variant.using(variant.NATURAL):  # the gene is the natural model's and runs on it
+        assert simulate(asset.gene[None], grids=False).feasible[0]

@@ -20,6 +20,11 @@
     character = { leg_length = 0.95, mass = 80.0 }
 
     [[run]]
+    name = "jog_natural"
+    speed = 3.0
+    model = "natural"          # the natural model (runner_usd.model.variant); default "paper"
+
+    [[run]]
     name = "kid_jog"
     speed = 3.0
     character = "child"        # a preset, a body file (relative to this file), or a table
@@ -56,6 +61,7 @@ from .. import genes as gt
 from ..errors import InputError, ParameterError
 from ..evolve.evaluation import load_evaluate
 from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
+from ..model import variant
 from ..review.clip import parse_frames
 from ..review.frames import parse_formats
 from ..review.render import parse_size
@@ -81,6 +87,7 @@ RUN_DEFAULTS: dict[str, object] = {
     "speed": 5.0, "beta": 0.0, "eta": gt.DEFAULT[gt.INDEX["eta"]],
     "population": 64, "generations": 20,
     "character": None, "fixed": None, "free": None, "emotion": None, "fitness": None,
+    "model": "paper",  # runner_usd.model.variant: "paper" or "natural"
     "fps": 24.0, "cycles": 1, "loop_cycles": 4, "format": "usda", "up_axis": "Y",
     "meters_per_unit": 1.0,
     "size": "320x180", "camera": "side", "follow": True, "formats": "png", "frames": None,
@@ -388,6 +395,7 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
             load_evaluate(fitness)
         except ParameterError as e:
             raise ParameterError(key("fitness"), fitness, e.allowed, path) from None
+    model = _choice(path, key("model"), get("model"), variant.NAMES)
     fps = _real(path, key("fps"), get("fps"), 1.0, 1000.0, "frames per second")
     cycles = _int(path, key("cycles"), get("cycles"), 1, 1000)
     loop_cycles = _int(path, key("loop_cycles"), get("loop_cycles"), 0, 10000)
@@ -404,7 +412,7 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
         "evolve": {"speed": speed, "beta": beta, "population": population,
                    "generations": generations, "fixed": dict(sorted(evolve_fixed.items())),
                    "free": list(free)},
-        "fitness": fitness,
+        "fitness": fitness, "model": model,
         "delivery": {"fps": fps, "cycles": cycles, "loop_cycles": loop_cycles, "format": fmt,
                      "up_axis": up, "meters_per_unit": mpu},
         "render": render,

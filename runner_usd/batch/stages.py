@@ -42,7 +42,7 @@ from ..errors import InputError, ParameterError, RunnerError
 from ..evolve import EvolveSpec, evolve, load_evaluate
 from ..evolve.result import delivered_effort_parts
 from ..files import write_json
-from ..model import REASONS, simulate
+from ..model import REASONS, simulate, variant
 from ..review.clip import parse_frames, read_clip
 from ..review.frames import DISPLAY_GAMMA, frame_path, thumbnail
 from ..review.render import render_clip
@@ -156,7 +156,14 @@ def evolve_stage(run: dict, out_dir: str, force: bool = False, *, progress: bool
 
 
 def evolve_into(run: dict, directory, force: bool = False, *, progress: bool = False) -> dict:
-    """:func:`evolve_stage` writing into ``directory`` itself (the demo's flat folder)."""
+    """:func:`evolve_stage` writing into ``directory`` itself (the demo's flat folder), on the
+    run's model (:mod:`runner_usd.model.variant`; runs resolved before it had one: the
+    paper's)."""
+    with variant.using(run.get("model", variant.PAPER)):
+        return _evolve_into(run, directory, force, progress=progress)
+
+
+def _evolve_into(run: dict, directory, force: bool = False, *, progress: bool = False) -> dict:
     d = Path(directory).absolute()
     name = run["name"]
     base = {"name": name, "run": run, "dir": str(d), "seed": int(run["seed"])}

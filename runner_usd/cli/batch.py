@@ -17,7 +17,7 @@ from ..errors import OutputExistsError, ParameterError
 from ..evolve import load_evaluate
 from ..farm import connect, dask_log_level, run_batch
 from ..review.page import build_page
-from . import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, add_model, subcommand_main
+from . import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, subcommand_main
 
 HELP = "run a batch of runs from a TOML spec (Dask or serial), then a summary and a gait library"
 EXAMPLES = """  runner-usd batch samples/batch_small.toml --out shots/small   # LocalCluster here
@@ -39,7 +39,6 @@ def add_arguments(p) -> None:
     p.add_argument("spec", metavar="SPEC.toml", help="the batch spec (see samples/*.toml)")
     p.add_argument("--out", metavar="DIR", help="batch folder (default: the spec's [batch] out)")
     p.add_argument("--force", action="store_true", help="redo runs whose outputs are complete")
-    add_model(p)
     p.add_argument("--serial", action="store_true",
                    help="run in this process, no Dask (debugging, or no cluster)")
     p.add_argument("--workers", type=int, metavar="N",

@@ -66,6 +66,7 @@ def demo_run(args) -> dict:
            "sheet": render, "strobe": render}
     if args.fitness:
         run["fitness"] = args.fitness
+    run["model"] = args.model
     return resolve({"batch": {}, "run": [run]}, "runner-usd demo options").runs[0]
 
 
