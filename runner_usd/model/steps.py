@@ -340,24 +340,20 @@ class Steps:
                 "thl_lift": legs.hip_angle(l, th, sh)}
         slope = {"phi_sup": (bc0, bc1), "phi_lift": (bc0, bc1),
                  "thl_sup": (1 / T, 1 / T), "thl_lift": (1 / T, 1 / T)}
-        swap = {"phi_sup": "phi_lift", "thl_sup": "thl_lift", "phi_lift": "phi_sup",
-                "thl_lift": "thl_sup"}  # at touchdown the legs change roles
+        rate = {"phi_sup": "phi_sup", "thl_sup": "thl_sup_d", "phi_lift": "phi_lift",
+                "thl_lift": "thl_lift"}  # the quantity whose rate the stance ends with
+        joins = {"phi_sup": "phi_lift", "thl_sup": "thl_lift"}  # the takeoff leg lifts next
         last = np.zeros(self.T.shape, dtype=bool)
         if not self.steady:
             last[:, -1] = True  # the run ends in this flight: nothing to join at its end
         for n in names:
             span = ends[n] - out[n]
-            r0 = (out[n + "_d" if n == "thl_sup" else n]
-                  - before[n + "_d" if n == "thl_sup" else n]) / dt
-            out[f"m0_{n}"] = r0 - span * slope[n][0]
-            if n in ("phi_lift", "thl_lift"):
-                # the landing leg keeps eq 7's end: touchdown is an impact, where a rate may
-                # jump (γ scores that jump)
+            out[f"m0_{n}"] = (out[rate[n]] - before[rate[n]]) / dt - span * slope[n][0]
+            if n in joins:
+                r1 = (after[joins[n]] - td[joins[n]]) / dt
+                out[f"m1_{n}"] = np.where(last, 0.0, r1 - span * slope[n][1])
+            else:  # the landing leg keeps eq 7's end
                 out[f"m1_{n}"] = np.zeros_like(span)
-                continue
-            m = swap[n] + "_d" if swap[n] == "thl_sup" else swap[n]
-            r1 = (after[m] - td[m]) / dt
-            out[f"m1_{n}"] = np.where(last, 0.0, r1 - span * slope[n][1])
         return out
 
 
