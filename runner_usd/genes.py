@@ -30,6 +30,7 @@ __all__ = [
     "LOW",
     "HIGH",
     "DEFAULT",
+    "MODEL_DEFAULTS",
     "ALPHA_SINGULAR_BAND",
     "default_gene",
     "as_batch",
@@ -107,34 +108,47 @@ LOW = np.array([g.low for g in GENES])  # (G,) float64
 HIGH = np.array([g.high for g in GENES])  # (G,) float64
 DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 
+# The default gene of each model (runner_usd.model.variant.NAMES), as overrides of DEFAULT: the
+# paper's defaults have no steady cycle on the natural model's rolling foot, so it starts from
+# a steady 5 m/s run of the default adult, its β = 0 evolution (128 × 40, seed 3) to 3 digits.
+MODEL_DEFAULTS: dict[str, dict[str, float]] = {
+    "paper": {},
+    "natural": {"stiffness": 11500.0, "landing_angle": 0.261, "alpha": 0.633,
+                "swing_scale_x": 1.47, "swing_scale_y": -1.24, "swing_start_x": -0.087,
+                "swing_start_y": -0.665},
+}
+
 # Eq 8 divides by (1 − 2α); α within this distance of 0.5 is rejected as singular.
 ALPHA_SINGULAR_BAND = 0.02
 
 
-def default_gene(**overrides: float) -> np.ndarray:
-    """The default gene with some values replaced.
+def default_gene(model: str = "paper", **overrides: float) -> np.ndarray:
+    """The default gene of ``model`` (:data:`MODEL_DEFAULTS`) with some values replaced.
 
     Returns
     -------
     (G,) float64
     """
+    if model not in MODEL_DEFAULTS:
+        raise ParameterError("model", model, " or ".join(repr(m) for m in sorted(MODEL_DEFAULTS)))
     g = DEFAULT.copy()
-    for k, v in overrides.items():
+    for k, v in {**MODEL_DEFAULTS[model], **overrides}.items():
         if k not in INDEX:
             raise ParameterError(k, v, "one of " + ", ".join(NAMES))
         g[INDEX[k]] = v
     return g
 
 
-def scaled_default(leg_length: float, mass: float) -> np.ndarray:
-    """The default gene carried to another body by dynamic similarity, (G,) float64.
+def scaled_default(leg_length: float, mass: float, model: str = "paper") -> np.ndarray:
+    """The default gene of ``model`` carried to another body by dynamic similarity, (G,)
+    float64.
 
     Runs of bodies of leg l and mass m are alike at equal Froude number ẋ²/(g·l) when lengths
     scale with l, times with √(l/g) and forces with m·g (Alexander & Jayes 1983, J Zool
     201:135–152): the lifted foot's L⃗ scales with l and the spring κ with m·g/l; angles, α, S
     and η carry over. The adult's default gene is returned unchanged for the adult.
     """
-    d = DEFAULT.copy()
+    d = default_gene(model)
     k = float(leg_length) / d[INDEX["leg_length"]]
     w = float(mass) / d[INDEX["mass"]]
     d[INDEX["leg_length"]], d[INDEX["mass"]] = float(leg_length), float(mass)

@@ -142,3 +142,16 @@ def test_a_batch_run_on_the_natural_model_records_it(tmp_path, cli_run):
     assert asset.model == variant.NATURAL
     with variant.using(variant.NATURAL):  # the gene is the natural model's and runs on it
         assert simulate(asset.gene[None], grids=False).feasible[0]
+
+
+def test_each_model_has_a_default_gene_that_runs_on_it():
+    assert set(G.MODEL_DEFAULTS) == set(variant.NAMES)
+    for name in variant.NAMES:
+        with variant.using(name):
+            sim = simulate(G.default_gene(name)[None], grids=False)
+            assert sim.feasible[0], (name, sim.reason_names())
+    with variant.using(variant.NATURAL):  # the paper's default has no cycle on the rolling foot
+        assert not simulate(G.default_gene()[None], grids=False).feasible[0]
+    with pytest.raises(ParameterError, match="model = 'mocap' is not allowed"):
+        G.default_gene("mocap")
+    assert G.default_gene("natural", speed=4.5)[G.INDEX["speed"]] == 4.5

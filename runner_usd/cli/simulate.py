@@ -55,7 +55,7 @@ def run(args) -> int:
         sp = specmod.load(args.spec)
         gene, model, name = sp.gene, sp.model, sp.name
     else:
-        gene, model, name = G.default_gene(), {}, "default"
+        gene, model, name = G.default_gene(args.model), {}, "default"
     over = parse_sets(args.set)
 
     body = character_of(args)

@@ -18,6 +18,7 @@ from .. import genes as gt
 from ..character import default_character
 from ..errors import ParameterError
 from ..fitness import check_beta
+from ..model import variant
 
 __all__ = ["EvolveSpec", "Encoding", "DEFAULT_FIXED", "LOG_SCALED"]
 
@@ -224,10 +225,11 @@ class Encoding:
 
     def __init__(self, fixed: Mapping[str, float]):
         self.fixed = dict(fixed)
-        # the default gene, carried to the body's leg and mass (the first generation's centre)
+        # the default gene of the model that runs, carried to the body's leg and mass (the
+        # first generation's centre)
         self.template = gt.scaled_default(  # (G,) float64
             self.fixed.get("leg_length", gt.DEFAULT[gt.INDEX["leg_length"]]),
-            self.fixed.get("mass", gt.DEFAULT[gt.INDEX["mass"]]))
+            self.fixed.get("mass", gt.DEFAULT[gt.INDEX["mass"]]), variant.current())
         for k, v in self.fixed.items():
             self.template[gt.INDEX[k]] = v
         self.free = np.array([i for i, n in enumerate(gt.NAMES) if n not in self.fixed], dtype=int)
