@@ -241,8 +241,8 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     Frederick 1987, J Appl Physiol 62:2326–2337). θ_ref = :data:`KNEE_REFERENCE`.
     ``support``: l / (ẋ·t_c) — Kram & Taylor's (1990, Nature 346:265–267) cost of supporting
     body weight, ∝ 1/t_c, per metre.
-    ``bounce``: the body's rise from its lowest point in stance to its peak in flight, per
-    metre (Cavagna et al. 1988, J Physiol 399:81–92), scored on the natural model only.
+    ``bounce`` (the natural model only): the body's rise from its lowest point in stance to its
+    peak in flight, per metre (Cavagna et al. 1988, J Physiol 399:81–92).
     ``total``: Σ weight · term with :data:`SWING_WEIGHT`, :data:`FORCE_WEIGHT`,
     :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT` (:data:`NATURAL_WEIGHTS` on the natural model,
     where the swing is weighted by the swinging legs' inertia share too).
@@ -273,25 +273,32 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     arm = np.sin(0.5 * sim.node_knee.reshape(B, P, M)[:, stance]) / np.sin(0.5 * KNEE_REFERENCE)
     knee = unit * np.sum(((F * arm) ** 3 * dt).reshape(B, -1), axis=1)
     support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
-    # the body's rise from its lowest point in stance to its peak in flight, per metre; the
-    # low point from the stance sample nearest it, y − v²/(2a) (smooth in the genes), over the
-    # samples inside the stance only (those past takeoff depend on the batch's longest stance)
+    out = {"swing": swing, "force": force, "knee": knee, "support": support}
+    if variant.natural():
+        out["bounce"] = _bounce(st, dist)
+        w = NATURAL_WEIGHTS
+        out["total"] = (w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
+                        + w[4] * out["bounce"])
+    else:
+        w = (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT, SUPPORT_WEIGHT)
+        out["total"] = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
+    return out
+
+
+def _bounce(st, dist):
+    """The body's rise from its lowest point in stance to its peak in flight, per metre, (B,).
+
+    The low point from the stance sample nearest it, y − v²/(2a) (smooth in the genes; the
+    vertex lies within a sample of it, and there is none where the low point is an end of the
+    stance), over the samples inside the stance only (those past takeoff depend on the batch's
+    longest stance).
+    """
     inside = np.arange(st.y.shape[-1]) * st.h <= st.ts[..., None]
     k = np.argmin(np.where(inside, st.y, np.inf), axis=-1)[..., None]
     y, v, a = (np.take_along_axis(x, k, axis=-1)[..., 0] for x in (st.y, st.v, st.a))
-    # (the vertex lies within a sample of it; none where the low point is an end of the stance)
     low = y - np.where(a > 0, np.minimum(v * v / (2 * np.maximum(a, 1e-9)), np.abs(v) * st.h), 0)
     peak = np.maximum(st.y_to + np.maximum(st.v_to, 0.0) ** 2 / (2 * _G), st.y[..., 0])
-    bounce = (np.max(peak, axis=1) - np.min(low, axis=1)) * st.num_steps / dist
-    if variant.natural():
-        w = NATURAL_WEIGHTS
-        total = (w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
-                 + w[4] * bounce)
-    else:
-        w = (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT, SUPPORT_WEIGHT)
-        total = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
-    return {"swing": swing, "force": force, "knee": knee, "support": support,
-            "bounce": bounce, "total": total}
+    return (np.max(peak, axis=1) - np.min(low, axis=1)) * st.num_steps / dist
 
 
 def eval_eq15(gamma_, effort_):
