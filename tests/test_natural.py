@@ -155,3 +155,18 @@ def test_each_model_has_a_default_gene_that_runs_on_it():
     with pytest.raises(ParameterError, match="model = 'mocap' is not allowed"):
         G.default_gene("mocap")
     assert G.default_gene("natural", speed=4.5)[G.INDEX["speed"]] == 4.5
+
+
+def test_a_knee_folded_past_its_range_is_infeasible_on_the_natural_model():
+    from runner_usd.model.simulate import KNEE_RANGE, REASONS
+
+    # the natural default gene with the lifted foot drawn up behind the hip: a knee past 150°
+    g = np.stack([G.default_gene("natural"),
+                  G.default_gene("natural", swing_start_x=-0.3, swing_start_y=-0.2)])
+    with variant.using(variant.NATURAL):
+        sim = simulate(g)
+    assert sim.feasible[0] and REASONS[sim.reason[1]] == "knee_range", sim.reason_names()
+    knees = sim.angles[0, [1, 3]]  # the feasible run's knees stay within the range
+    assert knees.max() < KNEE_RANGE
+    with variant.using(variant.PAPER):  # the paper's legs have no range: the knee is not why
+        assert REASONS[simulate(g[1:], grids=False).reason[0]] != "knee_range"

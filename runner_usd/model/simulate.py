@@ -22,7 +22,7 @@ from ..errors import ParameterError
 from ..motion import Motion
 from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
-from . import balance, kernels, legs
+from . import balance, kernels, legs, variant
 from .steps import Steps, free_steps, steady_steps
 
 __all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
@@ -40,8 +40,14 @@ REASONS = (
     "foot_below_ground",  # a lifted foot would go below the ground
     "no_balance",  # the balance rule falls over or has no periodic orbit
     "not_running",  # a steady cadence outside the human range (see MAX/MIN_CYCLE_PERIOD)
+    "knee_range",  # a knee folds beyond its range of motion (natural model, KNEE_RANGE)
 )
-R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE, R_NOT_RUNNING = 4, 5, 6, 7
+R_NO_KNEE, R_FOOT_GROUND, R_NO_BALANCE, R_NOT_RUNNING, R_KNEE_RANGE = 4, 5, 6, 7, 8
+
+# The knee's range of motion in flexion (the natural model's limit; the paper's legs have
+# none): about 135–150° in adults (Norkin & White, Measurement of Joint Motion; the AAOS
+# average 135°). Unbounded, the natural model's brisk runs folded the swing knee to 170°.
+KNEE_RANGE = np.radians(150.0)  # rad
 
 # Departure (§4.1 eliminates what the model cannot run; we also eliminate what is not a human
 # run): a steady cycle of two steps longer than this, i.e. a cadence below 100 steps/min, is a
@@ -498,7 +504,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     ub = balance.upper_body(character, geo.scale, geo.mass)
     rule = balance.Rule(ub, lower_mass, lower_z, eta, xdot, grid_h, n_grid)
     blocks = [slice(a, min(a + KIN_CHUNK, B)) for a in range(0, B, KIN_CHUNK)]
-    reach, low = np.empty(B), np.empty(B)
+    reach, low, fold = np.empty(B), np.empty(B), np.empty(B)
     node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
     thighs = {}  # block start -> the thighs on its grid, read again after the balance rule
     cols = np.arange(int(n_grid.max()) + 1 if B else 1)
@@ -534,12 +540,15 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         for j, k in enumerate(("knee_l", "knee_r")):
             out["node_fold"][rows, j] = (I_a + I_b * np.cos(gn[k])) / (I_a + I_b)
         reach[sl], low[sl] = g["reach"], g["low"]
+        fold[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
 
     kernels.each(kinematics, blocks)
 
     # The lifted foot must stay within reach (eq 5) and above the ground.
     reason = np.where((reason == 0) & (reach > 1 + _REACH_TOL), R_NO_KNEE, reason)
     reason = np.where((reason == 0) & (low < -_FOOT_TOL), R_FOOT_GROUND, reason)
+    if variant.natural():
+        reason = np.where((reason == 0) & (fold > KNEE_RANGE), R_KNEE_RANGE, reason)
 
     if steady:
         residual = _periodic_balance(rule, iterations, tol)
