@@ -45,7 +45,9 @@ E_r = E_θ + E_m:
   :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 14 iterations) of the four weights, the
   bounce weight and eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`), each loss the
   distance outside the human ranges of :mod:`runner_usd.realism` of fresh 128 × 40 evolutions
-  at **3, 5 and 7 m/s, seed 0**; 2 and 10 m/s and seeds 1–2 are held out.
+  at **3, 5 and 7 m/s, seed 0**; 2 and 10 m/s and seeds 1–2 are held out. (The fit's
+  evolutions started from the paper's default gene; the natural model's own default and its
+  knee range came after it, and ``runner-usd bench realism --model natural`` measures them.)
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a

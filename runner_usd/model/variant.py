@@ -10,7 +10,10 @@ that open human runs, each documented where it lives:
   (:mod:`runner_usd.model.steps`);
 * a leg that is cheaper to swing as it folds (its inertia about the hip, in E_θ and the swing
   cost), a bounce cost, and the objective's weights fitted for this model
-  (:mod:`runner_usd.fitness`).
+  (:mod:`runner_usd.fitness`);
+* a knee that folds no further than its range of motion
+  (:data:`runner_usd.model.simulate.KNEE_RANGE`), and a default gene that runs on the rolling
+  foot (:data:`runner_usd.genes.MODEL_DEFAULTS`).
 
 ``"paper"`` (:data:`PAPER`, the default) is §3–§4 as printed (with the errata and the
 objective's metabolic terms): a fixed, flat foot, eq 7's blends as printed and the fixed-foot
