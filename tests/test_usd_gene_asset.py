@@ -180,3 +180,16 @@ def test_an_asset_records_the_model_that_ran(tmp_path):
         path = _write(tmp_path / "n.usda")
     assert 'runner:provenance:model = "natural"' in path.read_text()
     assert read_gene_asset(path).model == "natural"
+
+
+def test_assets_of_two_models_do_not_mix(tmp_path):
+    from runner_usd.model import variant
+    from runner_usd.usd.gene_asset import common_model
+
+    paper = read_gene_asset(_write(tmp_path / "p.usda"))
+    with variant.using(variant.NATURAL):
+        natural = read_gene_asset(_write(tmp_path / "n.usda"))
+    assert common_model(paper, paper) == "paper"
+    with pytest.raises(InputError, match="different models \\(paper, natural\\); allowed: gene "
+                                         "assets of one model"):
+        common_model(paper, natural)
