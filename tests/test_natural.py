@@ -170,3 +170,15 @@ def test_a_knee_folded_past_its_range_is_infeasible_on_the_natural_model():
     assert knees.max() < KNEE_RANGE
     with variant.using(variant.PAPER):  # the paper's legs have no range: the knee is not why
         assert REASONS[simulate(g[1:], grids=False).reason[0]] != "knee_range"
+
+
+def test_simulate_runs_each_models_own_default_gene(cli_run, capsys):
+    import json
+
+    for name in variant.NAMES:
+        assert cli_run("simulate", ["--model", name, "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["feasible"] and out["gene"] == G.to_dict(G.default_gene(name))
+    with pytest.raises(SystemExit) as e:  # argparse's own check: one line, exit 2
+        cli_run("simulate", ["--model", "mocap"])
+    assert e.value.code == 2 and "invalid choice: 'mocap'" in capsys.readouterr().err

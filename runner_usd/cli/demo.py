@@ -21,7 +21,8 @@ from . import add_model, subcommand_main
 HELP = "evolve a 5 m/s run, write its gene asset, animation and loop, render review frames"
 EXAMPLES = """  runner-usd demo                      # writes ./runner-usd-demo/
   runner-usd demo --out /tmp/demo --force --json
-  runner-usd demo --speed 7 --beta 0.45"""
+  runner-usd demo --speed 7 --beta 0.45
+  runner-usd demo --model natural      # on the natural model (rolling foot)"""
 
 LOOP_CYCLES = 4  # cycles of the looped run
 
