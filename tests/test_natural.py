@@ -182,3 +182,15 @@ def test_simulate_runs_each_models_own_default_gene(cli_run, capsys):
     with pytest.raises(SystemExit) as e:  # argparse's own check: one line, exit 2
         cli_run("simulate", ["--model", "mocap"])
     assert e.value.code == 2 and "invalid choice: 'mocap'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model", [variant.NATURAL], indirect=True)
+def test_the_natural_default_is_a_human_run_at_5_ms(model):
+    # every realism metric of runner_usd.realism inside its published band at 5 m/s, the
+    # stance knee among them (the paper's model crouches to 70–85°)
+    from runner_usd.realism import RANGES, gait_summary
+
+    gait = gait_summary(simulate(G.default_gene(model)[None]))
+    outside = {k: (round(gait[k], 3), band) for k, band in RANGES[5.0].items()
+               if not band[0] <= gait[k] <= band[1]}
+    assert not outside, outside
