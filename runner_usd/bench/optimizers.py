@@ -41,6 +41,7 @@ from .. import genes as gt
 from ..errors import ParameterError, RunnerError
 from ..evolve import Encoding, EvolveSpec, GeneticAlgorithm, evolve, load_evaluate
 from ..evolve.evaluation import as_scores
+from ..model import variant
 
 __all__ = ["METHODS", "run", "main"]
 
@@ -187,7 +188,8 @@ def run(evaluate: Callable | None = None, *, speed: float = 5.0, beta: float = 0
         raise ParameterError("first seed", seed0, "an integer >= 0")
     evaluate = evaluate or load_evaluate()
     spec = EvolveSpec(speed=speed, beta=beta, population=population, generations=generations)
-    out = {"evaluate": _name(evaluate), "speed": spec.speed, "beta": spec.beta,
+    out = {"evaluate": _name(evaluate), "model": variant.current(), "speed": spec.speed,
+           "beta": spec.beta,
            "population": population, "generations": generations,
            "budget": population * generations,
            "seeds": list(range(seed0, seed0 + seeds)), "methods": {}}
@@ -222,7 +224,8 @@ def format_table(res: dict) -> str:
     """The summary as a small text table."""
     lines = [f"optimizers at {res['population']} x {res['generations']} = {res['budget']} "
              f"evaluations, speed {res['speed']:g} m/s, beta {res['beta']:g}, "
-             f"median of {len(res['seeds'])} seeds, evaluate = {res['evaluate']}",
+             f"median of {len(res['seeds'])} seeds, evaluate = {res['evaluate']}, "
+             f"{res.get('model', 'paper')} model",
              f"{'method':8s} {'best eval':>12s} {'wall s':>10s}"]
     for m, v in res["methods"].items():
         lines.append(f"{m:8s} {_fmt(v['best_eval']):>12s} {v['wall_s']:10.3f}")
