@@ -46,7 +46,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     # deferred: usd-core (pxr), loaded on first use
-    from ..usd import delivery, gene_asset, stage
+    from ..usd import gene_asset, stage
 
     w = args.weight
     if not (np.isfinite(w) and 0.0 <= w <= 1.0):
@@ -55,34 +55,41 @@ def run(args) -> int:
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
     body = assets_body(args, a, b)  # one body (or --character's), or one line and exit 2
     with variant.using(gene_asset.common_model(a, b)):  # the model both ran on
-        gene = blend_genes(a.gene, b.gene, w)
-        beta = (1 - w) * a.beta + w * b.beta
-        try:
-            genes.check(gene[None, :])
-        except ParameterError as e:
-            print(f"runner-usd blend: the blend at weight {w:g} is invalid ({e}); nothing written",
-                  file=sys.stderr)
-            return EXIT_FAILURE
+        return _blend(args, a, b, body)
 
 
-        sc = score_gene(gene, beta, args.fitness, character=body)
-        if not sc["feasible"]:
-            why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
-            print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
-                  "nothing written", file=sys.stderr)
-            return EXIT_FAILURE
-        scores = {k: v for k, v in sc.items() if k != "reason"}
-        dl, _ = delivery.read_delivery_options(args.a)
-        spec = f"blend {a.path} {b.path} weight {w:g}"
-        path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
-                                           provenance={"spec": spec}, force=args.force,
-                                           extra={"delivery": dl.to_dict()}, character=body)
-        if args.json:
-            print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
-                              "scores": scores}, indent=2))
-        elif not args.quiet:
-            print(path)
-        return EXIT_OK
+def _blend(args, a, b, body) -> int:
+    # deferred: usd-core (pxr), loaded on first use
+    from ..usd import delivery, gene_asset
+
+    w = args.weight
+    gene = blend_genes(a.gene, b.gene, w)
+    beta = (1 - w) * a.beta + w * b.beta
+    try:
+        genes.check(gene[None, :])
+    except ParameterError as e:
+        print(f"runner-usd blend: the blend at weight {w:g} is invalid ({e}); nothing written",
+              file=sys.stderr)
+        return EXIT_FAILURE
+
+    sc = score_gene(gene, beta, args.fitness, character=body)
+    if not sc["feasible"]:
+        why = REASONS[sc["reason"]] if 0 <= sc["reason"] < len(REASONS) else "non-finite scores"
+        print(f"runner-usd blend: the blend at weight {w:g} is infeasible ({why}); "
+              "nothing written", file=sys.stderr)
+        return EXIT_FAILURE
+    scores = {k: v for k, v in sc.items() if k != "reason"}
+    dl, _ = delivery.read_delivery_options(args.a)
+    spec = f"blend {a.path} {b.path} weight {w:g}"
+    path = gene_asset.write_gene_asset(args.out, gene, beta=beta, scores=scores,
+                                       provenance={"spec": spec}, force=args.force,
+                                       extra={"delivery": dl.to_dict()}, character=body)
+    if args.json:
+        print(json.dumps({"file": str(path), "genes": genes.to_dict(gene), "beta": beta,
+                          "scores": scores}, indent=2))
+    elif not args.quiet:
+        print(path)
+    return EXIT_OK
 
 
 def main(argv=None) -> int:

@@ -42,7 +42,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     # deferred: usd-core (pxr), loaded on first use
-    from ..usd import animation, delivery, gene_asset, stage
+    from ..usd import gene_asset, stage
 
     out = stage.check_output(args.out, args.force)  # before any work
     if not 2 <= args.cycles <= 1000:
@@ -52,37 +52,44 @@ def run(args) -> int:
     a, b = gene_asset.read_gene_asset(args.a), gene_asset.read_gene_asset(args.b)
     body = assets_body(args, a, b)  # one body (or --character's), or one line and exit 2
     with variant.using(gene_asset.common_model(a, b)):  # the model both ran on
-        dl, _ = delivery.read_delivery_options(args.a)
-        fps = float(args.fps) if args.fps is not None else float(dl.fps)
-        try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2
-            motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps, character=body)
-        except ramp.RampInfeasibleError as err:
-            print(f"runner-usd ramp: {args.a} -> {args.b}: {err}; nothing written",
-                  file=sys.stderr)
-            return EXIT_FAILURE
-        except ParameterError as err:
-            raise ParameterError(err.name, err.value, err.allowed,
-                                 err.where or f"{args.a} -> {args.b}") from None
-        e = motion.extra
-        info = {"from": genes.gene_hash(a.gene), "to": genes.gene_hash(b.gene),
-                "weights": e["ramp_weights"], "speeds": e["ramp_genes"][:, genes.INDEX["speed"]],
-                "cycleStart": e["cycle_start"], "seamStart": e["seam_windows"][:, 0]}
-        spec = f"ramp {Path(args.a).name} {Path(args.b).name} cycles {args.cycles}"
-        path = animation.write_animation(
-            motion, out, force=args.force, up_axis=dl.up_axis, meters_per_unit=dl.meters_per_unit,
-            root_motion=dl.root_motion, beta=a.beta, provenance={"spec": spec},
-            custom={"ramp": info}, character=body)
-        if args.json:
-            print(json.dumps({
-                "file": str(path), "frames": motion.num_frames, "fps": fps,
-                "cycles": args.cycles, "duration": float(e["cycle_start"][-1]),
-                "weights": [float(x) for x in e["ramp_weights"]],
-                "speeds": [float(x) for x in info["speeds"]],
-                "cycle_start": [float(x) for x in e["cycle_start"]],
-                "seam_windows": e["seam_windows"].tolist()}, indent=2))
-        elif not args.quiet:
-            print(path)
-        return EXIT_OK
+        return _ramp(args, out, a, b, body)
+
+
+def _ramp(args, out, a, b, body) -> int:
+    # deferred: usd-core (pxr), loaded on first use
+    from ..usd import animation, delivery
+
+    dl, _ = delivery.read_delivery_options(args.a)
+    fps = float(args.fps) if args.fps is not None else float(dl.fps)
+    try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2
+        motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps, character=body)
+    except ramp.RampInfeasibleError as err:
+        print(f"runner-usd ramp: {args.a} -> {args.b}: {err}; nothing written",
+              file=sys.stderr)
+        return EXIT_FAILURE
+    except ParameterError as err:
+        raise ParameterError(err.name, err.value, err.allowed,
+                             err.where or f"{args.a} -> {args.b}") from None
+    e = motion.extra
+    info = {"from": genes.gene_hash(a.gene), "to": genes.gene_hash(b.gene),
+            "weights": e["ramp_weights"], "speeds": e["ramp_genes"][:, genes.INDEX["speed"]],
+            "cycleStart": e["cycle_start"], "seamStart": e["seam_windows"][:, 0]}
+    spec = f"ramp {Path(args.a).name} {Path(args.b).name} cycles {args.cycles}"
+    path = animation.write_animation(
+        motion, out, force=args.force, up_axis=dl.up_axis, meters_per_unit=dl.meters_per_unit,
+        root_motion=dl.root_motion, beta=a.beta, provenance={"spec": spec},
+        custom={"ramp": info}, character=body)
+    if args.json:
+        print(json.dumps({
+            "file": str(path), "frames": motion.num_frames, "fps": fps,
+            "cycles": args.cycles, "duration": float(e["cycle_start"][-1]),
+            "weights": [float(x) for x in e["ramp_weights"]],
+            "speeds": [float(x) for x in info["speeds"]],
+            "cycle_start": [float(x) for x in e["cycle_start"]],
+            "seam_windows": e["seam_windows"].tolist()}, indent=2))
+    elif not args.quiet:
+        print(path)
+    return EXIT_OK
 
 
 def main(argv=None) -> int:

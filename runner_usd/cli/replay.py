@@ -50,48 +50,55 @@ def default_output(gene_path: Path, fmt: str, loop: bool = False) -> Path:
 
 def run(args) -> int:
     # deferred: usd-core (pxr), loaded on first use
-    from ..usd import animation, delivery, gene_asset, loop, stage
+    from ..usd import gene_asset
 
     src = Path(args.gene)
     asset = gene_asset.read_gene_asset(src)  # strict: one line and exit 2 on a bad asset
     with variant.using(asset.model):  # the model that wrote it
-        dl, metrics = delivery.read_delivery_options(src)
-        over = {k: v for k, v in {"fps": args.fps, "cycles": args.cycles, "up_axis": args.up_axis,
-                                  "meters_per_unit": args.meters_per_unit}.items() if v is not None}
-        if args.in_place:
-            over["root_motion"] = "in_place"
-        dl = dataclasses.replace(dl, **over).check()
-        out = Path(args.out) if args.out else default_output(src, dl.format, bool(args.loop))
-        stage.check_output(out, args.force)  # before any work
-        if args.loop is not None and args.loop < 1:
-            raise ParameterError("--loop", args.loop, "an integer >= 1")
+        return _replay(args, src, asset)
 
-        body, gene = asset.character, asset.gene
-        if args.character is not None:  # the same genes on another body: its leg and mass
-            body = character_of(args)
-            gene = for_body(gene, body)
-        sim = simulate(gene[None, :], character=body)  # the body it recorded, or the one asked
-        if not bool(sim.feasible[0]):
-            print(f"runner-usd replay: {src}: the gene is infeasible "
-                  f"({sim.reason_names()[0]}); nothing written", file=sys.stderr)
-            return EXIT_FAILURE
-        motion = sim.motion(0, fps=dl.fps, cycles=1 if args.loop else dl.cycles)
-        opts = delivery.animation_options(dl, beta=asset.beta, scores=asset.scores or None,
-                                          provenance=delivery.writer_provenance(asset.provenance),
-                                          metrics=metrics or None, character=body)
-        if args.loop:
-            opts.pop("root_motion")
-            files = loop.write_loop(motion, out, cycles=args.loop, force=args.force, **opts)
-        else:
-            files = {"animation": animation.write_animation(motion, out, force=args.force, **opts)}
-        summary = {"gene": str(src), "files": {k: str(v) for k, v in files.items()},
-                   "frames": motion.num_frames, "fps": dl.fps}
-        if args.json:
-            print(json.dumps(summary, indent=2))
-        elif not args.quiet:
-            for k, v in files.items():
-                print(f"{k}: {v}")
-        return EXIT_OK
+
+def _replay(args, src: Path, asset) -> int:
+    # deferred: usd-core (pxr), loaded on first use
+    from ..usd import animation, delivery, loop, stage
+
+    dl, metrics = delivery.read_delivery_options(src)
+    over = {k: v for k, v in {"fps": args.fps, "cycles": args.cycles, "up_axis": args.up_axis,
+                              "meters_per_unit": args.meters_per_unit}.items() if v is not None}
+    if args.in_place:
+        over["root_motion"] = "in_place"
+    dl = dataclasses.replace(dl, **over).check()
+    out = Path(args.out) if args.out else default_output(src, dl.format, bool(args.loop))
+    stage.check_output(out, args.force)  # before any work
+    if args.loop is not None and args.loop < 1:
+        raise ParameterError("--loop", args.loop, "an integer >= 1")
+
+    body, gene = asset.character, asset.gene
+    if args.character is not None:  # the same genes on another body: its leg and mass
+        body = character_of(args)
+        gene = for_body(gene, body)
+    sim = simulate(gene[None, :], character=body)  # the body it recorded, or the one asked
+    if not bool(sim.feasible[0]):
+        print(f"runner-usd replay: {src}: the gene is infeasible "
+              f"({sim.reason_names()[0]}); nothing written", file=sys.stderr)
+        return EXIT_FAILURE
+    motion = sim.motion(0, fps=dl.fps, cycles=1 if args.loop else dl.cycles)
+    opts = delivery.animation_options(dl, beta=asset.beta, scores=asset.scores or None,
+                                      provenance=delivery.writer_provenance(asset.provenance),
+                                      metrics=metrics or None, character=body)
+    if args.loop:
+        opts.pop("root_motion")
+        files = loop.write_loop(motion, out, cycles=args.loop, force=args.force, **opts)
+    else:
+        files = {"animation": animation.write_animation(motion, out, force=args.force, **opts)}
+    summary = {"gene": str(src), "files": {k: str(v) for k, v in files.items()},
+               "frames": motion.num_frames, "fps": dl.fps}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    elif not args.quiet:
+        for k, v in files.items():
+            print(f"{k}: {v}")
+    return EXIT_OK
 
 
 def main(argv=None) -> int:
