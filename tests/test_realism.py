@@ -120,6 +120,23 @@ def test_the_realism_benchmark_reports_every_metric_with_its_range_and_source():
         assert r["inside"] == (r["human"][0] <= r["ours"] <= r["human"][1])
     text = report(res)
     assert "contact time" in text and "D12" in text and "gamma over" in text
+    assert not sp["interpolated"] and "interpolated" not in text
+
+
+def test_the_realism_benchmark_checks_speeds_between_the_published_ones():
+    # a speed the objective was not fitted at, against the bands between 3 and 5 m/s
+    from runner_usd.bench.realism import report, run
+    from runner_usd.realism import human_range_at
+
+    res = run(speeds=[4.0], seeds=(0,), population=16, generations=2)
+    sp = res["speeds"][0]
+    assert sp["interpolated"] and "4 m/s (1 runs" in report(res)
+    assert "bands interpolated" in report(res)
+    for r in sp["rows"]:
+        lo, hi = human_range_at(4.0, r["metric"])
+        assert r["human"] == [lo, hi]
+        three, five = RANGES[3.0][r["metric"]], RANGES[5.0][r["metric"]]
+        assert lo == pytest.approx((three[0] + five[0]) / 2)
 
 
 def test_leg_stiffness_is_measured_as_the_sources_do():

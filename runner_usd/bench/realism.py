@@ -1,8 +1,10 @@
 """runner-usd bench realism: evolved β = 0 runs against published human running data.
 
-For each speed of :data:`runner_usd.realism.RANGES`, evolves the default adult at β = 0 for a few
-seeds and prints each metric: the human range and its source, ours (median and spread over the
-seeds), and whether the median is inside. Also how far each run's cadence is from the safety
+For each speed of :data:`runner_usd.realism.RANGES` (or any speed in 2–10 m/s, against the
+bands interpolated between the published ones, :func:`runner_usd.realism.human_range_at`:
+speeds the objective was not fitted at), evolves the default adult at β = 0 for a few seeds and
+prints each metric: the human range and its source, ours (median and spread over the seeds),
+and whether the median is inside. Also how far each run's cadence is from the safety
 net of :data:`runner_usd.model.MIN_CYCLE_PERIOD` / ``MAX_CYCLE_PERIOD``.
 """
 
@@ -19,7 +21,7 @@ from .. import genes as gt
 from ..evolve import EvolveSpec, evolve
 from ..fitness import eval_eq15, evaluate
 from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate, variant
-from ..realism import METRICS, RANGES, SPEEDS, gait_summary
+from ..realism import METRICS, RANGES, SPEEDS, gait_summary, human_range_at
 
 __all__ = ["run", "report", "main"]
 
@@ -46,7 +48,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         rows = []
         for k, (label, unit, src) in METRICS.items():
             vals = np.array([p[k] for p in per_seed]) if per_seed else np.array([np.nan])
-            lo, hi = RANGES[v][k] if v in RANGES else (np.nan, np.nan)
+            lo, hi = human_range_at(v, k) or (np.nan, np.nan)
             med = float(np.median(vals))
             rows.append({"metric": k, "label": label, "unit": unit, "source": src,
                          "human": [lo, hi], "ours": med, "min": float(vals.min()),
@@ -54,6 +56,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         cad = [p["step_frequency"] for p in per_seed]
         margin = min((min(c / lo_cad - 1, 1 - c / hi_cad) for c in cad), default=np.nan)
         out["speeds"].append({"speed": v, "runs": len(per_seed), "rows": rows,
+                              "interpolated": v not in RANGES,
                               "cadence_bound_margin": float(margin),
                               "genes_at_a_bound": at_bound,
                               "gamma": gamma_ranking(np.concatenate(seen) if seen else
@@ -120,7 +123,8 @@ def report(res: dict) -> str:
              "(ours: median [min..max])"]
     for sp in res["speeds"]:
         inside = sum(r["inside"] for r in sp["rows"])
-        lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s): "
+        bands = ", bands interpolated" if sp.get("interpolated") else ""
+        lines.append(f"  {sp['speed']:g} m/s ({sp['runs']} runs, {sp['seconds']:.0f} s{bands}): "
                      f"{inside}/{len(sp['rows'])} inside; nearest cadence bound "
                      f"{100 * sp['cadence_bound_margin']:.0f} % away; genes within 1 % of a "
                      "bound: " + (", ".join(f"{k} ({v} runs)" for k, v in
@@ -147,8 +151,12 @@ def report(res: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="runner-usd bench realism", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="example: runner-usd bench realism --speeds 3,5 --seeds 2")
-    p.add_argument("--speeds", default=None, help="comma-separated m/s (default: 2,3,5,7,10)")
+                                epilog="examples: runner-usd bench realism --speeds 3,5 --seeds 2\n"
+                                       "          runner-usd bench realism --model natural "
+                                       "--speeds 4,6,8  # held-out speeds")
+    p.add_argument("--speeds", default=None,
+                   help="comma-separated m/s (default: 2,3,5,7,10, the published ones; others "
+                        "in 2-10 against bands interpolated between them)")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per speed (default 3)")
     p.add_argument("--population", type=int, default=128)
     p.add_argument("--generations", type=int, default=40)
@@ -164,10 +172,10 @@ def main(argv=None) -> int:
             speeds = [float(s) for s in a.speeds.split(",")]
         except ValueError:
             p.error(f"--speeds {a.speeds!r}: comma-separated numbers, e.g. 3,5")
-        bad = [s for s in speeds if s not in RANGES]
+        bad = [s for s in speeds if human_range_at(s, "contact_time") is None]
         if bad:
-            p.error(f"--speeds {bad[0]:g}: speeds with published data: "
-                    + ", ".join(f"{s:g}" for s in sorted(RANGES)))
+            p.error(f"--speeds {bad[0]:g}: speeds within the published data, "
+                    f"{min(RANGES):g}-{max(RANGES):g} m/s")
     if a.seeds < 1 or a.population < 4 or a.generations < 1:
         p.error("--seeds >= 1, --population >= 4, --generations >= 1")
     res = run(speeds, tuple(range(a.seeds)), a.population, a.generations)
