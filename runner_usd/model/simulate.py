@@ -504,7 +504,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     ub = balance.upper_body(character, geo.scale, geo.mass)
     rule = balance.Rule(ub, lower_mass, lower_z, eta, xdot, grid_h, n_grid)
     blocks = [slice(a, min(a + KIN_CHUNK, B)) for a in range(0, B, KIN_CHUNK)]
-    reach, low, fold = np.empty(B), np.empty(B), np.empty(B)
+    reach, low, knee_max = np.empty(B), np.empty(B), np.empty(B)
     node_t = {}  # block start -> its quadrature nodes, used again after the balance rule
     thighs = {}  # block start -> the thighs on its grid, read again after the balance rule
     cols = np.arange(int(n_grid.max()) + 1 if B else 1)
@@ -540,7 +540,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         for j, k in enumerate(("knee_l", "knee_r")):
             out["node_fold"][rows, j] = (I_a + I_b * np.cos(gn[k])) / (I_a + I_b)
         reach[sl], low[sl] = g["reach"], g["low"]
-        fold[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
+        knee_max[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
 
     kernels.each(kinematics, blocks)
 
@@ -548,7 +548,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     reason = np.where((reason == 0) & (reach > 1 + _REACH_TOL), R_NO_KNEE, reason)
     reason = np.where((reason == 0) & (low < -_FOOT_TOL), R_FOOT_GROUND, reason)
     if variant.natural():
-        reason = np.where((reason == 0) & (fold > KNEE_RANGE), R_KNEE_RANGE, reason)
+        reason = np.where((reason == 0) & (knee_max > KNEE_RANGE), R_KNEE_RANGE, reason)
 
     if steady:
         residual = _periodic_balance(rule, iterations, tol)
