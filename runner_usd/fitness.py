@@ -35,7 +35,7 @@ E_r = E_θ + E_m:
   out and land inside too; adding the chosen weights' own evolutions (87,000 genes) left the
   picks inside (``runner-usd bench realism`` measures it with fresh evolutions).
   Among the terms tried, a bounce term (Cavagna's vertical work per metre) took weight 0.
-* **The natural model** (:mod:`runner_usd.model.variant`) departs in three more places. The
+* **The natural model** (:mod:`runner_usd.variant`) departs in three more places. The
   leg is cheaper to swing as it folds: the hip's θ̈ is weighted by the whole leg's inertia
   about the hip at each node (:meth:`runner_usd.character.Character.swing_inertia`, A + B·cos of
   the knee flexion; a straight leg's is the rest inertia), and the swing cost by the swinging
@@ -67,7 +67,11 @@ E_r = E_θ + E_m:
   stays as small as it can (:func:`eval_beta`). Aimed at E_r as a whole, the extra effort went
   into hard, short contacts (6–13 body weights at 10 m/s); aimed at E_θ it goes into the limbs:
   higher knee lift, a faster leg swing, more bounce and trunk lean, contacts and cadence still
-  human. The Pareto mode (a front over (γ, E_r)) keeps eq 16 as printed.
+  human. On the natural model the extra limb effort is counted in units of the most economical
+  run's own limb effort E_θ,0 (β = 0.7: 3.3 times its E_θ): E_θ is a tenth of E_r there, and in
+  units of E_r,0 β = 0.7 asked for 25 times the limb effort, which the genetic algorithm found
+  only in stiff pogo runs at 10 m/s (0.073 s contacts, 5 body weights). The Pareto mode (a
+  front over (γ, E_r)) keeps eq 16 as printed.
 """
 
 from __future__ import annotations
@@ -77,9 +81,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import genes as G
+from . import variant
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
-from .model import DEFAULT_H, kernels, simulate, variant
+from .model import DEFAULT_H, kernels, simulate
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
@@ -93,7 +98,7 @@ SWING_WEIGHT = 8.12  # 1
 FORCE_WEIGHT = 0.0513  # 1
 KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
-# The same four and a bounce weight for the natural model (runner_usd.model.variant; the fit is
+# The same four and a bounce weight for the natural model (runner_usd.variant; the fit is
 # in the module docstring).
 NATURAL_WEIGHTS = (7.78, 0.0865, 0.0214, 0.00234, 1.12)  # swing, force, knee, support, bounce; 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
@@ -319,7 +324,9 @@ def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=No
         x = (E_θ − E_θ,0) / E_r,0,   E = (β/(1−β) − x)² + E_m / E_r,0
 
     (departure, see the module docstring): β = 0.2 asks for 25 % of E_r,0 more effort of the
-    limbs and trunk, β = 0.7 for 233 %, at every speed; E_m ranks the genes that reach it.
+    limbs and trunk, β = 0.7 for 233 %, at every speed; E_m ranks the genes that reach it. On
+    the natural model x is counted in units of E_θ,0 instead, x = (E_θ − E_θ,0) / E_θ,0: β = 0.2
+    asks for 25 % more limb effort than the most economical run's own.
 
     Parameters
     ----------
@@ -340,7 +347,9 @@ def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=No
         E = (t - np.asarray(effort_)) ** 2
     else:
         e0, a0 = float(reference["effort"]), float(reference["angular"])
-        x = (np.asarray(angular) - a0) / e0
+        # the natural model counts the extra limb effort in the economical run's own
+        unit = a0 if variant.natural() and a0 > 0 else e0
+        x = (np.asarray(angular) - a0) / unit
         E = (t - x) ** 2 + np.asarray(metabolic_) / e0
     return eval_eq15(gamma_, E), E
 

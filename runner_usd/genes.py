@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import variant
 from .character import default_character
 from .errors import ParameterError
 
@@ -108,27 +109,30 @@ LOW = np.array([g.low for g in GENES])  # (G,) float64
 HIGH = np.array([g.high for g in GENES])  # (G,) float64
 DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 
-# The default gene of each model (runner_usd.model.variant.NAMES), as overrides of DEFAULT: the
-# paper's defaults have no steady cycle on the natural model's rolling foot, so it starts from
-# a steady 5 m/s run of the default adult, its β = 0 evolution (128 × 40, seed 3) to 3 digits.
+# The default gene of each model (runner_usd.variant.NAMES), as overrides of DEFAULT (the
+# table's defaults, the paper's model's). The paper's defaults have no steady cycle on the
+# natural model's rolling foot, so the natural model starts from a steady 5 m/s run of the
+# default adult, its β = 0 evolution (128 × 40, seed 3) to 3 digits.
 MODEL_DEFAULTS: dict[str, dict[str, float]] = {
-    "paper": {},
-    "natural": {"stiffness": 11500.0, "landing_angle": 0.261, "alpha": 0.633,
-                "swing_scale_x": 1.47, "swing_scale_y": -1.24, "swing_start_x": -0.087,
-                "swing_start_y": -0.665},
+    variant.PAPER: {},
+    variant.NATURAL: {"stiffness": 11500.0, "landing_angle": 0.261, "alpha": 0.633,
+                      "swing_scale_x": 1.47, "swing_scale_y": -1.24, "swing_start_x": -0.087,
+                      "swing_start_y": -0.665},
 }
 
 # Eq 8 divides by (1 − 2α); α within this distance of 0.5 is rejected as singular.
 ALPHA_SINGULAR_BAND = 0.02
 
 
-def default_gene(model: str = "paper", **overrides: float) -> np.ndarray:
-    """The default gene of ``model`` (:data:`MODEL_DEFAULTS`) with some values replaced.
+def default_gene(model: str | None = None, **overrides: float) -> np.ndarray:
+    """The default gene of ``model`` (:data:`MODEL_DEFAULTS`; None: the model that runs now,
+    :func:`runner_usd.variant.current`) with some values replaced.
 
     Returns
     -------
     (G,) float64
     """
+    model = variant.current() if model is None else model
     if model not in MODEL_DEFAULTS:
         raise ParameterError("model", model, " or ".join(repr(m) for m in sorted(MODEL_DEFAULTS)))
     g = DEFAULT.copy()
@@ -139,9 +143,9 @@ def default_gene(model: str = "paper", **overrides: float) -> np.ndarray:
     return g
 
 
-def scaled_default(leg_length: float, mass: float, model: str = "paper") -> np.ndarray:
-    """The default gene of ``model`` carried to another body by dynamic similarity, (G,)
-    float64.
+def scaled_default(leg_length: float, mass: float, model: str | None = None) -> np.ndarray:
+    """The default gene of ``model`` (None: the model that runs now) carried to another body
+    by dynamic similarity, (G,) float64.
 
     Runs of bodies of leg l and mass m are alike at equal Froude number ẋ²/(g·l) when lengths
     scale with l, times with √(l/g) and forces with m·g (Alexander & Jayes 1983, J Zool

@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from . import genes as G
+from . import variant
 from .errors import InputError, ParameterError
 from .model import simulate
 
 __all__ = ["RunSpec", "load", "MODEL_KEYS"]
 
 MODEL_KEYS = {"steady": bool, "n_steps": int, "h": float, "initial_velocity": float,
-              "stiffness_scale": list, "figure": str, "description": str}
+              "stiffness_scale": list, "figure": str, "description": str, "variant": str}
 TOP_KEYS = {"gene", "model", "expect"}
 
 
@@ -45,6 +46,9 @@ class RunSpec:
         Keyword arguments for runner_usd.model.simulate.
     expect : dict
         What the paper states for this figure (used by the tests and shown by ``simulate``).
+    variant : str or None
+        The model it runs on (:mod:`runner_usd.variant`; ``[model] variant``): the paper's
+        figures name ``"paper"``; None runs the one running.
     """
 
     name: str
@@ -52,9 +56,11 @@ class RunSpec:
     model: dict = field(default_factory=dict)
     expect: dict = field(default_factory=dict)
     description: str = ""
+    variant: str | None = None
 
     def simulate(self, character=None):
-        return simulate(self.gene, character=character, **self.model)
+        with variant.using(self.variant or variant.current()):
+            return simulate(self.gene, character=character, **self.model)
 
 
 def _unknown(path, table, key, allowed):
@@ -84,9 +90,12 @@ def load(path) -> RunSpec:
             raise _unknown(path, "gene", k, G.NAMES)
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ParameterError(k, v, "a number", str(path))
-    gene = G.default_gene(**{k: float(v) for k, v in gene_tab.items()})
-    G.check(gene[None, :], where=str(path))
     model = dict(data.get("model", {}))
+    runs_on = model.pop("variant", None)
+    if runs_on is not None:
+        variant.check(runs_on, f"{path} [model]", "variant")
+    gene = G.default_gene(runs_on, **{k: float(v) for k, v in gene_tab.items()})
+    G.check(gene[None, :], where=str(path))
     description = str(model.pop("description", ""))
     model.pop("figure", None)
     for k, v in model.items():
@@ -101,4 +110,4 @@ def load(path) -> RunSpec:
     if "stiffness_scale" in model:
         model["stiffness_scale"] = tuple(float(x) for x in model["stiffness_scale"])
     return RunSpec(name=path.stem, gene=gene, model=model, expect=dict(data.get("expect", {})),
-                   description=description)
+                   description=description, variant=runs_on)

@@ -55,8 +55,8 @@ def cli_run():
 @pytest.fixture
 def model(request):
     """Run the test under the model its parameter names (``indirect=True``; default: the
-    natural model), restoring the previous one after it (runner_usd.model.variant)."""
-    from runner_usd.model import variant
+    natural model), restoring the previous one after it (runner_usd.variant)."""
+    from runner_usd import variant
 
     with variant.using(getattr(request, "param", variant.NATURAL)) as name:
         yield name
@@ -65,7 +65,7 @@ def model(request):
 @pytest.fixture
 def paper_model():
     """Run the test under the paper's model as printed (a fixed flat foot, eq 7's blends)."""
-    from runner_usd.model import variant
+    from runner_usd import variant
 
     with variant.using(variant.PAPER) as name:
         yield name

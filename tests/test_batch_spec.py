@@ -105,7 +105,7 @@ def test_a_run_takes_batch_defaults_and_merges_tables_key_by_key():
     assert c["evolve"]["fixed"] == {"alpha": 0.8, "eta": 5.0, "leg_length": 0.9, "mass": 60.0,
                                    "stiffness": 9000.0}
     assert a["emotion"] == "beta_0"  # the default variant name follows β
-    assert a["model"] == "paper"  # the default model
+    assert a["model"] == "natural"  # the default model
 
 
 def test_the_natural_models_sample_runs_every_run_on_it():

@@ -208,13 +208,13 @@ def test_the_default_gene_is_the_default_bodys_own():
     adult = default_character()
     assert genes.DEFAULT[genes.INDEX["leg_length"]] == adult.spring_length
     np.testing.assert_array_equal(genes.scaled_default(adult.spring_length, adult.mass),
-                                  genes.DEFAULT)
+                                  genes.default_gene())
     kid = bodies.preset("child")
     g = genes.scaled_default(kid.spring_length, kid.mass)
     k = kid.spring_length / adult.spring_length
-    assert g[genes.INDEX["swing_start_y"]] == pytest.approx(k * genes.DEFAULT[
+    assert g[genes.INDEX["swing_start_y"]] == pytest.approx(k * genes.default_gene()[
         genes.INDEX["swing_start_y"]])
-    assert g[genes.INDEX["landing_angle"]] == genes.DEFAULT[genes.INDEX["landing_angle"]]
+    assert g[genes.INDEX["landing_angle"]] == genes.default_gene()[genes.INDEX["landing_angle"]]
 
 
 def test_replay_and_blend_can_run_the_genes_on_another_body(child_run, tmp_path, cli_run):

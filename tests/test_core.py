@@ -28,7 +28,8 @@ from runner_usd.rotation import (
 def test_as_batch_takes_every_form_and_fills_defaults():
     one = genes.as_batch({"speed": 7.0})
     assert one.shape == (1, genes.G) and one[0, genes.INDEX["speed"]] == 7.0
-    assert one[0, genes.INDEX["stiffness"]] == genes.DEFAULT[genes.INDEX["stiffness"]]
+    # the rest from the default gene of the model that runs
+    assert one[0, genes.INDEX["stiffness"]] == genes.default_gene()[genes.INDEX["stiffness"]]
     assert genes.as_batch(genes.DEFAULT).shape == (1, genes.G)
     assert genes.as_batch([{"mass": 60.0}, {"mass": 80.0}])[:, genes.INDEX["mass"]].tolist() \
         == [60.0, 80.0]
@@ -176,7 +177,9 @@ def test_angular_effort_of_a_small_case_by_hand():
     dt = np.full((1, 2 * P * M), 0.05)
     inertia = np.full((1, K), 2.0)
     g = genes.default_gene(speed=4.0, mass=50.0, leg_length=1.0)[None, :]
+    # node_fold: each leg's inertia share (the natural model weights the hips' θ̈ by it)
     sim = SimpleNamespace(node_acc=acc, node_dt=dt, inertia=inertia, distance=np.array([2.0]),
+                          node_fold=np.ones((1, 2, 2 * P * M)),
                           genes=g, steps=SimpleNamespace(num_steps=2), feasible=np.array([True]))
     work = 2.0 * (1 + 4 + 9 + 16) * 0.05  # Σ I θ̈² dt
     unit = fitness.EFFORT_SCALE * 50.0 * 4.0 * STANDARD_GRAVITY / 1.0

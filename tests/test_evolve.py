@@ -412,7 +412,7 @@ def test_nondominated_rank_and_crowding_on_a_known_set():
     assert two_sided_rank(g, e, 9.0).tolist() == [0, 1, 0]
 
 
-def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference():
+def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference(paper_model):
     g, e = np.array([0.0, 0.3, 2.0]), np.array([0.25, 1.0, 4.0])
     # as printed: E = (β/(1−β) − E_r)²
     np.testing.assert_allclose(eval_beta(g, e, 0.2),
@@ -430,6 +430,14 @@ def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference():
     x = (angular - 0.1) / 0.5
     np.testing.assert_allclose(E, (0.25 - x) ** 2 + 0.8)
     assert np.argmin(E) == 1  # 25 % of the economical effort more, in the limbs
+    from runner_usd import variant
+
+    with variant.using(variant.NATURAL):  # x in units of the economical run's own E_θ, 0.1
+        angular = np.array([0.1, 0.125, 0.225])
+        _, E = fitness.eval_beta(g, angular + metab, 0.2, {"effort": 0.5, "angular": 0.1},
+                                 angular, metab)
+        np.testing.assert_allclose(E, (0.25 - (angular - 0.1) / 0.1) ** 2 + 0.8)
+        assert np.argmin(E) == 1  # 25 % more limb effort than the economical run's own
 
 
 def test_pareto_front_serves_every_beta_without_evolving_again():

@@ -28,7 +28,8 @@ def test_optimized_runs_are_feasible_steady_and_smooth(speed):
 @pytest.mark.parametrize("speed", [5.0, 10.0])
 def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed):
     """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7} for three seeds; β aims at the extra
-    joint-acceleration effort in units of the β = 0 run's E_r (fitness.eval_beta)."""
+    joint-acceleration effort in units of the β = 0 run's own E_θ (the natural model, the
+    default; fitness.eval_beta)."""
     from runner_usd.fitness import score
 
     betas = (0.0, 0.2, 0.45, 0.7)
@@ -44,7 +45,7 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
             if beta > 0:
                 ref = r.extra["beta_reference"]
                 assert ref["effort"] == e[0]  # the same evolution at β = 0
-                x.append((score(simulate(r.gene)).angular[0] - ref["angular"]) / ref["effort"])
+                x.append((score(simulate(r.gene)).angular[0] - ref["angular"]) / ref["angular"])
         assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
         # on the aim (γ and E_m trade against it in eq 16, and a 128 × 40 evolution stops
         # short of it: measured within 0.17 of it for every seed, 0.13 for the median, both

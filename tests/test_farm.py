@@ -15,11 +15,10 @@ import time
 import numpy as np
 import pytest
 
-from runner_usd import farm
+from runner_usd import farm, variant
 from runner_usd.errors import InputError, ParameterError
 from runner_usd.evolve import EvolveSpec, evolve
 from runner_usd.farm import selftest
-from runner_usd.model import variant
 
 ALLOWED_FAILURES = 2
 
@@ -201,9 +200,9 @@ def test_daskmap_is_bit_identical(client):
 
 
 def test_daskmap_runs_the_model_the_caller_runs(client):
-    # the workers' own default is the paper's model; the evaluation carries the caller's
+    # the workers' own default is the natural model; the evaluation carries the caller's
     spec = EvolveSpec(speed=5.0, population=32, generations=3)
-    with variant.using(variant.NATURAL):
+    with variant.using(variant.PAPER):
         here = evolve(spec, seed=2, progress=False)
         there = evolve(spec, seed=2, map=farm.DaskMap(client), chunks=4, progress=False)
     assert here.feasible and np.array_equal(here.gene, there.gene)

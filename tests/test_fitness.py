@@ -7,8 +7,10 @@ individual's γ, E_r and eval must be the same in any batch (padding, neighbours
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from runner_usd import genes as G
+from runner_usd import variant
 from runner_usd.fitness import evaluate
 
 
@@ -16,11 +18,18 @@ def _same(a, b):
     return np.all((a == b) | (np.isinf(a) & np.isinf(b)))
 
 
-def test_scores_are_bit_identical_whatever_the_batch():
+# Springs (N/m) and landing angles (rad) around each model's default gene with steady cycles of
+# many lengths, some infeasible.
+_SAMPLED = {variant.PAPER: ((5e3, 2e5), (0.15, 0.6)), variant.NATURAL: ((5e3, 4e4), (0.1, 0.45))}
+
+
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)
+def test_scores_are_bit_identical_whatever_the_batch(model):
     rng = np.random.default_rng(4)
-    X = np.repeat(G.default_gene()[None], 160, 0)  # cycles of many lengths, some infeasible
-    X[:, G.INDEX["stiffness"]] = np.exp(rng.uniform(np.log(5e3), np.log(2e5), 160))
-    X[:, G.INDEX["landing_angle"]] = rng.uniform(0.15, 0.6, 160)
+    (k0, k1), (t0, t1) = _SAMPLED[model]
+    X = np.repeat(G.default_gene()[None], 160, 0)
+    X[:, G.INDEX["stiffness"]] = np.exp(rng.uniform(np.log(k0), np.log(k1), 160))
+    X[:, G.INDEX["landing_angle"]] = rng.uniform(t0, t1, 160)
     X[:, G.INDEX["speed"]] = rng.uniform(2.0, 8.0, 160)
     full = evaluate(X, 0.2)
     assert full.feasible.sum() >= 10  # enough feasible individuals of varied cycle lengths
@@ -31,7 +40,7 @@ def test_scores_are_bit_identical_whatever_the_batch():
             assert _same(getattr(part, k), getattr(full, k)[idx]), k
 
 
-def test_cadences_outside_the_human_range_are_eliminated_as_not_running():
+def test_cadences_outside_the_human_range_are_eliminated_as_not_running(paper_model):
     """A steady cycle longer than MAX_CYCLE_PERIOD (cadence < 100 steps/min: bounding) or
     shorter than MIN_CYCLE_PERIOD (> 300 steps/min: vibrating) is not a run."""
     from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, REASONS, simulate
@@ -51,7 +60,7 @@ def test_cadences_outside_the_human_range_are_eliminated_as_not_running():
     assert not evaluate(X[sim.reason == code], 0.0).feasible.any()
 
 
-def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
+def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid(paper_model):
     """E_r along a fine line of genes changes smoothly: no jumps as switches cross grid points.
 
     Summed over the uniform simulation grid, E_r jumped by up to 15 % between genes 1e-6 apart
@@ -81,7 +90,7 @@ def test_effort_is_smooth_in_the_genes_not_aliased_to_the_grid():
     assert np.abs(np.diff(a)).max() < 2e-3 * a.mean()
 
 
-def test_gamma_is_bounded_smooth_and_ranks_near_ties():
+def test_gamma_is_bounded_smooth_and_ranks_near_ties(paper_model):
     """γ (eq 14, the bounded reading of fitness.gamma) is in [0, 1], smooth along a gene, and
     differs between genes of near-equal E_r, so eq 15 orders them by smoothness."""
     from runner_usd import genes as G

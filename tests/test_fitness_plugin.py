@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 
-from runner_usd import fitness
+from runner_usd import fitness, variant
 from runner_usd import genes as G
 from runner_usd.usd.gene_asset import read_gene_asset
 
@@ -39,7 +39,8 @@ def test_blend_scores_with_the_plugin(cli_run, tmp_path):
     assert cli_run("blend", [str(DATA / "ramp_3ms.gene.usda"), str(DATA / "ramp_7ms.gene.usda"),
                              "--weight", "0.5", "--out", str(out), "--fitness", PLUGIN]) == 0
     a = read_gene_asset(out)
-    assert np.isclose(a.scores["eval"], _real_eval(a.gene, a.beta) / 2)
+    with variant.using(a.model):  # blend runs the assets' model (these record none: paper)
+        assert np.isclose(a.scores["eval"], _real_eval(a.gene, a.beta) / 2)
 
 
 def test_batch_and_demo_evolve_with_the_plugin(cli_run, tmp_path, capsys):

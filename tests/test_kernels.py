@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from runner_usd import variant
 from runner_usd.bench.model import population
 from runner_usd.character import default_character
-from runner_usd.model import balance, foot, hopper, legs, variant
+from runner_usd.model import balance, foot, hopper, legs
 from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
 from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
 from runner_usd.model.steps import LEFT, free_steps, steady_steps
@@ -467,7 +468,7 @@ def test_one_thread_and_every_core_give_the_same_bits():
     assert len(one) == 64 and one == many
 
 
-def test_the_effort_sum_is_the_numpy_sum_of_eq14():
+def test_the_effort_sum_is_the_numpy_sum_of_eq14(paper_model):
     # fitness.angular_effort's ∫ Σ I θ̈² dt (kernels.effort_sum) against the numpy formula it
     # replaced: the same terms, summed node by node (numpy's pairwise sum rounds differently).
     from runner_usd import fitness

@@ -11,6 +11,7 @@ import pytest
 
 from runner_usd import genes as G
 from runner_usd import run_spec as spec
+from runner_usd import variant
 from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
 from runner_usd.fitness import evaluate, score
@@ -58,7 +59,7 @@ def test_bad_genes_name_parameter_value_and_range(name, value):
         in msg
 
 
-def test_fig6_alternates_stance_and_flight_with_eq4_T_and_has_a_cycle():
+def test_fig6_alternates_stance_and_flight_with_eq4_T_and_has_a_cycle(paper_model):
     s = load("fig06_one_leg.toml")
     sim = s.simulate()
     st = sim.steps
@@ -83,7 +84,7 @@ def test_fig6_alternates_stance_and_flight_with_eq4_T_and_has_a_cycle():
 
 
 @pytest.mark.parametrize("name", ["fig07_one_leg.toml", "fig09_two_leg.toml"])
-def test_fig7_and_fig9_have_no_cycle_each_hop_lands_faster(name):
+def test_fig7_and_fig9_have_no_cycle_each_hop_lands_faster(name, paper_model):
     s = load(name)
     g = s.gene
     args = [np.array([g[G.INDEX[k]]]) for k in ("leg_length", "speed", "stiffness", "mass",
@@ -96,7 +97,7 @@ def test_fig7_and_fig9_have_no_cycle_each_hop_lands_faster(name):
     assert np.all(np.diff(np.abs(v)) > 0)
 
 
-def test_two_legs_alternate():
+def test_two_legs_alternate(paper_model):
     sim = load("fig09_two_leg.toml").simulate()
     m = sim.motion(0, fps=200)
     modes = m.mode[np.r_[True, np.diff(m.mode) != 0]]
@@ -117,11 +118,16 @@ def test_feet_pinned_in_stance_and_above_ground(steady):
     ix = steady.character.index
     pos = m.joint_positions()
     ankles = pos[:, [ix("l_ankle"), ix("r_ankle")]]
-    assert np.abs(ankles - m.feet).max() < 1e-9  # the skeleton reaches the hopper's FOOT
+    gap = np.abs(ankles - m.feet).max(axis=2)
+    assert gap[m.contact].max() < 1e-9  # the skeleton stands on the hopper's FOOT
+    # in swing it follows it too; just before touchdown a straight leg reaching for the
+    # landing configuration stops at its own length (under 1 mm on the natural model)
+    assert gap.max() < 1e-3
     met = metrics(m)
     assert met["foot_slide"] < 1e-9
     toes = pos[:, [ix("l_toe"), ix("r_toe")], 1]
-    assert toes.min() > -1e-9
+    assert toes[m.contact].min() > -1e-9
+    assert toes.min() > -1e-3  # that straight leg's toe: under 1 mm into the ground
     assert np.all(m.feet[..., 1] >= steady.geometry.ankle_height[0] - 1e-9)
 
 
@@ -142,7 +148,7 @@ def test_cycle_loops_without_seam_and_without_drift(steady):
     assert np.allclose(q[k + 1] - q[k], q[1] - q[0], atol=1e-9)
 
 
-def test_balance_cm_follows_target_at_1_and_5_ms():
+def test_balance_cm_follows_target_at_1_and_5_ms(paper_model):
     for name in ("fig10_balance_1ms.toml", "fig11_balance_5ms.toml"):
         sim = load(name).simulate()
         assert sim.feasible[0], (name, sim.reason_names())
@@ -154,7 +160,7 @@ def test_balance_cm_follows_target_at_1_and_5_ms():
         assert abs(dz.mean()) < 1e-6 + 1e-3 * np.abs(dz).mean()
 
 
-def test_larger_eta_shrinks_delta_faster():
+def test_larger_eta_shrinks_delta_faster(paper_model):
     g = G.default_gene()
     v = simulate(g).steps.v_td[0, 0]
     drift = {}
@@ -169,7 +175,7 @@ def test_larger_eta_shrinks_delta_faster():
     assert drift[10.0] < drift[2.0] < 1.0
 
 
-def test_stagger_biases_cm_to_the_sound_leg():
+def test_stagger_biases_cm_to_the_sound_leg(paper_model):
     s = load("fig12_stagger.toml")
     right_staggers = s.simulate()
     left_staggers = simulate(s.gene, steady=False, n_steps=4, initial_velocity=-0.73,
@@ -208,7 +214,8 @@ def test_batch_of_one_equals_member_of_batch():
         assert np.array_equal(one.Z[0, :one.grid_n[0] + 1], whole.Z[i, :whole.grid_n[i] + 1])
 
 
-def test_batch_composition_across_slices_is_bit_identical():
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)
+def test_batch_composition_across_slices_is_bit_identical(model):
     # Large enough to span several kinematics slices and to reorder by grid length.
     rng = np.random.default_rng(5)
     X = np.repeat(G.default_gene()[None], 300, 0)
@@ -217,7 +224,7 @@ def test_batch_composition_across_slices_is_bit_identical():
     whole = simulate(X)
     sub = np.arange(299, 0, -7)  # another batch: reversed, a third of the size
     part = simulate(X[sub])
-    assert whole.feasible.sum() > 250
+    assert whole.feasible.sum() > (250 if model == variant.PAPER else 120)
     for i in (sub[0], sub[20], sub[-1], int(np.argmax(whole.grid_n)), int(np.argmin(whole.grid_n))):
         one = simulate(X[i])
         m = one.grid_n[0] + 1
@@ -229,7 +236,8 @@ def test_batch_composition_across_slices_is_bit_identical():
             assert np.array_equal(one.angles[0, :, :m], other.angles[k, :, :m])
 
 
-def test_scoring_without_grids_gives_the_same_scores_and_no_motion():
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)
+def test_scoring_without_grids_gives_the_same_scores_and_no_motion(model):
     # fitness.evaluate simulates with grids=False (the GA's call); the scores must be those of
     # the full simulation bit for bit, and the grid-less simulation refuses to make a clip.
     rng = np.random.default_rng(11)
@@ -237,7 +245,7 @@ def test_scoring_without_grids_gives_the_same_scores_and_no_motion():
     X[:, G.INDEX["stiffness"]] *= 1 + 0.08 * rng.standard_normal(200)
     X[:, G.INDEX["landing_angle"]] *= 1 + 0.04 * rng.standard_normal(200)
     full, lean = simulate(X), simulate(X, grids=False)
-    assert full.feasible.sum() > 150
+    assert full.feasible.sum() > (150 if model == variant.PAPER else 80)
     a, b = score(full), evaluate(X)
     for f in a.__dataclass_fields__:
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
@@ -305,7 +313,7 @@ def test_the_model_imports_none_of_usd_rendering_dask_or_the_command_line():
     assert out == "[]", out
 
 
-def test_the_foot_leaves_on_its_toes_and_lands_flat():
+def test_the_foot_leaves_on_its_toes_and_lands_flat(paper_model):
     # Toe-off: the ankle plantarflexes about 20-30° (Novacheck 1998); the model lands midfoot,
     # flat. In stance the foot is flat, the toe tip never goes below the ground, and the
     # pitch is continuous (a loop's seam too).

@@ -1,4 +1,4 @@
-"""The natural model's departures besides the foot (runner_usd.model.variant): eq 7's blends
+"""The natural model's departures besides the foot (runner_usd.variant): eq 7's blends
 joined to the stances' rates, a leg that is cheaper to swing as it folds, and the switch
 between the natural model and the paper's."""
 
@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from runner_usd import fitness
+from runner_usd import fitness, variant
 from runner_usd import genes as G
 from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
-from runner_usd.model import legs, simulate, variant
+from runner_usd.model import legs, simulate
 
 # A 5 m/s gene with a steady cycle on both models and a folded swing (L⃗y −0.45 m).
 GENE = dict(stiffness=12000.0, landing_angle=0.26, alpha=0.7, swing_scale_x=1.5,
@@ -86,33 +86,36 @@ def test_the_swing_costs_less_on_a_folded_leg(model):
 
 def test_the_model_switch_is_checked_scoped_and_restored():
     before = variant.current()
+    assert variant.current() == before == variant.NATURAL and variant.natural()  # the default
     with variant.using(variant.PAPER):
         assert variant.current() == variant.PAPER and not variant.natural()
         with variant.using(variant.NATURAL):
             assert variant.natural()
         assert variant.current() == variant.PAPER
-    assert variant.current() == before == variant.PAPER  # the default
+    assert variant.current() == before
     with pytest.raises(ParameterError, match="model = 'mocap' is not allowed; allowed: "):
         with variant.using("mocap"):
             pass
     assert variant.current() == before
 
 
-def test_a_natural_run_replays_byte_identically_on_its_own_model(tmp_path, cli_run):
+@pytest.mark.parametrize("model", variant.NAMES)
+def test_a_run_replays_byte_identically_on_its_own_model(tmp_path, cli_run, model):
     from runner_usd.usd import delivery, gene_asset
 
-    with variant.using(variant.NATURAL):
-        sim = simulate(G.default_gene(**GENE)[None])
-        files = delivery.write_delivery(tmp_path, "nat5", sim.motion(0, fps=24.0),
+    with variant.using(model):
+        gene = G.default_gene(**(GENE if model == variant.NATURAL else {}))
+        sim = simulate(gene[None])
+        files = delivery.write_delivery(tmp_path, "run5", sim.motion(0, fps=24.0),
                                         provenance={"seed": 0, "spec": "test"})
-    assert variant.current() == variant.PAPER  # the command below runs the default
-    assert gene_asset.read_gene_asset(files["gene"]).model == variant.NATURAL
-    out = tmp_path / "replayed.usda"
-    assert cli_run("replay", [str(files["gene"]), "--out", str(out)]) == 0
-    assert out.read_bytes() == files["animation"].read_bytes()
-    # on the paper's model the same gene has no steady cycle at all
-    with variant.using(variant.PAPER):
-        assert not simulate(G.default_gene(**GENE)[None], grids=False).feasible[0]
+    assert gene_asset.read_gene_asset(files["gene"]).model == model
+    other = variant.PAPER if model == variant.NATURAL else variant.NATURAL
+    with variant.using(other):  # the replay runs the asset's model, not the one running
+        out = tmp_path / "replayed.usda"
+        assert cli_run("replay", [str(files["gene"]), "--out", str(out)]) == 0
+        assert out.read_bytes() == files["animation"].read_bytes()
+        # where the same gene has no steady cycle at all
+        assert not simulate(gene[None], grids=False).feasible[0]
 
 
 def test_a_checkpoint_resumes_only_on_the_model_that_wrote_it(tmp_path):
@@ -122,11 +125,12 @@ def test_a_checkpoint_resumes_only_on_the_model_that_wrote_it(tmp_path):
 
     ck = tmp_path / "run.ckpt.npz"
     spec, body = EvolveSpec(speed=5.0, population=8, generations=2), default_character()
-    with variant.using(variant.NATURAL):
+    with variant.using(variant.PAPER):
         GeneticAlgorithm(spec, 0, body).save(ck)
         assert GeneticAlgorithm.load(ck, spec, 0, body).generation == 0
-    with pytest.raises(InputError, match="checkpoint model = 'natural' is not allowed; "
-                                         "allowed: a checkpoint of the 'paper' model"):
+    assert variant.natural()  # the default
+    with pytest.raises(InputError, match="checkpoint model = 'paper' is not allowed; "
+                                         "allowed: a checkpoint of the 'natural' model"):
         GeneticAlgorithm.load(ck, spec, 0, body)
 
 
@@ -150,8 +154,9 @@ def test_each_model_has_a_default_gene_that_runs_on_it():
         with variant.using(name):
             sim = simulate(G.default_gene(name)[None], grids=False)
             assert sim.feasible[0], (name, sim.reason_names())
+            assert np.array_equal(G.default_gene(), G.default_gene(name))  # the one that runs
     with variant.using(variant.NATURAL):  # the paper's default has no cycle on the rolling foot
-        assert not simulate(G.default_gene()[None], grids=False).feasible[0]
+        assert not simulate(G.default_gene(variant.PAPER)[None], grids=False).feasible[0]
     with pytest.raises(ParameterError, match="model = 'mocap' is not allowed"):
         G.default_gene("mocap")
     assert G.default_gene("natural", speed=4.5)[G.INDEX["speed"]] == 4.5

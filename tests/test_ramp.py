@@ -12,11 +12,18 @@ import numpy as np
 import pytest
 from conftest import DATA
 
-from runner_usd import genes, ramp
+from runner_usd import genes, ramp, variant
 from runner_usd.usd import animation, gene_asset
 
 A_FILE, B_FILE = DATA / "ramp_3ms.gene.usda", DATA / "ramp_7ms.gene.usda"
 K = 8
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _paper_model():
+    """The fixtures record no model, so they are the paper model's genes: ramp them on it."""
+    with variant.using(variant.PAPER):
+        yield
 
 
 @pytest.fixture(scope="module")

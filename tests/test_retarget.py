@@ -114,14 +114,15 @@ def test_feet_stay_planted_above_the_ground_and_knees_bend_forward(work, outputs
     src = m.joint_positions()
     for side, k in (("l", 0), ("r", 1)):
         ankle, toe = clip.positions[:, ix[f"{side}_ankle"]], clip.positions[:, ix[f"{side}_toe"]]
-        # contact: the source's own contact flags; the foot may not slide over 1 cm
+        # contact: the source's own contact flags; the foot may not slide over 1 cm: its toe
+        # stays where it landed (the heel rises about it in late stance)
         c = m.contact[:, k]
         starts = np.flatnonzero(c & ~np.roll(c, 1))
         for a in starts:
             b = a
             while b + 1 < len(c) and c[b + 1]:
                 b += 1
-            xz = ankle[a:b + 1][:, [0, 2]]
+            xz = toe[a:b + 1][:, [0, 2]]
             assert np.linalg.norm(xz - xz[0], axis=1).max() < 0.01
         assert min(ankle[:, 1].min(), toe[:, 1].min()) > -1e-3  # no ground penetration
         hip, knee = clip.positions[:, ix[f"{side}_hip"]], clip.positions[:, ix[f"{side}_knee"]]

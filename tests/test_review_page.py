@@ -63,9 +63,11 @@ def test_the_page_is_one_offline_file_with_relative_media(batch):
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium here (apt-get install chromium)")
 def test_in_chromium_media_play_and_the_table_equals_the_summary(batch):
     res = _selftest(batch / "review" / "index.html")
-    if not all(v.get("advanced") for v in res["videos"]):
+    if not all(v.get("advanced") for v in res["videos"]) or res["compare"] != {"a": True,
+                                                                              "b": True}:
         # Headless Chromium's timers run on virtual time, which a busy machine can outpace its
-        # video decoder with; one more page load, and the same assertions hold for it.
+        # video decoder with (the page's own players and the side-by-side pair alike); one
+        # more page load, and the same assertions hold for it.
         res = _selftest(batch / "review" / "index.html")
     assert res["errors"] == []
     assert res["images"] and all(i["width"] > 0 for i in res["images"])

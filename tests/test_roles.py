@@ -27,7 +27,7 @@ UNREAL = {"pelvis": "pelvis", "spine": "spine_02", "neck": "neck_01", "head": "h
 def pair():
     adult = default_character()
     named = adult.with_joint_names(UNREAL)
-    g = genes.DEFAULT.copy()
+    g = genes.default_gene()
     return simulate(g, character=adult), simulate(g, character=named), named
 
 

@@ -17,6 +17,11 @@ from runner_usd.usd.validate import validate
 DATA = Path(__file__).parent / "data"
 
 
+# The assets here carry the paper model's default gene, written and read on the paper's model
+# (tests/conftest.py: paper_model); the two models meet in the model tests at the end.
+pytestmark = pytest.mark.usefixtures("paper_model")
+
+
 def _write(path, gene=None, **kw):
     kw.setdefault("beta", 0.2)
     kw.setdefault("scores", SCORES)
@@ -173,9 +178,9 @@ def test_an_asset_from_before_the_metabolic_terms_reads_with_one_line(tmp_path, 
 
 
 def test_an_asset_records_the_model_that_ran(tmp_path):
-    from runner_usd.model import variant
+    from runner_usd import variant
 
-    assert read_gene_asset(_write(tmp_path / "p.usda")).model == "paper"  # the default
+    assert read_gene_asset(_write(tmp_path / "p.usda")).model == "paper"  # the one running
     with variant.using(variant.NATURAL):
         path = _write(tmp_path / "n.usda")
     assert 'runner:provenance:model = "natural"' in path.read_text()
@@ -183,7 +188,7 @@ def test_an_asset_records_the_model_that_ran(tmp_path):
 
 
 def test_assets_of_two_models_do_not_mix(tmp_path):
-    from runner_usd.model import variant
+    from runner_usd import variant
     from runner_usd.usd.gene_asset import common_model
 
     paper = read_gene_asset(_write(tmp_path / "p.usda"))

@@ -93,7 +93,8 @@ def test_inspect(delivered, cli_run, capsys):
     assert "landing_angle" in capsys.readouterr().out
 
 
-def test_blend(tmp_path, cli_run, capsys):
+def test_blend(tmp_path, cli_run, capsys, paper_model):
+    # the paper model's default gene at 5 and 7 m/s, whose blends have steady cycles on it
     from runner_usd.cli.blend import blend_genes
 
     a = gene_asset.write_gene_asset(tmp_path / "a.gene.usda", genes.default_gene(speed=5.0))

@@ -20,9 +20,9 @@
     character = { leg_length = 0.95, mass = 80.0 }
 
     [[run]]
-    name = "jog_natural"
+    name = "jog_paper"
     speed = 3.0
-    model = "natural"          # the natural model (runner_usd.model.variant); default "paper"
+    model = "paper"            # the paper's model (runner_usd.variant); default "natural"
 
     [[run]]
     name = "kid_jog"
@@ -56,12 +56,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import bodies
+from .. import bodies, variant
 from .. import genes as gt
 from ..errors import InputError, ParameterError
 from ..evolve.evaluation import load_evaluate
 from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
-from ..model import variant
 from ..review.clip import parse_frames
 from ..review.frames import parse_formats
 from ..review.render import parse_size
@@ -87,7 +86,7 @@ RUN_DEFAULTS: dict[str, object] = {
     "speed": 5.0, "beta": 0.0, "eta": gt.DEFAULT[gt.INDEX["eta"]],
     "population": 64, "generations": 20,
     "character": None, "fixed": None, "free": None, "emotion": None, "fitness": None,
-    "model": "paper",  # runner_usd.model.variant: "paper" or "natural"
+    "model": variant.NATURAL,  # runner_usd.variant: "natural" or "paper"
     "fps": 24.0, "cycles": 1, "loop_cycles": 4, "format": "usda", "up_axis": "Y",
     "meters_per_unit": 1.0,
     "size": "320x180", "camera": "side", "follow": True, "formats": "png", "frames": None,

@@ -37,12 +37,13 @@ import numpy as np
 from pxr import Tf, Usd
 
 from .. import genes as gt
+from .. import variant
 from ..character import Character, default_character
 from ..errors import InputError, ParameterError, RunnerError
 from ..evolve import EvolveSpec, evolve, load_evaluate
 from ..evolve.result import delivered_effort_parts
 from ..files import write_json
-from ..model import REASONS, simulate, variant
+from ..model import REASONS, simulate
 from ..review.clip import parse_frames, read_clip
 from ..review.frames import DISPLAY_GAMMA, frame_path, thumbnail
 from ..review.render import render_clip
@@ -157,7 +158,7 @@ def evolve_stage(run: dict, out_dir: str, force: bool = False, *, progress: bool
 
 def evolve_into(run: dict, directory, force: bool = False, *, progress: bool = False) -> dict:
     """:func:`evolve_stage` writing into ``directory`` itself (the demo's flat folder), on the
-    run's model (:mod:`runner_usd.model.variant`; runs resolved before it had one: the
+    run's model (:mod:`runner_usd.variant`; runs resolved before it had one: the
     paper's)."""
     with variant.using(run.get("model", variant.PAPER)):
         return _evolve_into(run, directory, force, progress=progress)

@@ -38,10 +38,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import genes as gt
+from .. import variant
 from ..errors import ParameterError, RunnerError
 from ..evolve import Encoding, EvolveSpec, GeneticAlgorithm, evolve, load_evaluate
 from ..evolve.evaluation import as_scores
-from ..model import variant
 
 __all__ = ["METHODS", "run", "main"]
 

@@ -18,9 +18,10 @@ import time
 import numpy as np
 
 from .. import genes as gt
+from .. import variant
 from ..evolve import EvolveSpec, evolve
 from ..fitness import eval_eq15, evaluate
-from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate, variant
+from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
 from ..realism import METRICS, RANGES, SPEEDS, gait_summary, human_range_at
 
 __all__ = ["run", "report", "main"]

@@ -16,11 +16,10 @@ import importlib
 import logging
 import sys
 
-from .. import __version__
+from .. import __version__, variant
 from ..bodies import resolve
 from ..errors import RunnerError
 from ..genes import for_body
-from ..model import variant
 
 __all__ = ["main", "COMMANDS", "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
 
@@ -94,11 +93,11 @@ def add_character(p: argparse.ArgumentParser) -> None:
 
 
 def add_model(p: argparse.ArgumentParser) -> None:
-    """``--model paper|natural``: the model that runs (:mod:`runner_usd.model.variant`)."""
-    p.add_argument("--model", default=variant.PAPER, choices=variant.NAMES,
-                   help="the model: 'paper' (the paper's, a fixed flat foot; default) or "
-                        "'natural' (a rolling foot, smooth blends, a folding swing); recorded "
-                        "in the gene assets, and replay runs it")
+    """``--model paper|natural``: the model that runs (:mod:`runner_usd.variant`)."""
+    p.add_argument("--model", default=None, choices=variant.NAMES,
+                   help="the model: 'natural' (a rolling foot, smooth blends, a folding swing; "
+                        "default) or 'paper' (the paper's as printed, a fixed flat foot); "
+                        "recorded in the gene assets, and replay runs it")
 
 
 def character_of(args):

@@ -7,8 +7,8 @@ import importlib
 import json
 import sys
 
+from .. import variant
 from ..errors import InputError
-from ..model import variant
 from . import add_model, subcommand_main
 
 HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
@@ -40,7 +40,7 @@ def run(args) -> int:
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--model", default=None, choices=variant.NAMES)
     known, args.options = pre.parse_known_args(args.options)
-    with variant.using(known.model or args.model):
+    with variant.using(known.model or args.model or variant.current()):
         return _run(args)
 
 

@@ -7,10 +7,10 @@ import sys
 
 import numpy as np
 
-from .. import genes
+from .. import genes, variant
 from ..errors import ParameterError
 from ..evolve.evaluation import score_gene
-from ..model import REASONS, variant
+from ..model import REASONS
 from ..ramp import blend_genes as blend
 from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 

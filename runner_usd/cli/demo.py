@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from .. import genes as gt
+from .. import variant
 from ..errors import OutputExistsError, ParameterError
 from ..fitness import check_beta
 from ..review.render import parse_size
@@ -67,7 +68,7 @@ def demo_run(args) -> dict:
            "sheet": render, "strobe": render}
     if args.fitness:
         run["fitness"] = args.fitness
-    run["model"] = args.model
+    run["model"] = args.model or variant.current()
     return resolve({"batch": {}, "run": [run]}, "runner-usd demo options").runs[0]
 
 

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import genes, ramp
+from .. import genes, ramp, variant
 from ..errors import ParameterError
-from ..model import variant
 from . import EXIT_FAILURE, EXIT_OK, assets_body, subcommand_main
 
 HELP = "a run whose gene moves from A to B over K gait cycles (e.g. 3 -> 7 m/s), seams blended"

@@ -7,9 +7,10 @@ import json
 import sys
 from pathlib import Path
 
+from .. import variant
 from ..errors import ParameterError
 from ..genes import for_body
-from ..model import simulate, variant
+from ..model import simulate
 from . import EXIT_FAILURE, EXIT_OK, character_of, subcommand_main
 
 HELP = "regenerate the animation of a gene asset (byte-identical to the one evolve wrote)"

@@ -7,6 +7,7 @@ import sys
 
 from .. import genes as G
 from .. import run_spec as specmod
+from .. import variant
 from ..bodies import describe
 from ..errors import ParameterError
 from ..evolve.evaluation import score_gene
@@ -52,11 +53,17 @@ def parse_sets(items) -> dict[str, float]:
 
 
 def run(args) -> int:
-    if args.spec:
-        sp = specmod.load(args.spec)
-        gene, model, name = sp.gene, sp.model, sp.name
-    else:
-        gene, model, name = G.default_gene(args.model), {}, "default"
+    if not args.spec:
+        return _simulate(args, G.default_gene(variant.current()), {}, "default")
+    sp = specmod.load(args.spec)
+    if sp.variant is not None and args.model not in (None, sp.variant):
+        raise ParameterError("--model", args.model,
+                             f"{sp.variant!r}, the model {args.spec} runs on", args.spec)
+    with variant.using(sp.variant or variant.current()):  # the paper's figures name theirs
+        return _simulate(args, sp.gene, sp.model, sp.name)
+
+
+def _simulate(args, gene, model, name) -> int:
     over = parse_sets(args.set)
 
     body = character_of(args)

@@ -60,8 +60,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import genes as gt
+from .. import variant
 from ..errors import InputError, ParameterError
-from ..model import variant
 from . import checkpoint as ckpt
 from .evaluation import as_scores, concat_scores, empty_scores, take_scores
 from .evolve_spec import Encoding, EvolveSpec

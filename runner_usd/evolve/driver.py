@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import genes as gt
+from .. import variant
 from ..character import Character, default_character
 from ..errors import OutputExistsError
-from ..model import variant
 from .algorithm import GeneticAlgorithm
 from .evaluation import DEFAULT_EVALUATE, evaluate_population, load_evaluate, on_body, on_model
 from .evolve_spec import Encoding, EvolveSpec

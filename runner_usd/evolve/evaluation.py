@@ -18,9 +18,9 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from .. import variant
 from ..character import default_character
 from ..errors import ParameterError
-from ..model import variant
 
 __all__ = ["on_body", "SCORE_FIELDS", "NONFINITE", "DEFAULT_EVALUATE", "as_scores", "score_chunk",
            "evaluate_population", "empty_scores", "concat_scores", "take_scores", "load_evaluate",
@@ -177,7 +177,7 @@ def on_body(evaluate: Callable, body) -> Callable:
 
 
 class OnModel:
-    """``evaluate`` run under a model (:mod:`runner_usd.model.variant`) wherever it is called:
+    """``evaluate`` run under a model (:mod:`runner_usd.variant`) wherever it is called:
     picklable, so a Dask worker runs the model the caller asked for, not its own default.
     Its signature is ``evaluate``'s."""
 

@@ -15,10 +15,10 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from .. import genes as gt
+from .. import variant
 from ..character import default_character
 from ..errors import ParameterError
 from ..fitness import check_beta
-from ..model import variant
 
 __all__ = ["EvolveSpec", "Encoding", "DEFAULT_FIXED", "LOG_SCALED"]
 

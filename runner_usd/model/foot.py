@@ -36,7 +36,7 @@ The constants are the body's, not genes (as genes, the genetic algorithm bought 
 stances from a big push-off): COP_SHARE within the published band, PUSH_OFF where the
 objective itself puts it (below).
 
-**Part of the natural model** (:mod:`runner_usd.model.variant`, ``--model natural``); the paper's
+**Part of the natural model** (:mod:`runner_usd.variant`, ``--model natural``); the paper's
 model, the default, keeps the fixed, flat foot bit for bit. What the rolling foot does:
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import variant
+from .. import variant
 
 __all__ = ["COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
@@ -131,7 +131,7 @@ def toe_pivot(hx, hy, reach, toe_x, toe_y, soft=None):
 
 def soft_reach() -> float:
     """:data:`SOFT_REACH` when the foot rolls (the natural model,
-    :mod:`runner_usd.model.variant`), else 0 (the paper's flat foot)."""
+    :mod:`runner_usd.variant`), else 0 (the paper's flat foot)."""
     return SOFT_REACH if variant.natural() else 0.0
 
 

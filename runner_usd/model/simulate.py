@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import genes as G
+from .. import variant
 from ..character import Character, default_character
 from ..errors import ParameterError
 from ..motion import Motion
 from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
-from . import balance, kernels, legs, variant
+from . import balance, kernels, legs
 from .steps import Steps, free_steps, steady_steps
 
 __all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",

@@ -1,7 +1,7 @@
 """A run as a sequence of hopper steps, and the legs' kinematics at any time (eq 6, 7, 9).
 
 Step j starts at touchdown of its supporting leg (left for even j). During its stance the
-supporting FOOT is fixed (or, on the natural model of :mod:`runner_usd.model.variant`, stays
+supporting FOOT is fixed (or, on the natural model of :mod:`runner_usd.variant`, stays
 where it landed, flat and then heel up about its toe, while its centre of pressure rolls
 forward) and the other foot moves by eq 6; during its flight both legs are interpolated by eq 7
 towards the next touchdown: the lifted leg to the landing configuration (straight, at θ₀) and
@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import genes as G
-from . import foot, hopper, kernels, legs, variant
+from .. import variant
+from . import foot, hopper, kernels, legs
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
 

@@ -25,11 +25,11 @@ import numpy as np
 from pxr import Sdf, Tf
 
 from .. import genes as _genes
+from .. import variant
 from ..bodies import from_data
 from ..character import Character, default_character
 from ..errors import InputError, ParameterError
 from ..fitness import check_beta
-from ..model import variant
 from . import schema
 from . import stage as _stage
 from .animation import custom_value
@@ -80,7 +80,7 @@ class GeneAsset:
 
     @property
     def model(self) -> str:
-        """The model the gene ran on (:mod:`runner_usd.model.variant`); replay runs it."""
+        """The model the gene ran on (:mod:`runner_usd.variant`); replay runs it."""
         return self.provenance.get("model", variant.PAPER)
 
 
@@ -294,7 +294,7 @@ def common_body(*assets: GeneAsset) -> Character:
 
 
 def common_model(*assets: GeneAsset) -> str:
-    """The model all ``assets`` ran on (:mod:`runner_usd.model.variant`); InputError (one
+    """The model all ``assets`` ran on (:mod:`runner_usd.variant`); InputError (one
     line) when two differ."""
     first = assets[0]
     for other in assets[1:]:

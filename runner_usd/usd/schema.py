@@ -35,10 +35,9 @@ import numpy
 import numpy as np
 from pxr import Plug, Sdf, Usd
 
-from .. import __version__
+from .. import __version__, variant
 from .. import genes as _genes
 from ..errors import RunnerError
-from ..model import variant
 
 __all__ = [
     "SCHEMA_NAME", "PLUGIN_NAME", "Attr", "ATTRIBUTES", "GENE_ATTRS", "BETA_ATTR", "SCORE_ATTRS",
@@ -123,7 +122,7 @@ PROVENANCE_ATTRS: tuple[Attr, ...] = (
          "Name of the run spec (or command) that produced the gene. Unit: none (name).",
          "provenance"),
     Attr("model", "runner:provenance:model", "string",
-         "The model that ran the gene (runner_usd.model.variant): 'natural' (the rolling foot "
+         "The model that ran the gene (runner_usd.variant): 'natural' (the rolling foot "
          "and the departures that go with it) or 'paper' (the paper's model as printed); "
          "replay runs the same one. Files without it were written by the paper's model. "
          "Unit: none (name).", "provenance"),
@@ -208,7 +207,7 @@ def require() -> None:
 
 def provenance(seed=None, generation=None, spec=None) -> dict:
     """Provenance values: the library versions and the model that runs now
-    (:func:`runner_usd.model.variant.current`), plus seed, generation and spec when known.
+    (:func:`runner_usd.variant.current`), plus seed, generation and spec when known.
 
     No time stamps or host names: the same inputs give the same bytes.
     """

@@ -1,7 +1,7 @@
-"""Which model runs: the paper's as printed (the default) or the natural-running model.
+"""Which model runs: the natural-running model (the default) or the paper's as printed.
 
-``"natural"`` (:data:`NATURAL`) is the paper's hopper and balance rule with the departures
-that open human runs, each documented where it lives:
+``"natural"`` (:data:`NATURAL`, the default) is the paper's hopper and balance rule with the
+departures that open human runs, each documented where it lives:
 
 * a rolling foot (:mod:`runner_usd.model.foot`): a centre of pressure that travels, a push-off
   and a heel that rises about the toe, with eq 9's target on the spring's line
@@ -15,10 +15,12 @@ that open human runs, each documented where it lives:
   (:data:`runner_usd.model.simulate.KNEE_RANGE`), and a default gene that runs on the rolling
   foot (:data:`runner_usd.genes.MODEL_DEFAULTS`).
 
-``"paper"`` (:data:`PAPER`, the default) is §3–§4 as printed (with the errata and the
-objective's metabolic terms): a fixed, flat foot, eq 7's blends as printed and the fixed-foot
-weights. It reproduces the paper's figures in the tests and replays gene assets that record no
-model. Why it is still the default, measured: ``runner_usd.model.foot``'s docstring.
+``"paper"`` (:data:`PAPER`) is §3–§4 as printed (with the errata and the objective's
+metabolic terms): a fixed, flat foot, eq 7's blends as printed and the fixed-foot weights. It
+reproduces the paper's figures in the tests (the figures' spec files name it) and replays gene
+assets that record no model. Its β = 0 runs crouch on the flat foot at every speed; the natural
+model's land inside more of the published human ranges at the speeds neither was fitted at
+(``runner-usd bench realism``; the README quotes both).
 
 The choice is process-wide state read at call time; :func:`using` switches it for a block,
 the commands' ``--model`` for a command, and an evaluation function bound with
@@ -31,7 +33,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from ..errors import ParameterError
+from .errors import ParameterError
 
 __all__ = ["PAPER", "NATURAL", "NAMES", "current", "natural", "using", "check"]
 
@@ -39,7 +41,7 @@ PAPER = "paper"
 NATURAL = "natural"
 NAMES = (NATURAL, PAPER)
 
-_state = {"model": PAPER}
+_state = {"model": NATURAL}
 
 
 def current() -> str:
