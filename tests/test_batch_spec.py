@@ -3,7 +3,7 @@
 Fixtures: tests/data/batch_bad_toml.toml, batch_bad_key.toml, batch_bad_range.toml,
 batch_bad_duplicate.toml, batch_bad_name.toml, batch_bad_type.toml, batch_tiny.toml; the
 samples/batch_small.toml, samples/library.toml, samples/section5.toml and
-samples/natural_model.toml specs.
+samples/paper_model.toml and samples/natural_running.toml specs.
 """
 
 from __future__ import annotations
@@ -108,10 +108,10 @@ def test_a_run_takes_batch_defaults_and_merges_tables_key_by_key():
     assert a["model"] == "natural"  # the default model
 
 
-def test_the_natural_models_sample_runs_every_run_on_it():
-    # fixture: samples/natural_model.toml
-    b = load(SAMPLES / "natural_model.toml")
-    assert [r["model"] for r in b.runs] == ["natural"] * 3
+def test_the_paper_models_sample_runs_every_run_on_it_and_the_default_is_natural():
+    # fixture: samples/paper_model.toml and samples/natural_running.toml (no model key)
+    assert [r["model"] for r in load(SAMPLES / "paper_model.toml").runs] == ["paper"] * 3
+    assert [r["model"] for r in load(SAMPLES / "natural_running.toml").runs] == ["natural"] * 3
 
 
 def test_an_error_in_an_inherited_default_names_the_batch_key():
@@ -158,7 +158,7 @@ def test_relative_out_is_resolved_against_the_spec_folder(tmp_path):
 
 
 @pytest.mark.parametrize("sample", ["batch_small.toml", "library.toml", "section5.toml",
-                                    "natural_model.toml"])
+                                    "paper_model.toml"])
 def test_samples_check_and_nothing_is_written(sample, tmp_path, capsys, cli_run):
     out = tmp_path / "never"
     assert cli_run("batch", [str(SAMPLES / sample), "--check", "--out", str(out)]) == 0

@@ -4,6 +4,9 @@ between the natural model and the paper's."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +15,8 @@ from runner_usd import genes as G
 from runner_usd.character import default_character
 from runner_usd.errors import ParameterError
 from runner_usd.model import legs, simulate
+
+SAMPLES = Path(__file__).parent.parent / "samples"
 
 # A 5 m/s gene with a steady cycle on both models and a folded swing (L⃗y −0.45 m).
 GENE = dict(stiffness=12000.0, landing_angle=0.26, alpha=0.7, swing_scale_x=1.5,
@@ -199,3 +204,18 @@ def test_the_natural_default_is_a_human_run_at_5_ms(model):
     outside = {k: (round(gait[k], 3), band) for k, band in RANGES[5.0].items()
                if not band[0] <= gait[k] <= band[1]}
     assert not outside, outside
+
+
+def test_the_papers_figure_specs_run_on_the_papers_model(cli_run, capsys):
+    # fixture: samples/fig11_balance_5ms.toml names [model] variant = "paper"
+    from runner_usd import run_spec
+
+    spec = SAMPLES / "fig11_balance_5ms.toml"
+    sp = run_spec.load(spec)
+    assert sp.variant == variant.PAPER and variant.natural()  # the default runs meanwhile
+    assert sp.simulate().feasible[0] and not simulate(sp.gene[None]).feasible[0]
+    assert cli_run("simulate", ["--spec", str(spec), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["feasible"]
+    assert cli_run("simulate", ["--spec", str(spec), "--model", "natural"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'paper', the model" in err[0], err
