@@ -42,12 +42,15 @@ E_r = E_θ + E_m:
   legs' mean inertia share (distal mass costs runners more: Myers & Steudel 1985, J Exp Biol
   116:363–373). A bounce cost, the body's rise from its lowest point in stance to its peak in
   flight per metre (the vertical work of Cavagna et al. 1988), is added. Its weights,
-  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 14 iterations) of the four weights, the
-  bounce weight and eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`), each loss the
-  distance outside the human ranges of :mod:`runner_usd.realism` of fresh 128 × 40 evolutions
-  at **3, 5 and 7 m/s, seed 0**; 2 and 10 m/s and seeds 1–2 are held out. (The fit's
-  evolutions started from the paper's default gene; the natural model's own default and its
-  knee range came after it, and ``runner-usd bench realism --model natural`` measures them.)
+  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 10 iterations, from the previous fit)
+  of the four weights, the bounce weight, eq 9's lead
+  (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off
+  (:data:`runner_usd.model.foot.PUSH_OFF`), each loss the distance outside the human ranges of
+  :mod:`runner_usd.realism` of fresh 128 × 40 evolutions at **3, 5 and 7 m/s, seed 0**, on the
+  natural model with its knee range; 2 and 10 m/s, the speeds between and seeds 1–2 are held
+  out. Over 5 speeds × 3 seeds it put 119 of 150 run metrics inside against 112 for the fit
+  before it, and at 4, 6 and 8 m/s 76 of 90 against 71 (``runner-usd bench realism`` measures
+  the medians).
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
@@ -67,11 +70,14 @@ E_r = E_θ + E_m:
   stays as small as it can (:func:`eval_beta`). Aimed at E_r as a whole, the extra effort went
   into hard, short contacts (6–13 body weights at 10 m/s); aimed at E_θ it goes into the limbs:
   higher knee lift, a faster leg swing, more bounce and trunk lean, contacts and cadence still
-  human. On the natural model the extra limb effort is counted in units of the most economical
-  run's own limb effort E_θ,0 (β = 0.7: 3.3 times its E_θ): E_θ is a tenth of E_r there, and in
-  units of E_r,0 β = 0.7 asked for 25 times the limb effort, which the genetic algorithm found
-  only in stiff pogo runs at 10 m/s (0.073 s contacts, 5 body weights). The Pareto mode (a
-  front over (γ, E_r)) keeps eq 16 as printed.
+  human. On the natural model E_θ is a sixteenth of E_r, and in units of E_r,0 β = 0.7 asked
+  for about 40 times the limb effort, which the genetic algorithm found only in stiff pogo runs
+  at 10 m/s (0.073 s contacts, 5 body weights). There β aims at the whole effort's excess
+  over the most economical run, counted in units of that run's own limb effort E_θ,0, while
+  the metabolic part stays as small as it can, so that the excess goes into the limbs: E_r
+  rises with β by construction (aimed at E_θ alone, the genetic algorithm's noise in E_m, about
+  2 % of E_r between seeds, was larger than β = 0.2's step). The Pareto mode (a front over
+  (γ, E_r)) keeps eq 16 as printed.
 """
 
 from __future__ import annotations
@@ -100,7 +106,7 @@ KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 # The same four and a bounce weight for the natural model (runner_usd.variant; the fit is
 # in the module docstring).
-NATURAL_WEIGHTS = (7.78, 0.0865, 0.0214, 0.00234, 1.12)  # swing, force, knee, support, bounce; 1
+NATURAL_WEIGHTS = (8.79, 0.0835, 0.0231, 0.00402, 0.773)  # swing, force, knee, support, bounce; 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 _G = STANDARD_GRAVITY  # m/s²
 _DEFAULT_LEG = 0.846  # m, about the default gene's l (γ's floor when no leg length is given)
@@ -325,8 +331,9 @@ def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=No
 
     (departure, see the module docstring): β = 0.2 asks for 25 % of E_r,0 more effort of the
     limbs and trunk, β = 0.7 for 233 %, at every speed; E_m ranks the genes that reach it. On
-    the natural model x is counted in units of E_θ,0 instead, x = (E_θ − E_θ,0) / E_θ,0: β = 0.2
-    asks for 25 % more limb effort than the most economical run's own.
+    the natural model x is the whole effort's excess in units of the economical run's limb
+    effort, x = (E_r − E_r,0) / E_θ,0: β = 0.2 asks for a quarter of E_θ,0 more effort, and
+    E_m as small as it can be puts it into the limbs.
 
     Parameters
     ----------
@@ -347,9 +354,10 @@ def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=No
         E = (t - np.asarray(effort_)) ** 2
     else:
         e0, a0 = float(reference["effort"]), float(reference["angular"])
-        # the natural model counts the extra limb effort in the economical run's own
-        unit = a0 if variant.natural() and a0 > 0 else e0
-        x = (np.asarray(angular) - a0) / unit
+        if variant.natural() and a0 > 0:  # the whole excess, in the limbs' own unit
+            x = (np.asarray(effort_) - e0) / a0
+        else:
+            x = (np.asarray(angular) - a0) / e0
         E = (t - x) ** 2 + np.asarray(metabolic_) / e0
     return eval_eq15(gamma_, E), E
 

@@ -115,9 +115,9 @@ DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 # default adult, its β = 0 evolution (128 × 40, seed 3) to 3 digits.
 MODEL_DEFAULTS: dict[str, dict[str, float]] = {
     variant.PAPER: {},
-    variant.NATURAL: {"stiffness": 11500.0, "landing_angle": 0.261, "alpha": 0.633,
-                      "swing_scale_x": 1.47, "swing_scale_y": -1.24, "swing_start_x": -0.087,
-                      "swing_start_y": -0.665},
+    variant.NATURAL: {"stiffness": 11800.0, "landing_angle": 0.27, "alpha": 0.549,
+                      "swing_scale_x": 1.43, "swing_scale_y": -1.93, "swing_start_x": -0.183,
+                      "swing_start_y": -0.661},
 }
 
 # Eq 8 divides by (1 − 2α); α within this distance of 0.5 is rejected as singular.

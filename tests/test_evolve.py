@@ -432,12 +432,12 @@ def test_eval_beta_is_eq16_and_aims_above_the_economical_run_with_a_reference(pa
     assert np.argmin(E) == 1  # 25 % of the economical effort more, in the limbs
     from runner_usd import variant
 
-    with variant.using(variant.NATURAL):  # x in units of the economical run's own E_θ, 0.1
+    with variant.using(variant.NATURAL):  # x: E_r's excess over 0.5 in units of E_θ,0 = 0.1
         angular = np.array([0.1, 0.125, 0.225])
         _, E = fitness.eval_beta(g, angular + metab, 0.2, {"effort": 0.5, "angular": 0.1},
                                  angular, metab)
-        np.testing.assert_allclose(E, (0.25 - (angular - 0.1) / 0.1) ** 2 + 0.8)
-        assert np.argmin(E) == 1  # 25 % more limb effort than the economical run's own
+        np.testing.assert_allclose(E, (0.25 - (angular + metab - 0.5) / 0.1) ** 2 + 0.8)
+        assert np.argmin(E) == 1  # a quarter of the economical run's limb effort more
 
 
 def test_pareto_front_serves_every_beta_without_evolving_again():

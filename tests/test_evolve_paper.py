@@ -27,8 +27,8 @@ def test_optimized_runs_are_feasible_steady_and_smooth(speed):
 
 @pytest.mark.parametrize("speed", [5.0, 10.0])
 def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed):
-    """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7} for three seeds; β aims at the extra
-    joint-acceleration effort in units of the β = 0 run's own E_θ (the natural model, the
+    """E_r rises strictly over β ∈ {0, 0.2, 0.45, 0.7} for three seeds; β aims at E_r's excess
+    over the β = 0 run's in units of that run's own limb effort E_θ (the natural model, the
     default; fitness.eval_beta)."""
     from runner_usd.fitness import score
 
@@ -45,7 +45,7 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
             if beta > 0:
                 ref = r.extra["beta_reference"]
                 assert ref["effort"] == e[0]  # the same evolution at β = 0
-                x.append((score(simulate(r.gene)).angular[0] - ref["angular"]) / ref["angular"])
+                x.append((score(simulate(r.gene)).effort[0] - ref["effort"]) / ref["angular"])
         assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
         # on the aim (γ and E_m trade against it in eq 16, and a 128 × 40 evolution stops
         # short of it: measured within 0.17 of it for every seed, 0.13 for the median, both

@@ -11,8 +11,8 @@ from runner_usd.model import DEFAULT_H, foot, hopper, simulate
 
 TOE = (0.20, -0.068)  # m, the default adult's toe tip from the ankle, about
 # A 5 m/s gene with a steady cycle on the rolling foot.
-ROLLING_GENE = dict(stiffness=14460.0, landing_angle=0.141, alpha=1.03, swing_scale_x=1.0,
-                    swing_scale_y=0.6, swing_start_x=0.17, swing_start_y=-0.8)
+# A gene with a steady cycle on the rolling foot: the natural model's default (5 m/s).
+ROLLING_GENE = dict(G.MODEL_DEFAULTS["natural"])
 
 
 def test_the_foot_stays_flat_within_reach_and_turns_about_its_toe_beyond():

@@ -95,7 +95,8 @@ def test_islands_halve_then_the_refinement_takes_over():
     assert all(b1 <= b0 for b0, b1 in zip(best, best[1:], strict=False))  # the hall of fame
 
 
-def test_refinement_beats_the_ga_alone_in_a_narrow_valley_at_the_same_budget():
+def test_refinement_beats_the_ga_alone_in_a_narrow_valley_at_the_same_budget(paper_model):
+    # the searches start around the paper model's default gene, where these were measured
     def best(explore, seed):
         spec = EvolveSpec(speed=5.0, population=32, generations=80, explore=explore)
         return evolve(spec, seed, valley_evaluate, progress=False).scores["gamma"]

@@ -153,7 +153,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="runner-usd bench realism", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog="examples: runner-usd bench realism --speeds 3,5 --seeds 2\n"
-                                       "          runner-usd bench realism --model natural "
+                                       "          runner-usd bench realism --model paper "
                                        "--speeds 4,6,8  # held-out speeds")
     p.add_argument("--speeds", default=None,
                    help="comma-separated m/s (default: 2,3,5,7,10, the published ones; others "

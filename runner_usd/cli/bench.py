@@ -15,7 +15,7 @@ HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, rende
         "print what it measured")
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
-  runner-usd bench realism --model natural  # the same on the natural model
+  runner-usd bench realism --model paper    # the same on the paper's model
   runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
   runner-usd bench retarget       # 10,000 frames onto a 60-joint rig vs our writer
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5

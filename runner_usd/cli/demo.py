@@ -23,7 +23,7 @@ HELP = "evolve a 5 m/s run, write its gene asset, animation and loop, render rev
 EXAMPLES = """  runner-usd demo                      # writes ./runner-usd-demo/
   runner-usd demo --out /tmp/demo --force --json
   runner-usd demo --speed 7 --beta 0.45
-  runner-usd demo --model natural      # on the natural model (rolling foot)"""
+  runner-usd demo --model paper        # on the paper's model (fixed flat foot)"""
 
 LOOP_CYCLES = 4  # cycles of the looped run
 

@@ -27,7 +27,7 @@ EXAMPLES = """\
   runner-usd evolve --speed 5 --seed 1 --usd shots/run5 --name run5  # + gene asset, clip, loop
   runner-usd evolve --speed 5 --population 4096 --workers 2          # generations split on Dask
   runner-usd evolve --speed 3 --character child --usd shots/kid --name kid3  # another body
-  runner-usd evolve --speed 5 --model natural --usd shots/nat5 --name nat5   # rolling foot
+  runner-usd evolve --speed 5 --model paper --usd shots/pap5 --name pap5   # the paper's model
   runner-usd evolve --speed 5 --character samples/unreal_names.body.toml --usd shots/ue
                                                         # files with Unreal's joint names
   runner-usd evolve --speed 5 --deliver-on rigs/hero.usd --usd shots/hero     # onto a rig"""

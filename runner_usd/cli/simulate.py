@@ -20,7 +20,7 @@ EXAMPLES = """  runner-usd simulate                         # the default adult 
   runner-usd simulate --speed 7 --set stiffness=40000 --set landing_angle=0.35
   runner-usd simulate --spec samples/fig06_one_leg.toml --json
   runner-usd simulate --character child --speed 3 --set leg_length=0.613
-  runner-usd simulate --model natural         # the natural model's default gene, 5 m/s"""
+  runner-usd simulate --model paper           # the paper's model and default gene, 5 m/s"""
 
 
 def add_arguments(p):

@@ -33,22 +33,25 @@ the CM; under the centre of pressure itself the trunk leaned back 20–30°), le
 own offset flat (its 1.45 % of the mass moves by a few centimetres).
 
 The constants are the body's, not genes (as genes, the genetic algorithm bought long, crouched
-stances from a big push-off): COP_SHARE within the published band, PUSH_OFF where the
-objective itself puts it (below).
+stances from a big push-off): COP_SHARE within the published band, PUSH_OFF a fit (below).
 
-**Part of the natural model** (:mod:`runner_usd.variant`, ``--model natural``); the paper's
-model, the default, keeps the fixed, flat foot bit for bit. What the rolling foot does:
+**Part of the natural model** (:mod:`runner_usd.variant`, the default); the paper's model
+(``--model paper``) keeps the fixed, flat foot bit for bit. What the rolling foot does:
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
   and cadence also have a human stance knee (35–50°; the fixed foot: none).
-* PUSH_OFF is where the objective itself puts it: with the push-off swept over 0.1–0.25 (the
-  other weights fixed), the best eval of 128 × 40 evolutions lies at 0.175 at 3, 5 and 10 m/s
-  alike. Less push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more,
-  and they land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound.
+* PUSH_OFF is a fit, with the objective's weights (:data:`runner_usd.fitness.NATURAL_WEIGHTS`,
+  whose docstring has the data and the held-out speeds): 0.165, 0.14 m for the adult. The
+  objective alone would put it near 0.175 (with the push-off swept over 0.1–0.25, the other
+  weights fixed, the best eval of 128 × 40 evolutions lay there at 3, 5 and 10 m/s alike).
+  Less push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more, and
+  they land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound. At a jog it sets the
+  contact: at 2 m/s with 0.13 the contacts were 0.34 s (runners 0.28–0.36), with 0.165 they are
+  0.39 s, and stiffer springs there have no steady cycle.
 * On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
-  with ``runner-usd bench realism --model natural`` and looked at, the README has the table.
+  with ``runner-usd bench realism`` and looked at, the README has the table.
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
@@ -64,7 +67,7 @@ __all__ = ["COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
 
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
-PUSH_OFF = 0.175  # 1, growth of the spring's rest length by toe-off, in units of l
+PUSH_OFF = 0.165  # 1, growth of the spring's rest length by toe-off, in units of l
 PUSH_RAMP = 0.5  # 1, the hip's place past the centre of pressure where it is complete, in l
 PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
 # The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share
