@@ -46,6 +46,8 @@ def test_bad_spec_is_one_line_exit_2_and_nothing_written(fixture, expect, tmp_pa
 
 @pytest.mark.parametrize("text, where, allowed", [
     ('[[run]]\nname="a"\nbeta=1.0', "run[0].beta", "[0, 1)"),
+    ('[[run]]\nname="a"\nbeta=-0.1', "run[0].beta", "[0, 1)"),
+    ('[[run]]\nname="a"\nbeta=false', "run[0].beta", "a number"),  # not β = 0
     ('[[run]]\nname="a"\neta=60', "run[0].eta", "[0, 50]"),
     ('[[run]]\nname="a"\npopulation=2', "run[0].population", "integer in [4"),
     ('[[run]]\nname="a"\ngenerations=true', "run[0].generations", "integer"),

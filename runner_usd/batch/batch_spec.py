@@ -61,6 +61,7 @@ from .. import genes as gt
 from ..errors import InputError, ParameterError
 from ..evolve.evaluation import load_evaluate
 from ..evolve.evolve_spec import DEFAULT_FIXED, Encoding, EvolveSpec
+from ..fitness import check_beta
 from ..review.clip import parse_frames
 from ..review.frames import parse_formats
 from ..review.render import parse_size
@@ -313,7 +314,8 @@ def _resolve_run(path: str, where: str, r: dict, defaults: dict, batch_seed: int
 
     name = r["name"]
     speed = _gene_value(path, key("speed"), "speed", get("speed"))
-    beta = _real(path, key("beta"), get("beta"), 0.0, 1.0, "(eq 16)", high_open=True)
+    # a TOML number (not a bool), then eq 16's range from its one home
+    beta = check_beta(_real(path, key("beta"), get("beta")), path, key("beta"))
     eta = _gene_value(path, key("eta"), "eta", get("eta"))
     population = _int(path, key("population"), get("population"), 4, _POP_MAX)
     generations = _int(path, key("generations"), get("generations"), 1, _GEN_MAX)

@@ -35,7 +35,7 @@ from . import stage as _stage
 from .animation import custom_value
 
 __all__ = ["PRIM", "GeneAsset", "write_gene_asset", "read_gene_asset", "common_body",
-           "common_model", "check_beta"]
+           "common_model"]
 
 PRIM = "Gene"  # the asset's root prim (its defaultPrim)
 _DOC = ("runner_usd gene asset (RunnerGeneAPI). Regenerate the animation with "
