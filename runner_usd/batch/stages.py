@@ -42,7 +42,7 @@ from ..character import Character, default_character
 from ..errors import InputError, ParameterError, RunnerError
 from ..evolve import EvolveSpec, evolve, load_evaluate
 from ..evolve.result import delivered_effort_parts
-from ..files import write_json
+from ..files import plain, write_json
 from ..model import REASONS, simulate
 from ..review.clip import parse_frames, read_clip
 from ..review.frames import DISPLAY_GAMMA, frame_path, thumbnail
@@ -81,7 +81,7 @@ def _finite(d: dict | None) -> dict:
         if isinstance(v, float | np.floating) and not np.isfinite(v):
             out[k] = None
         elif isinstance(v, np.generic):
-            out[k] = v.item()
+            out[k] = plain(v)
         else:
             out[k] = v
     return out

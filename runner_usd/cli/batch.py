@@ -16,6 +16,7 @@ from pathlib import Path
 from ..errors import OutputExistsError, ParameterError
 from ..evolve import load_evaluate
 from ..farm import connect, dask_log_level, run_batch
+from ..files import plain
 from ..review.page import build_page
 from . import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, subcommand_main
 
@@ -178,7 +179,8 @@ def run(args) -> int:
 
     page = build_page(out, summary)
     if args.json:
-        json.dump(summary, sys.stdout, indent=2, sort_keys=True, allow_nan=False, default=str)
+        json.dump(summary, sys.stdout, indent=2, sort_keys=True, allow_nan=False,
+                  default=plain)
         print()
     else:
         print(format_table(results))

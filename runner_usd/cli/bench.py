@@ -9,6 +9,7 @@ import sys
 
 from .. import variant
 from ..errors import InputError
+from ..files import plain
 from . import add_model, subcommand_main
 
 HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
@@ -52,7 +53,7 @@ def _run(args) -> int:
     if hasattr(mod, "main"):
         return int(mod.main([*args.options, *(["--json"] if args.json else [])]) or 0)
     if args.json:
-        json.dump(mod.run(), sys.stdout, indent=2, default=float)
+        json.dump(mod.run(), sys.stdout, indent=2, default=plain)
         print()
         return 0
     print(mod.report(mod.run()))

@@ -15,6 +15,7 @@ from pathlib import Path
 from .. import genes as gt
 from .. import variant
 from ..errors import OutputExistsError, ParameterError
+from ..files import plain
 from ..fitness import check_beta
 from ..review.render import parse_size
 from . import add_model, subcommand_main
@@ -102,7 +103,7 @@ def run(args) -> int:
                              "sheet": files.get("sheet"), "strobe": files.get("strobe")}
     s = res["scores"]
     if args.json:
-        json.dump(summary, sys.stdout, indent=2, default=str)
+        json.dump(summary, sys.stdout, indent=2, default=plain)
         print()
     else:
         print(f"evolved {args.speed:g} m/s, beta {args.beta:g}: eval {s['eval']:.6f}"

@@ -31,13 +31,13 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import numpy
 import numpy as np
 from pxr import Plug, Sdf, Usd
 
 from .. import __version__, variant
 from .. import genes as _genes
 from ..errors import RunnerError
+from ..files import atomic_write_bytes
 
 __all__ = [
     "SCHEMA_NAME", "PLUGIN_NAME", "Attr", "ATTRIBUTES", "GENE_ATTRS", "BETA_ATTR", "SCORE_ATTRS",
@@ -213,7 +213,7 @@ def provenance(seed=None, generation=None, spec=None) -> dict:
     """
     out = {"toolkitVersion": __version__,
            "usdVersion": ".".join(str(v) for v in Usd.GetVersion()),
-           "numpyVersion": numpy.__version__, "model": variant.current()}
+           "numpyVersion": np.__version__, "model": variant.current()}
     if seed is not None:
         out["seed"] = int(seed)
     if generation is not None:
@@ -362,7 +362,8 @@ def generate(out_dir, source: str | None = None) -> list[Path]:
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     src = out / "schema.usda"
-    src.write_text(source if source is not None else schema_source(), encoding="utf-8")
+    text = source if source is not None else schema_source()
+    atomic_write_bytes(src, text.encode("utf-8"))
     tool = Path(Usd.__file__).with_name("usdGenSchema.py")
     env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
     with tempfile.TemporaryDirectory() as tmp:
@@ -374,8 +375,8 @@ def generate(out_dir, source: str | None = None) -> list[Path]:
         info = Path(tmp, "plugInfo.json").read_text(encoding="utf-8")
     for k, v in _PLACEHOLDERS.items():  # a codeless plugin has no library; resources are here
         info = info.replace(k, v)
-    (out / "generatedSchema.usda").write_text(gen, encoding="utf-8")
-    (out / "plugInfo.json").write_text(info, encoding="utf-8")
+    atomic_write_bytes(out / "generatedSchema.usda", gen.encode("utf-8"))
+    atomic_write_bytes(out / "plugInfo.json", info.encode("utf-8"))
     return [src, out / "generatedSchema.usda", out / "plugInfo.json"]
 
 
