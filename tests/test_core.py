@@ -184,3 +184,34 @@ def test_angular_effort_of_a_small_case_by_hand():
     work = 2.0 * (1 + 4 + 9 + 16) * 0.05  # Σ I θ̈² dt
     unit = fitness.EFFORT_SCALE * 50.0 * 4.0 * STANDARD_GRAVITY / 1.0
     assert fitness.angular_effort(sim)[0] == pytest.approx(work / 2.0 / unit, rel=1e-12)
+
+
+def test_metabolic_parts_of_a_small_case_by_hand():
+    # one gene, two steps (stance, flight, stance, flight), 2 nodes per phase; leg l = 1 m at
+    # 4 m/s over 2 m in 0.5 s, so 2 strides per second
+    g_, l, v = STANDARD_GRAVITY, 1.0, 4.0
+    P, M = 4, 2
+    vacc = np.zeros((1, P * M))  # body's vertical acceleration at the nodes, m/s²
+    vacc[0, 0:2] = [g_, g_]  # first stance: 2 BW at both nodes
+    vacc[0, 4:6] = [g_, -2 * g_]  # second stance: 2 BW, then a pull (no negative force: 0 BW)
+    vacc[0, 2:4] = vacc[0, 6:8] = -g_  # flights: free fall
+    ref = fitness.KNEE_REFERENCE
+    knee = np.full((1, P * M), 2 * math.asin(2 * math.sin(ref / 2)))  # twice the moment arm
+    sim = SimpleNamespace(
+        node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05), node_vacc=vacc,
+        node_knee=knee, distance=np.array([2.0]), size=1,
+        genes=genes.default_gene(speed=v, leg_length=l)[None, :],
+        steps=SimpleNamespace(num_steps=2, duration=np.array([0.5]), ts=np.array([[0.2, 0.25]])))
+    m = fitness.metabolic(sim)
+    swing = (2.0 * math.sqrt(l / g_)) ** 4 * math.sqrt(g_ * l) / v  # (f √(l/g))⁴ √(gl) / ẋ
+    unit = math.sqrt(g_ * l) / 2.0  # √(gl) per metre
+    force = unit * (2 ** 3 * 0.05) * 3  # three nodes at 2 BW, one at 0
+    knee_cost = unit * ((2 * 2) ** 3 * 0.05) * 3
+    support = l * (1 / 0.2 + 1 / 0.25) / 2 / v
+    assert m["swing"][0] == pytest.approx(swing, rel=1e-12)
+    assert m["force"][0] == pytest.approx(force, rel=1e-12)
+    assert m["knee"][0] == pytest.approx(knee_cost, rel=1e-12)
+    assert m["support"][0] == pytest.approx(support, rel=1e-12)
+    assert m["total"][0] == pytest.approx(
+        fitness.SWING_WEIGHT * swing + fitness.FORCE_WEIGHT * force
+        + fitness.KNEE_WEIGHT * knee_cost + fitness.SUPPORT_WEIGHT * support, rel=1e-12)

@@ -41,8 +41,10 @@ def test_simulate_is_finite_or_flags_infeasible(rows):
         assert np.allclose(np.linalg.norm(m.joint_rotations, axis=-1), 1.0)
 
 
-# Genes near the default gene (every free gene within ±5 % of it): about 89 % of them run
-# (measured over 400 draws), so the property below reaches the Motion in most examples.
+# Genes near the default gene (every free gene within ±5 % of it), the feasible region around
+# it: 86 % of 400 uniform draws run, and under hypothesis's own draws (edges and zeros too)
+# 94 % of 300 examples had a gene that runs (91 % of their genes), so the property below
+# reaches the Motion in most examples; the whole box above runs 1 % of its genes.
 _NEAR = ("stiffness", "landing_angle", "alpha", "swing_scale_x", "swing_scale_y",
          "swing_start_x", "swing_start_y", "speed", "eta")
 
@@ -64,3 +66,12 @@ def test_feasible_runs_are_whole_human_motions(rows):
         # the feet never go below the ground, and the stance foot does not slide
         assert np.all(m.feet[..., 1] >= sim.geometry.ankle_height[i] - 1e-6)
         assert metrics(m)["foot_slide"] < 1e-9
+
+
+def test_the_region_near_the_default_gene_mostly_runs():
+    # The property above says nothing about genes that do not run: it is only as strong as the
+    # share of its draws that reach the Motion (86 % when measured; see the comment above it).
+    rng = np.random.default_rng(0)
+    X = np.tile(G.DEFAULT, (400, 1))
+    X[:, [G.INDEX[n] for n in _NEAR]] *= 1.0 + rng.uniform(-0.05, 0.05, (400, len(_NEAR)))
+    assert simulate(X).feasible.mean() > 0.75

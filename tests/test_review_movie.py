@@ -12,6 +12,7 @@ import hashlib
 import json
 import os
 
+import av  # a dependency of the package: the movie writer needs it
 import numpy as np
 import pytest
 
@@ -20,7 +21,6 @@ from runner_usd.review.clip import read_clip
 from runner_usd.review.movie import MovieWriter
 from runner_usd.review.render import render_clip
 
-av = pytest.importorskip("av")
 DATA = os.path.join(os.path.dirname(__file__), "data")
 RUN = os.path.join(DATA, "review_run.usda")
 

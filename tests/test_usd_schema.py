@@ -10,7 +10,6 @@ import sys
 import textwrap
 
 import pytest
-from conftest import run_cli
 
 from runner_usd import genes
 from runner_usd.usd import schema
@@ -39,7 +38,6 @@ def test_schema_dir_is_absolute_package_data():
 
 
 def test_generated_files_agree_with_source(tmp_path):
-    pytest.importorskip("jinja2")
     schema.generate(tmp_path)
     for f in FILES:
         assert (tmp_path / f).read_bytes() == (schema.schema_dir() / f).read_bytes(), (
@@ -131,8 +129,13 @@ def test_values_rejects_unknown_keys():
         schema.values(genes.DEFAULT, scores={"gama": 1.0})
 
 
-def test_cli_module_lists_schema_commands():
-    from runner_usd.cli import COMMANDS
+def test_the_runner_usd_entry_point_runs_both_schema_commands(tmp_path, motion, capsys):
+    # through the whole command line (every subcommand's parser), not one subcommand's
+    from runner_usd.cli import main
+    from runner_usd.usd.animation import write_animation
 
-    assert COMMANDS["schema-path"] == "schema_path" and COMMANDS["validate"] == "validate"
-    assert run_cli  # imported helper used by the other tests
+    assert main(["schema-path"]) == 0
+    assert capsys.readouterr().out.strip() == str(schema.schema_dir())
+    path = write_animation(motion, tmp_path / "run.usda")
+    assert main(["validate", str(path)]) == 0
+    assert capsys.readouterr().out.strip() == f"{path}: ok"
