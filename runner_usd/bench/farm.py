@@ -9,17 +9,36 @@ issue 6 is >= 1.7x on 2 cores) and the two batches are checked to give the same 
 byte-identical USD files. The scheduling overhead per task is measured on the 2-worker cluster:
 many no-op tasks submitted at once (throughput, ms/task) and one after another (round trip).
 
+Each worker runs the model's kernels and Mesa's GL on one thread (``--threads 1``, the default),
+so the speed-up is that of the workers alone; ``--threads 0`` leaves each worker its share of
+the cores as ``runner-usd batch`` does, where one worker already threads a large population
+over both cores and a second worker adds less.
+
 Cluster start-up and the workers' first imports (numpy, usd-core, pyrender) are timed apart,
 not in the batch times. The machine may be shared: the load average before and after is
 printed with the numbers; a loaded machine lowers the speed-up.
 
-Run: ``runner-usd bench farm [--json]`` or ``python -m runner_usd.bench.farm [--runs 8]
-[--population 64] [--generations 10] [--stages batch|selftest]``.
+What limits the speed-up, each measured and the larger named in the output (``limit``): with
+W workers it is W × (busy share on W / busy share on 1) / (task slow-down), so either
+
+- the tasks ran slower side by side (``task_slowdown``: the stages' own times summed, on W
+  workers over on 1; other users' load on the cores, or a shared bottleneck such as memory
+  bandwidth), or
+- the workers stood idle (``utilization``): the batch's tail, where the last runs are fewer
+  than the workers. A run's evolution is one task, so no batch finishes before its longest
+  run's evolution, render chunk and finish (``tail_bound`` = the work over that critical
+  path, at most W). Evolution-heavy batches meet this first: runs of unequal length (a β > 0
+  run evolves its β = 0 reference first, twice the work) leave a worker idle at the end,
+  where render-heavy batches split each run's frames into chunks that fill the gaps.
+
+Run: ``runner-usd bench farm [--quick] [--json]`` or ``python -m runner_usd.bench.farm [--runs 8]
+[--population 64] [--generations 10] [--stages batch|selftest] [--threads 1]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import os
@@ -28,7 +47,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..farm import connect, run_batch
+from ..errors import ParameterError
+from ..farm import connect, run_batch, selftest
+from ..fitness import evaluate
+from ..genes import DEFAULT
 
 __all__ = ["run", "report", "main", "bench_runs"]
 
@@ -55,10 +77,12 @@ def _noop(x):
     return x
 
 
-def _warm() -> int:  # the workers' first imports, outside the timed batch
+def _warm() -> int:
+    """A worker's first imports and its compiled kernels' first load, outside the timed batch."""
     # deferred: usd-core (pxr), loaded on first use
     import runner_usd.batch.stages  # noqa: F401
 
+    evaluate(DEFAULT[None, :])  # loads every kernel from numba's cache
     return os.getpid()
 
 
@@ -83,13 +107,20 @@ def _load() -> list[float]:
 def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 2),
         render_chunks: int = 2, noop_tasks: int = 1000, roundtrips: int = 100,
         stages: str = "batch", progress: bool = False, repeat: int = 1,
-        formats: str = "png") -> dict:
+        formats: str = "png", threads: int | None = 1) -> dict:
     """Measure, side by side in one process (``repeat`` interleaved rounds, best of each).
+
+    ``threads``: the model's kernel threads and Mesa's GL threads in each worker
+    (``RUNNER_USD_THREADS``, ``LP_NUM_THREADS``). 1 (the default) gives the speed-up of the
+    workers alone; None leaves each worker the cluster's share of the cores, as
+    ``runner-usd batch`` does, so one worker already threads over both cores where a batch is
+    large enough and the speed-up of a second worker is smaller.
 
     Returns
     -------
     dict
-        ``runs``, ``population``, ``generations``, ``render_chunks``, ``cpu_count``, ``stages``;
+        ``runs``, ``population``, ``generations``, ``render_chunks``, ``cpu_count``, ``stages``,
+        ``threads_per_worker`` (None: the cluster's share);
         per worker count (dicts keyed by str(workers)): ``batch_s``, ``startup_s``,
         ``work_s`` (the stages' own times summed over runs; more than with 1 worker means
         tasks slowed each other down, e.g. sharing cores with other users) and
@@ -97,13 +128,17 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
         ``stage_s`` (work_s by stage: evolve, render, finish),
         ``speedup`` (batch time on the fewest workers / on the most), ``task_slowdown``
         (work_s on the most workers / on the fewest: > 1 when the cores are shared),
-        ``speedup_bound`` (the speed-up that slow-down allows), ``ok_runs`` (runs with
+        ``speedup_bound`` (the speed-up that slow-down allows), ``critical_s`` (the longest
+        run's evolve + one render chunk + finish, s), ``tail_bound`` (work_s on the fewest
+        workers / that critical path, at most the worker ratio: the speed-up the longest run
+        allows), ``limit`` (which loss costs more, in words), ``ok_runs`` (runs with
         status ok), ``identical`` (same summaries), ``usd_identical`` (same USD bytes),
         ``usd_files``, ``noop_ms_per_task`` (throughput of ``noop_tasks`` tasks at once),
         ``roundtrip_ms`` (one task submitted and gathered at a time), ``load_before`` /
         ``load_after`` (1, 5, 15 min load averages).
     """
     if stages == "selftest":
+        st = selftest
         batch = [{"name": r["name"], "seed": r["seed"], "evolve": r["evolve"]}
                  for r in bench_runs(runs, population, generations)]
     else:
@@ -115,8 +150,9 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
     out: dict = {"runs": len(batch), "population": population, "generations": generations,
                  "formats": formats,
                  "render_chunks": render_chunks, "cpu_count": os.cpu_count(), "stages": stages,
+                 "threads_per_worker": threads,
                  "batch_s": {}, "startup_s": {}, "work_s": {}, "utilization": {}, "stage_s": {},
-                 "load_before": _load()}
+                 "critical_s": {}, "load_before": _load()}
     results, digests = {}, {}
     with tempfile.TemporaryDirectory(prefix="runner-usd-bench-farm-") as tmp:
         # interleaved repeats, best of each: load from other users only ever adds time
@@ -124,14 +160,15 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
             for n in workers:
                 folder = Path(tmp) / f"w{n}-{rep}"
                 m = _measure(n, batch, folder, st, render_chunks, progress,
-                             (noop_tasks, roundtrips) if n == max(workers) else None)
+                             (noop_tasks, roundtrips) if n == max(workers) else None, threads)
                 results.setdefault(n, m["results"])
                 if m["results"] != results[n]:
                     results[n] = None  # not repeatable: reported as not identical
                 digests.setdefault(n, _usd_digest(folder))
                 key = str(n)
                 if key not in out["batch_s"] or m["batch_s"] < out["batch_s"][key]:
-                    for k in ("batch_s", "startup_s", "work_s", "utilization", "stage_s"):
+                    for k in ("batch_s", "startup_s", "work_s", "utilization", "stage_s",
+                              "critical_s"):
                         out[k][key] = m[k]
                     if "noop_ms_per_task" in m:
                         out.update({k: m[k] for k in ("noop_tasks", "noop_ms_per_task",
@@ -146,6 +183,9 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
         out["speedup_bound"] = (hi / lo) / out["task_slowdown"]
     else:  # stages that report no times
         out["task_slowdown"] = out["speedup_bound"] = None
+    crit = out["critical_s"][str(lo)]
+    out["tail_bound"] = (min(hi / lo, out["work_s"][str(lo)] / crit) if crit > 0 else None)
+    out["limit"] = _limit(out, lo, hi)
     out["ok_runs"] = sum(r.get("status") == "ok" for r in results[hi] or [])
     out["identical"] = (results[lo] is not None and results[hi] is not None
                         and _core(results[lo]) == _core(results[hi]))
@@ -155,12 +195,29 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
     return out
 
 
+@contextlib.contextmanager
+def _threads(n: int | None):
+    """Workers spawned inside get ``n`` kernel and GL threads each (None: their share)."""
+    keys = ("RUNNER_USD_THREADS", "LP_NUM_THREADS")
+    old = {k: os.environ.get(k) for k in keys}
+    if n is not None:
+        os.environ.update({k: str(int(n)) for k in keys})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool,
-             overhead) -> dict:
+             overhead, threads: int | None) -> dict:
     """One batch on a fresh n-worker LocalCluster (and the no-op overhead if asked)."""
     m: dict = {}
     t0 = time.perf_counter()
-    with connect(workers=n) as client:
+    with _threads(threads), connect(workers=n) as client:
         client.run(_warm)
         m["startup_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -175,7 +232,29 @@ def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool
                     for k in ("evolve", "render", "finish")}
     m["work_s"] = sum((r.get("seconds") or {}).get("total") or 0.0 for r in res)
     m["utilization"] = m["work_s"] / (m["batch_s"] * n)
+    # the longest chain of one run's tasks: its evolution, one render chunk, its finish
+    m["critical_s"] = max((_critical(r.get("seconds") or {}, render_chunks) for r in res),
+                          default=0.0)
     return m
+
+
+def _critical(sec: dict, render_chunks: int) -> float:
+    """A run's critical path, s: evolve, then one of its render chunks, then finish."""
+    return ((sec.get("evolve") or 0.0) + (sec.get("render") or 0.0) / max(1, render_chunks)
+            + (sec.get("finish") or 0.0))
+
+
+def _limit(out: dict, lo: int, hi: int) -> str:
+    """Which of the two losses (tasks slower side by side, idle workers) costs more."""
+    if out["task_slowdown"] is None:
+        return "unknown: the stages report no times"
+    idle = out["utilization"][str(lo)] / max(out["utilization"][str(hi)], 1e-12)
+    slow = out["task_slowdown"]
+    if idle >= slow:
+        return (f"idle workers: {out['utilization'][str(hi)]:.0%} busy on {hi} "
+                f"(the batch's tail; its longest run allows {out['tail_bound']:.2f}x at best)")
+    return (f"tasks {slow:.2f}x slower side by side (cores shared with other load, or a shared "
+            f"bottleneck; load average {out['load_before'][0]:.1f} before)")
 
 
 def _overhead(client, n: int, roundtrips: int) -> dict:
@@ -197,7 +276,9 @@ def report(r: dict) -> str:
               f"{r['render_chunks']} render chunks per run")
     lines = [f"farm: {r.get('profile', '')}{r['runs']}-run batch ({r['stages']} stages: "
              f"population {r['population']} x {r['generations']} generations, {frames}; "
-             f"{r['ok_runs']} runs ok) on a LocalCluster, {r['cpu_count']} CPUs",
+             f"{r['ok_runs']} runs ok) on a LocalCluster, {r['cpu_count']} CPUs, "
+             + (f"{r['threads_per_worker']} model/GL thread(s) per worker"
+                if r.get("threads_per_worker") else "each worker its share of the cores"),
              f"  best of {r['repeat']}:" if r["repeat"] > 1 else "  one round:",
              f"  {'workers':>8s}{'batch':>10s}{'start-up':>10s}{'task time':>11s}"
              f"{'busy':>7s}"]
@@ -209,6 +290,7 @@ def report(r: dict) -> str:
         f"; each task ran {r['task_slowdown']:.2f}x slower side by side, which allows "
         f"{r['speedup_bound']:.2f}x at best")
     lines += [f"  speed-up {ws[0]} -> {ws[-1]} workers: {r['speedup']:.2f}x (goal >= 1.7x){why}",
+              f"  limited by {r['limit']}",
               f"  same results: summaries {'yes' if r['identical'] else 'NO'}, USD bytes "
               f"{'yes' if r['usd_identical'] else 'NO'} ({r['usd_files']} files)",
               f"  scheduling overhead: {r['noop_ms_per_task']:.2f} ms/task ({r['noop_tasks']} "
@@ -231,20 +313,26 @@ def main(argv=None) -> int:
     p.add_argument("--profile", choices=("both", "render", "evolution"), default="both",
                    help="render-heavy (--population/--generations, frames rendered), "
                         "evolution-heavy (128 x 30 unless --quick, no frames) or both")
+    p.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="model and GL threads per worker (default 1: the workers' own "
+                        "speed-up; 0: each worker its share of the cores, as runner-usd batch)")
     p.add_argument("--quick", action="store_true", help="2 runs of 16 x 3 (32 x 6 evolving)")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
     args = p.parse_args(argv)
     if args.quick:
         args.runs, args.population, args.generations = 2, 16, 3
     evo = (32, 6) if args.quick else (128, 30)
+    if args.threads < 0:
+        raise ParameterError("--threads", args.threads, "0 or a whole number >= 1")
+    threads = args.threads or None
     out = {}
     if args.profile in ("both", "render"):
         out["render"] = run(args.runs, args.population, args.generations, stages=args.stages,
-                            repeat=args.repeat)
+                            repeat=args.repeat, threads=threads)
         out["render"]["profile"] = "render-heavy "
     if args.profile in ("both", "evolution"):
         out["evolution"] = run(args.runs, *evo, stages=args.stages, repeat=args.repeat,
-                               formats="none")
+                               formats="none", threads=threads)
         out["evolution"]["profile"] = "evolution-heavy "
     if args.json:
         print(json.dumps(out, indent=2))
