@@ -98,18 +98,20 @@ def test_a_worker_killed_mid_evolution_with_the_real_stages_changes_no_byte(tmp_
     out_dir = tmp_path / "farm"
     ckpt = out_dir / "victim" / "victim.checkpoint.npz"
     key = farm.task_keys(runs[0], str(out_dir), False, 1)["evolve"]
-    killed = []
+    killed, seen_after, finished = [], [], threading.Event()
     with farm.connect(workers=2, allowed_failures=2) as client:
         pids = client.run(os.getpid)  # worker address -> pid
 
         def kill_mid_evolution():  # once a generation is checkpointed, kill the worker on it
             deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and not killed:
+            while time.monotonic() < deadline and not finished.is_set():
                 try:
-                    done = checkpoint.load(ckpt)[1]["generation"] if ckpt.exists() else 0
-                except InputError:  # caught between the write and the rename
-                    done = 0
-                if done >= 1:
+                    done = checkpoint.load(ckpt)[1]["generation"] if ckpt.exists() else None
+                except InputError:  # removed as the evolution finished, after exists()
+                    done = None
+                if killed and done is not None:
+                    seen_after.append(done)  # the generations the retry checkpoints
+                elif done is not None and done >= 1:
                     for addr, keys in client.processing().items():
                         if key in keys:
                             os.kill(pids[addr], signal.SIGKILL)
@@ -121,9 +123,12 @@ def test_a_worker_killed_mid_evolution_with_the_real_stages_changes_no_byte(tmp_
         try:
             out = farm.run_batch(client, runs, out_dir, render_chunks=1, progress=False)
         finally:
+            finished.set()
             t.join()
     assert killed, "the evolution finished before it could be interrupted"
     assert 1 <= killed[0][1] < 16  # interrupted after checkpointing, before the end
+    # the retry resumed from the checkpoint: starting over would have written generation 0
+    assert seen_after and min(seen_after) >= killed[0][1], (killed, sorted(set(seen_after)))
     assert _core(out) == _core(serial)
     usd = _usd(out_dir)
     assert usd and usd == _usd(tmp_path / "serial")  # resumed bit for bit on another worker
