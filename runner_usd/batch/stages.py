@@ -70,10 +70,6 @@ def run_dir(run: dict, out_dir) -> Path:
     return Path(out_dir) / run["name"]
 
 
-def _write_json(path: Path, data: dict) -> None:
-    write_json(path, data)
-
-
 def _finite(d: dict | None) -> dict:
     """Scores / metrics with non-finite values as None (JSON has no NaN or inf)."""
     out = {}
@@ -191,7 +187,7 @@ def _evolve_into(run: dict, directory, force: bool = False, *, progress: bool = 
     out = {**base, **out}
     out["seconds"] = {"evolve": round(time.perf_counter() - t0, 3)}
     if out["status"] == "ok" or out.get("final"):
-        _write_json(d / EVOLVED_FILE, {k: v for k, v in out.items() if k != "dir"})
+        write_json(d / EVOLVED_FILE, {k: v for k, v in out.items() if k != "dir"})
         (d / f"{name}.checkpoint.npz").unlink(missing_ok=True)
     return out
 
@@ -408,7 +404,7 @@ def finish_stage(evolved: dict, renders: list[dict], *, progress: bool = False) 
     out["files"] = dict(sorted(out["files"].items()))
     try:
         d.mkdir(parents=True, exist_ok=True)
-        _write_json(d / RUN_FILE, out)
+        write_json(d / RUN_FILE, out)
     except OSError as e:
         out.update(_failed({}, "finish", e))
     return {**out, "dir": str(d)}
