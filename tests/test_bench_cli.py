@@ -35,6 +35,8 @@ def _bench_json(capsys, *argv):
 def test_bench_usd_write_quick_json_reports_both_baselines(capsys):
     r = _bench_json(capsys, "usd-write", "--quick")
     assert r["frames"] == 1000 and r["joints"] == 18
+    # a fair race: every writer authors the same layer, ours with two travel samples
+    assert r["same_samples"] and r["travel_samples"] == 2
     for way in ("numpy", "gf"):  # both reference writers, the whole file and the samples alone
         assert r[f"{way}_ratio"] == pytest.approx(r[f"{way}_s"] / r["ours_s"])
         assert r[f"{way}_samples_ratio"] > 0

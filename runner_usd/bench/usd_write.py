@@ -14,7 +14,9 @@ Run: ``runner-usd bench usd-write [--frames 10000] [--json]``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import os
 import sys
 import tempfile
 import time
@@ -53,6 +55,10 @@ def sample_motion(frames: int, fps: float = 24.0):
         cycles=max(1, int(frames / 18)), mass=ch.mass)
 
 
+def _load() -> list[float]:
+    return [round(v, 2) for v in os.getloadavg()]
+
+
 _REPEAT = [3]  # best of N runs of each measurement (a loaded machine only adds time)
 
 
@@ -73,11 +79,13 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
     Returns
     -------
     dict
-        ``frames``, ``joints``; per way (``ours``, ``numpy``, ``gf``): ``{way}_s`` (build and
-        ``.usdc`` export) and ``{way}_samples_s`` (the per-frame joint authoring alone);
-        ``numpy_ratio``, ``gf_ratio`` (whole write / ours) and ``numpy_samples_ratio``,
-        ``gf_samples_ratio``; ``usdc_bytes``, ``usda_bytes``, ``usdc_export_s``,
-        ``usda_export_s``.
+        ``frames``, ``joints``, ``travel_samples`` (ours: 2), ``same_samples`` (the three
+        layers' text is identical, travel samples included), ``load_before`` /
+        ``load_after`` (1, 5, 15 min load averages); per way (``ours``, ``numpy``, ``gf``):
+        ``{way}_s`` (build and ``.usdc`` export) and ``{way}_samples_s`` (the per-frame joint
+        authoring alone); ``numpy_ratio``, ``gf_ratio`` (whole write / ours) and
+        ``numpy_samples_ratio``, ``gf_samples_ratio``; ``usdc_bytes``, ``usda_bytes``,
+        ``usdc_export_s``, ``usda_export_s``.
     """
     # deferred: usd-core (pxr), loaded on first use
     from pxr import Sdf
@@ -90,7 +98,8 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
     arrays = animation.file_arrays(m, "travel", "Y", 1.0)
     ones = np.ones((F, J, 3))
     ways = {"ours": "layer", "numpy": "numpy", "gf": "gf"}
-    out_r: dict = {"frames": F, "joints": J}
+    out_r: dict = {"frames": F, "joints": J, "load_before": _load()}
+    files: dict[str, str] = {}  # way -> SHA-256 of its layer as text
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         for name, way in ways.items():
@@ -100,6 +109,11 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
                 return layer
 
             layer, out_r[f"{name}_s"] = _timed(whole)
+            files[name] = hashlib.sha256(layer.ExportToString().encode()).hexdigest()
+            if name == "ours":  # the SkelRoot's travel: linear in time, its two end samples
+                op = layer.GetPrimAtPath(f"/{animation.ROOT}").properties.get(
+                    "xformOp:translate")
+                out_r["travel_samples"] = layer.GetNumTimeSamplesForPath(op.path)
             if name == "ours":
                 _, out_r["usda_export_s"] = _timed(
                     lambda lay=layer: lay.Export(str(out / "ours.usda")))
@@ -116,6 +130,9 @@ def run(frames: int = 10000, repeat: int = 3) -> dict:
             _, out_r[f"{name}_samples_s"] = _timed(author)
         out_r["usdc_bytes"] = (out / "ours.usdc").stat().st_size
         out_r["usda_bytes"] = (out / "ours.usda").stat().st_size
+    # every way authors the very same layer (travel, joint and CM samples): a fair race
+    out_r["same_samples"] = len(set(files.values())) == 1
+    out_r["load_after"] = _load()
     for name in ("numpy", "gf"):
         out_r[f"{name}_ratio"] = out_r[f"{name}_s"] / out_r["ours_s"]
         out_r[f"{name}_samples_ratio"] = out_r[f"{name}_samples_s"] / out_r["ours_samples_s"]
@@ -135,6 +152,10 @@ def report(r: dict) -> str:
     rows.append(f"  file size: .usdc {r['usdc_bytes'] / mb:.1f} MiB (export "
                 f"{r['usdc_export_s']:.3f}s), .usda {r['usda_bytes'] / mb:.1f} MiB (export "
                 f"{r['usda_export_s']:.3f}s)")
+    rows.append(f"  same samples every way (layers identical, {r['travel_samples']} travel "
+                f"samples): {'yes' if r['same_samples'] else 'NO'}")
+    rows.append(f"  load average (1/5/15 min): before {r['load_before']}, after "
+                f"{r['load_after']}")
     return "\n".join(rows)
 
 
