@@ -14,7 +14,8 @@ so the speed-up is that of the workers alone; ``--threads 0`` leaves each worker
 the cores as ``runner-usd batch`` does, where one worker already threads a large population
 over both cores and a second worker adds less.
 
-Cluster start-up and the workers' first imports (numpy, usd-core, pyrender) are timed apart,
+Cluster start-up, the workers' first imports (numpy, usd-core, pyrender) and their compiled
+kernels' first load are timed apart,
 not in the batch times. The machine may be shared: the load average before and after is
 printed with the numbers; a loaded machine lowers the speed-up.
 

@@ -17,10 +17,11 @@ HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, rende
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
   runner-usd bench realism --model natural  # the same on the natural model
-  runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
+  runner-usd bench usd-write      # our writer vs numpy and Gf attr.Set per frame, 10,000 frames
   runner-usd bench retarget       # 10,000 frames onto a 60-joint rig vs our writer
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5
-  runner-usd bench farm --runs 8 --json
+  runner-usd bench farm           # 2 workers vs 1: render- and evolution-heavy, what limits it
+  runner-usd bench --json model --quick
   runner-usd bench render --help  # each benchmark's own options"""
 
 # name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
