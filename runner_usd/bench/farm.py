@@ -23,8 +23,11 @@ What limits the speed-up, each measured and the larger named in the output (``li
 W workers it is W × (busy share on W / busy share on 1) / (task slow-down), so either
 
 - the tasks ran slower side by side (``task_slowdown``: the stages' own times summed, on W
-  workers over on 1; other users' load on the cores, or a shared bottleneck such as memory
-  bandwidth), or
+  workers over on 1): other users' load on the cores, a shared bottleneck such as memory
+  bandwidth, or one worker already using more than one core (``cores_used``: its CPU
+  seconds over the batch's time; a render's GL rasterizer thread and image writer thread run
+  beside its Python thread even at one GL thread); where the workers got fewer cores than they
+  had busy tasks, the rest went to other load; or
 - the workers stood idle (``utilization``): the batch's tail, where the last runs are fewer
   than the workers. A run's evolution is one task, so no batch finishes before its longest
   run's evolution, render chunk and finish (``tail_bound`` = the work over that critical
@@ -126,7 +129,8 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
         ``work_s`` (the stages' own times summed over runs; more than with 1 worker means
         tasks slowed each other down, e.g. sharing cores with other users) and
         ``utilization`` (work_s / (batch_s x workers): the rest is idle or overhead),
-        ``stage_s`` (work_s by stage: evolve, render, finish),
+        ``stage_s`` (work_s by stage: evolve, render, finish), ``cores_used`` (the
+        workers' CPU seconds in the batch, every thread, over batch_s),
         ``speedup`` (batch time on the fewest workers / on the most), ``task_slowdown``
         (work_s on the most workers / on the fewest: > 1 when the cores are shared),
         ``speedup_bound`` (the speed-up that slow-down allows), ``critical_s`` (the longest
@@ -153,7 +157,7 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
                  "render_chunks": render_chunks, "cpu_count": os.cpu_count(), "stages": stages,
                  "threads_per_worker": threads,
                  "batch_s": {}, "startup_s": {}, "work_s": {}, "utilization": {}, "stage_s": {},
-                 "critical_s": {}, "load_before": _load()}
+                 "critical_s": {}, "cores_used": {}, "load_before": _load()}
     results, digests = {}, {}
     with tempfile.TemporaryDirectory(prefix="runner-usd-bench-farm-") as tmp:
         # interleaved repeats, best of each: load from other users only ever adds time
@@ -169,7 +173,7 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
                 key = str(n)
                 if key not in out["batch_s"] or m["batch_s"] < out["batch_s"][key]:
                     for k in ("batch_s", "startup_s", "work_s", "utilization", "stage_s",
-                              "critical_s"):
+                              "critical_s", "cores_used"):
                         out[k][key] = m[k]
                     if "noop_ms_per_task" in m:
                         out.update({k: m[k] for k in ("noop_tasks", "noop_ms_per_task",
@@ -186,13 +190,13 @@ def run(runs: int = 8, population: int = 64, generations: int = 10, workers=(1, 
         out["task_slowdown"] = out["speedup_bound"] = None
     crit = out["critical_s"][str(lo)]
     out["tail_bound"] = (min(hi / lo, out["work_s"][str(lo)] / crit) if crit > 0 else None)
-    out["limit"] = _limit(out, lo, hi)
     out["ok_runs"] = sum(r.get("status") == "ok" for r in results[hi] or [])
     out["identical"] = (results[lo] is not None and results[hi] is not None
                         and _core(results[lo]) == _core(results[hi]))
     out["usd_identical"] = digests[lo] == digests[hi]
     out["usd_files"] = len(digests[hi])
     out["load_after"] = _load()
+    out["limit"] = _limit(out, lo, hi)
     return out
 
 
@@ -220,11 +224,16 @@ def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool
     t0 = time.perf_counter()
     with _threads(threads), connect(workers=n) as client:
         client.run(_warm)
+        cpu0 = client.run(_cpu_s)
         m["startup_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = run_batch(client, batch, folder, render_chunks=render_chunks,
                         progress=progress, stages=st)
         m["batch_s"] = time.perf_counter() - t0
+        cpu1 = client.run(_cpu_s)
+        # CPU seconds the workers' processes used in the batch, all their threads
+        # (kernels, GL rasterizer, image writer); a worker that died in it is not counted
+        m["cores_used"] = sum(cpu1[a] - cpu0[a] for a in cpu1 if a in cpu0) / m["batch_s"]
         if overhead is not None:
             m.update(_overhead(client, *overhead))
     m["results"] = _core(res)
@@ -237,6 +246,12 @@ def _measure(n: int, batch, folder: Path, st, render_chunks: int, progress: bool
     m["critical_s"] = max((_critical(r.get("seconds") or {}, render_chunks) for r in res),
                           default=0.0)
     return m
+
+
+def _cpu_s() -> float:
+    """This process's CPU time, s (user + system, every thread)."""
+    t = os.times()
+    return t.user + t.system
 
 
 def _critical(sec: dict, render_chunks: int) -> float:
@@ -254,8 +269,18 @@ def _limit(out: dict, lo: int, hi: int) -> str:
     if idle >= slow:
         return (f"idle workers: {out['utilization'][str(hi)]:.0%} busy on {hi} "
                 f"(the batch's tail; its longest run allows {out['tail_bound']:.2f}x at best)")
-    return (f"tasks {slow:.2f}x slower side by side (cores shared with other load, or a shared "
-            f"bottleneck; load average {out['load_before'][0]:.1f} before)")
+    used = out["cores_used"][str(lo)]
+    if used > 1.2 * lo:  # the fewer workers already kept more cores busy than their number
+        return (f"tasks {slow:.2f}x slower side by side: {lo} worker(s) already kept "
+                f"{used:.1f} cores busy (threads beside the Python one: GL rasterizer, image "
+                f"writer), so a second worker takes what the first was using")
+    got = out["cores_used"][str(hi)]
+    if got < 0.8 * hi * out["utilization"][str(hi)]:  # busy tasks, yet cores left unused by us
+        return (f"tasks {slow:.2f}x slower side by side: the {hi} workers got {got:.2f} cores "
+                f"while busy, the rest went to other load (load average "
+                f"{out['load_before'][0]:.1f} before, {out['load_after'][0]:.1f} after)")
+    return (f"tasks {slow:.2f}x slower side by side with {got:.2f} cores in use: a shared "
+            f"bottleneck (memory bandwidth, caches)")
 
 
 def _overhead(client, n: int, roundtrips: int) -> dict:
@@ -282,10 +307,11 @@ def report(r: dict) -> str:
                 if r.get("threads_per_worker") else "each worker its share of the cores"),
              f"  best of {r['repeat']}:" if r["repeat"] > 1 else "  one round:",
              f"  {'workers':>8s}{'batch':>10s}{'start-up':>10s}{'task time':>11s}"
-             f"{'busy':>7s}"]
+             f"{'busy':>7s}{'cores':>7s}"]
     for w in ws:
         lines.append(f"  {w:>8s}{r['batch_s'][w]:9.2f}s{r['startup_s'][w]:9.2f}s"
-                     f"{r['work_s'][w]:10.2f}s{r['utilization'][w]:6.0%}   ("
+                     f"{r['work_s'][w]:10.2f}s{r['utilization'][w]:6.0%}"
+                     f"{r['cores_used'][w]:7.2f}   ("
                      + ", ".join(f"{k} {v:.1f}s" for k, v in r["stage_s"][w].items()) + ")")
     why = "" if r["task_slowdown"] is None else (
         f"; each task ran {r['task_slowdown']:.2f}x slower side by side, which allows "
