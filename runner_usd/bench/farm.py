@@ -23,11 +23,12 @@ What limits the speed-up, each measured and the larger named in the output (``li
 W workers it is W × (busy share on W / busy share on 1) / (task slow-down), so either
 
 - the tasks ran slower side by side (``task_slowdown``: the stages' own times summed, on W
-  workers over on 1): other users' load on the cores, a shared bottleneck such as memory
-  bandwidth, or one worker already using more than one core (``cores_used``: its CPU
-  seconds over the batch's time; a render's GL rasterizer thread and image writer thread run
-  beside its Python thread even at one GL thread); where the workers got fewer cores than they
-  had busy tasks, the rest went to other load; or
+  workers over on 1): other users' load on the cores, a shared bottleneck (memory
+  bandwidth, the shared cache, virtual cores on one host core), or one worker already using
+  more than one core (``cores_used``: its CPU seconds over the batch's time; a render's GL
+  rasterizer thread and image writer thread run beside its Python thread even at one GL
+  thread); where the workers got fewer cores than they had busy tasks, the rest went to
+  other load; or
 - the workers stood idle (``utilization``): the batch's tail, where the last runs are fewer
   than the workers. A run's evolution is one task, so no batch finishes before its longest
   run's evolution, render chunk and finish (``tail_bound`` = the work over that critical
@@ -280,7 +281,8 @@ def _limit(out: dict, lo: int, hi: int) -> str:
                 f"while busy, the rest went to other load (load average "
                 f"{out['load_before'][0]:.1f} before, {out['load_after'][0]:.1f} after)")
     return (f"tasks {slow:.2f}x slower side by side with {got:.2f} cores in use: a shared "
-            f"bottleneck (memory bandwidth, caches)")
+            f"bottleneck (memory bandwidth, the shared L3 cache, or virtual cores that share "
+            f"a host core)")
 
 
 def _overhead(client, n: int, roundtrips: int) -> dict:
