@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from runner_usd import fitness, genes
+from runner_usd import fitness, genes, variant
 from runner_usd.character import SEGMENTS, default_character
 from runner_usd.constants import STANDARD_GRAVITY
 from runner_usd.errors import ParameterError
@@ -187,7 +187,8 @@ def test_angular_effort_of_a_small_case_by_hand():
 
 
 def test_metabolic_parts_of_a_small_case_by_hand():
-    # one gene, two steps (stance, flight, stance, flight), 2 nodes per phase; leg l = 1 m at
+    # the paper's model (the natural one adds the folding leg's share and a bounce cost); one
+    # gene, two steps (stance, flight, stance, flight), 2 nodes per phase; leg l = 1 m at
     # 4 m/s over 2 m in 0.5 s, so 2 strides per second
     g_, l, v = STANDARD_GRAVITY, 1.0, 4.0
     P, M = 4, 2
@@ -202,7 +203,8 @@ def test_metabolic_parts_of_a_small_case_by_hand():
         node_knee=knee, distance=np.array([2.0]), size=1,
         genes=genes.default_gene(speed=v, leg_length=l)[None, :],
         steps=SimpleNamespace(num_steps=2, duration=np.array([0.5]), ts=np.array([[0.2, 0.25]])))
-    m = fitness.metabolic(sim)
+    with variant.using(variant.PAPER):
+        m = fitness.metabolic(sim)
     swing = (2.0 * math.sqrt(l / g_)) ** 4 * math.sqrt(g_ * l) / v  # (f √(l/g))⁴ √(gl) / ẋ
     unit = math.sqrt(g_ * l) / 2.0  # √(gl) per metre
     force = unit * (2 ** 3 * 0.05) * 3  # three nodes at 2 BW, one at 0
