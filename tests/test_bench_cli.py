@@ -48,7 +48,7 @@ def test_bench_retarget_quick_json(capsys):
 
 
 def test_bench_realism_quick_json(capsys):
-    r = _bench_json(capsys, "realism", "--quick")
+    r = _bench_json(capsys, "realism", "--quick", "--model", "paper")  # --model among its own
     assert [s["speed"] for s in r["speeds"]] == [5.0] and r["seeds"] == [0]
     assert r["speeds"][0]["rows"] and r["model"] == "paper"
 
