@@ -15,9 +15,9 @@ the cores as ``runner-usd batch`` does, where one worker already threads a large
 over both cores and a second worker adds less.
 
 Cluster start-up, the workers' first imports (numpy, usd-core, pyrender) and their compiled
-kernels' first load are timed apart,
-not in the batch times. The machine may be shared: the load average before and after is
-printed with the numbers; a loaded machine lowers the speed-up.
+kernels' first load are timed apart, not in the batch times. The machine may be shared: the
+load average before and after is printed with the numbers; a loaded machine lowers the
+speed-up.
 
 What limits the speed-up, each measured and the larger named in the output (``limit``): with
 W workers it is W × (busy share on W / busy share on 1) / (task slow-down), so either
@@ -32,9 +32,10 @@ W workers it is W × (busy share on W / busy share on 1) / (task slow-down), so 
 - the workers stood idle (``utilization``): the batch's tail, where the last runs are fewer
   than the workers. A run's evolution is one task, so no batch finishes before its longest
   run's evolution, render chunk and finish (``tail_bound`` = the work over that critical
-  path, at most W). Evolution-heavy batches meet this first: runs of unequal length (a β > 0
-  run evolves its β = 0 reference first, twice the work) leave a worker idle at the end,
-  where render-heavy batches split each run's frames into chunks that fill the gaps.
+  path, at most W). Runs of unequal length (a β > 0 run evolves its β = 0 reference first,
+  twice the work) can leave a worker idle at the end; an evolution-heavy batch has only its
+  runs' evolutions to spread, where a render-heavy one also has render chunks, smaller tasks
+  that fill such gaps.
 
 Run: ``runner-usd bench farm [--quick] [--json]`` or ``python -m runner_usd.bench.farm [--runs 8]
 [--population 64] [--generations 10] [--stages batch|selftest] [--threads 1]``.
