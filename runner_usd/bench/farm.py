@@ -268,6 +268,8 @@ def _limit(out: dict, lo: int, hi: int) -> str:
         return "unknown: the stages report no times"
     idle = out["utilization"][str(lo)] / max(out["utilization"][str(hi)], 1e-12)
     slow = out["task_slowdown"]
+    if max(idle, slow) < 1.05:  # within 5 % of the worker ratio
+        return f"nothing measurable ({out['speedup']:.2f}x of {hi / lo:.0f}x)"
     if idle >= slow:
         return (f"idle workers: {out['utilization'][str(hi)]:.0%} busy on {hi} "
                 f"(the batch's tail; its longest run allows {out['tail_bound']:.2f}x at best)")
