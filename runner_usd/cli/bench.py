@@ -9,6 +9,7 @@ import sys
 
 from .. import variant
 from ..errors import InputError
+from ..files import plain
 from . import add_model, subcommand_main
 
 HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, render, farm) and "
@@ -16,10 +17,11 @@ HELP = ("run a benchmark (model, optimizers, realism, usd-write, retarget, rende
 EXAMPLES = """  runner-usd bench model          # gene-cycles/s at batch 1, 256, 4096
   runner-usd bench realism        # evolved runs vs published human data, 2-10 m/s
   runner-usd bench realism --model paper    # the same on the paper's model
-  runner-usd bench usd-write      # our writer vs per-sample attr.Set, 10,000 frames
+  runner-usd bench usd-write      # our writer vs numpy and Gf attr.Set per frame, 10,000 frames
   runner-usd bench retarget       # 10,000 frames onto a 60-joint rig vs our writer
   runner-usd bench optimizers --population 128 --generations 30 --seeds 5
-  runner-usd bench farm --runs 8 --json
+  runner-usd bench farm           # 2 workers vs 1: render- and evolution-heavy, what limits it
+  runner-usd bench --json model --quick
   runner-usd bench render --help  # each benchmark's own options"""
 
 # name -> module in runner_usd.bench with run() -> dict and report(dict) -> str (or main)
@@ -52,7 +54,7 @@ def _run(args) -> int:
     if hasattr(mod, "main"):
         return int(mod.main([*args.options, *(["--json"] if args.json else [])]) or 0)
     if args.json:
-        json.dump(mod.run(), sys.stdout, indent=2, default=float)
+        json.dump(mod.run(), sys.stdout, indent=2, default=plain)
         print()
         return 0
     print(mod.report(mod.run()))
