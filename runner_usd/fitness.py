@@ -186,7 +186,7 @@ def gamma(switch_rates: dict, h: float, leg_length=None) -> np.ndarray:
     return np.mean(r * r, axis=(1, 2))
 
 
-def _phase_views(sim):
+def phase_views(sim):
     """(B, P, M) views of the node arrays and the stance mask of each phase (P,)."""
     B, K, Q = sim.node_acc.shape
     P = 2 * sim.steps.num_steps
@@ -212,7 +212,7 @@ def angular_effort(sim) -> np.ndarray:
     -------
     (B,) float64
     """
-    P, M, stance = _phase_views(sim)
+    P, M, stance = phase_views(sim)
     B, K, _ = sim.node_acc.shape
     acc = sim.node_acc.reshape(B, K, P, M)
     dt = sim.node_dt.reshape(B, P, M)
@@ -262,7 +262,7 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     Lengths are in units of l and times of √(l/g), so one set of weights serves every body
     and speed (Froude scaling).
     """
-    P, M, stance = _phase_views(sim)
+    P, M, stance = phase_views(sim)
     B = sim.size
     g = sim.genes
     l, xdot = g[:, G.INDEX["leg_length"]], g[:, G.INDEX["speed"]]

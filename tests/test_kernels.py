@@ -475,7 +475,7 @@ def test_the_effort_sum_is_the_numpy_sum_of_eq14(paper_model):
     from runner_usd.model import kernels, simulate
 
     sim = simulate(population(300, seed=7), grids=False)
-    P, M, stance = fitness._phase_views(sim)
+    P, M, stance = fitness.phase_views(sim)
     B, K, _ = sim.node_acc.shape
     acc = sim.node_acc.reshape(B, K, P, M)
     dt = sim.node_dt.reshape(B, P, M)

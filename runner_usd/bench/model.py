@@ -27,7 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import genes as G
+from .. import variant
 from ..errors import InputError
+from ..files import plain
 from ..fitness import evaluate
 from ..model import simulate
 
@@ -113,13 +115,24 @@ def report(res: dict) -> str:
 # One checkout's simulate and evaluate at one batch, timed in a fresh process; the genes are
 # those of :func:`population`, written out so that any checkout's own code runs them.
 _CHILD = """
-import json, sys, time
+import contextlib, importlib, json, sys, time
 sys.path.insert(0, sys.argv[1])
 import numpy as np
 from runner_usd import genes as G
 from runner_usd.fitness import evaluate
 from runner_usd.model import simulate
-n, reps = int(sys.argv[2]), int(sys.argv[3])
+n, reps, want = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+# the model asked for, where the commit has a choice (runner_usd.variant, or model.variant
+# before it moved); a commit without one runs the paper's
+for name in ("runner_usd.variant", "runner_usd.model.variant"):
+    try:
+        variant = importlib.import_module(name)
+        break
+    except ImportError:
+        variant = None
+ran = "paper" if variant is None else want
+ctx = contextlib.nullcontext() if variant is None else variant.using(want)
+ctx.__enter__()
 rng = np.random.default_rng(0)
 X = np.repeat(G.default_gene()[None], n, 0)
 X[:, G.INDEX["stiffness"]] *= 1 + 0.05 * rng.standard_normal(n)
@@ -132,7 +145,7 @@ def rate(fn):
         fn(X)
         best = min(best, time.perf_counter() - t)
     return n / best
-print(json.dumps({"simulate": rate(simulate), "evaluate": rate(evaluate)}))
+print(json.dumps({"simulate": rate(simulate), "evaluate": rate(evaluate), "model": ran}))
 """
 
 
@@ -144,17 +157,22 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
     in each process the better of two runs), so both see the same machine. Needs this package
     to be a git checkout.
 
+    Both run the model that runs here (:func:`runner_usd.variant.current`), on its own default
+    gene; a commit from before the models had names runs the paper's, and ``models`` says
+    which each side ran.
+
     Returns
     -------
     dict
         ``commit``, ``batch``, ``ours`` and ``theirs`` (gene-cycles/s of ``simulate``),
-        ``ratio``; ``evaluate``: the same for the genetic algorithm's call.
+        ``ratio``, ``models``; ``evaluate``: the same for the genetic algorithm's call.
     """
     here = Path(__file__).resolve().parents[2]
     if not (here / ".git").exists():
         raise InputError(f"{here}: not a git checkout; --against needs the repository")
     best = {"ours": 0.0, "theirs": 0.0}
     best_eval = {"ours": 0.0, "theirs": 0.0}
+    models = {}
     with tempfile.TemporaryDirectory(prefix="runner-usd-baseline-") as tmp:
         wt = Path(tmp) / "baseline"
         r = subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", str(wt),
@@ -167,17 +185,20 @@ def against(commit: str, batch: int = 4096, rounds: int = 3) -> dict:
                     # best of 2 in each process: the first run of a big batch also pays
                     # for the first touch of its memory, which is the OS's, not the model's
                     out = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(batch),
-                                          "2"], capture_output=True, text=True, cwd=path)
+                                          "2", variant.current()], capture_output=True,
+                                         text=True, cwd=path)
                     if out.returncode:
                         raise InputError(f"bench model at {path}: "
                                          f"{out.stderr.strip().splitlines()[-1]}")
                     row = json.loads(out.stdout.strip().splitlines()[-1])
                     best[who] = max(best[who], row["simulate"])
                     best_eval[who] = max(best_eval[who], row["evaluate"])
+                    models[who] = row["model"]
         finally:
             subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(wt)],
                            capture_output=True)
     return {"commit": commit, "batch": batch, **best, "ratio": best["ours"] / best["theirs"],
+            "models": models,
             "evaluate": {**best_eval, "ratio": best_eval["ours"] / best_eval["theirs"]}}
 
 
@@ -230,24 +251,28 @@ def main(argv=None) -> int:
     if min(sizes) < 1 or a.repeats < 1:
         p.error("--sizes and --repeats must be >= 1")
     r = run(sizes, single_reps=8 if a.quick else 32, repeats=1 if a.quick else a.repeats)
+    r["model"] = variant.current()
     if a.against:
         r["against"] = against(a.against, rounds=1 if a.quick else 3)
     if a.roofline:
         rate = r["against"]["ours"] if "against" in r else r["rows"][-1]["gene_cycles_per_s"]
         r["roofline"] = roofline(rate=rate)
-    text = report(r)
+    text = report(r) + f"\n  model: {r['model']}"
     if "against" in r:
         c = r["against"]
         e = c["evaluate"]
         text += (f"\n  against {c['commit']} at batch {c['batch']} (side by side, fresh "
                  f"processes, best of rounds): simulate: ours {c['ours']:.0f} gene-cycles/s, "
                  f"theirs {c['theirs']:.0f}: {c['ratio']:.2f}x; evaluate: ours "
-                 f"{e['ours']:.0f}, theirs {e['theirs']:.0f}: {e['ratio']:.2f}x")
+                 f"{e['ours']:.0f}, theirs {e['theirs']:.0f}: {e['ratio']:.2f}x; models: ours "
+                 f"{c['models']['ours']}, theirs {c['models']['theirs']}")
+        if c["models"]["ours"] != c["models"]["theirs"]:
+            text += " (not the same model: --model paper compares like with like)"
     if "roofline" in r:
         f = r["roofline"]
         text += (f"\n  memory-bound ceiling: {f['bandwidth_gb_s']:.1f} GB/s copy bandwidth / "
                  f"(read + write {f['bytes_per_gene'] / 1024:.0f} KiB per gene once) = "
                  f"{f['gene_cycles_per_s']:.0f} gene-cycles/s; the model makes "
                  f"{f['effective_passes']:.0f} such passes in effect")
-    print(json.dumps(r, indent=2, default=float) if a.json else text)
+    print(json.dumps(r, indent=2, default=plain) if a.json else text)
     return 0
