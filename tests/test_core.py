@@ -217,3 +217,36 @@ def test_metabolic_parts_of_a_small_case_by_hand():
     assert m["total"][0] == pytest.approx(
         fitness.SWING_WEIGHT * swing + fitness.FORCE_WEIGHT * force
         + fitness.KNEE_WEIGHT * knee_cost + fitness.SUPPORT_WEIGHT * support, rel=1e-12)
+
+
+def test_natural_metabolic_parts_of_a_small_case_by_hand():
+    # the case above on the natural model: the swing cost weighted by the swinging legs'
+    # inertia share (leg 0 folded to 0.5 of its straight inertia, leg 1 to 0.8) and a bounce
+    g_, l, v = STANDARD_GRAVITY, 1.0, 4.0
+    P, M, K, h = 4, 2, 6, 0.05
+    fold = np.empty((1, 2, P * M))
+    fold[0, 0], fold[0, 1] = 0.5, 0.8
+    y = np.array([[[0.90, 0.85, 0.80, 0.85, 0.90, 0.70],  # the stances' hip heights, m;
+                   [0.90, 0.86, 0.82, 0.84, 0.88, 0.91]]])  # past takeoff (0.2 s) not read
+    vel = np.zeros((1, 2, K))  # at rest at each low point: the low is the sample itself
+    steps = SimpleNamespace(num_steps=2, duration=np.array([0.5]), ts=np.array([[0.2, 0.25]]),
+                            h=h, y=y, v=vel, a=np.ones((1, 2, K)), y_to=np.array([[0.9, 0.9]]),
+                            v_to=np.array([[1.0, 0.5]]))
+    sim = SimpleNamespace(
+        node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05),
+        node_vacc=np.zeros((1, P * M)), node_knee=np.full((1, P * M), fitness.KNEE_REFERENCE),
+        node_fold=fold, distance=np.array([2.0]), size=1,
+        genes=genes.default_gene(speed=v, leg_length=l)[None, :], steps=steps)
+    with variant.using(variant.NATURAL):
+        m = fitness.metabolic(sim)
+    # the lifted leg in each stance (leg 1, then leg 0) and both legs in flight, equal times
+    share = (0.8 + (0.5 + 0.8) / 2 + 0.5 + (0.5 + 0.8) / 2) / 4
+    swing = (2.0 * math.sqrt(l / g_)) ** 4 * math.sqrt(g_ * l) / v * share
+    # from the lowest point in stance (0.80 m) to the highest flight peak, y + v²/(2g), per
+    # metre: 2 steps over 2 m
+    bounce = (0.9 + 1.0 / (2 * g_) - 0.80) * 2 / 2.0
+    assert m["swing"][0] == pytest.approx(swing, rel=1e-12)
+    assert m["bounce"][0] == pytest.approx(bounce, rel=1e-12)
+    w = fitness.NATURAL_WEIGHTS
+    assert m["total"][0] == pytest.approx(w[0] * swing + w[1] * m["force"][0] + w[2] * m["knee"][0]
+                                          + w[3] * m["support"][0] + w[4] * bounce, rel=1e-12)
