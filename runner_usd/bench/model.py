@@ -115,7 +115,7 @@ def report(res: dict) -> str:
 # One checkout's simulate and evaluate at one batch, timed in a fresh process; the genes are
 # those of :func:`population`, written out so that any checkout's own code runs them.
 _CHILD = """
-import contextlib, importlib, json, sys, time
+import contextlib, importlib, json, pathlib, sys, time
 sys.path.insert(0, sys.argv[1])
 import numpy as np
 from runner_usd import genes as G
@@ -124,12 +124,16 @@ from runner_usd.model import simulate
 n, reps, want = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 # the model asked for, where the commit has a choice (runner_usd.variant, or model.variant
 # before it moved); a commit without one runs the paper's
+root = pathlib.Path(sys.argv[1]).resolve()
 for name in ("runner_usd.variant", "runner_usd.model.variant"):
     try:
         variant = importlib.import_module(name)
-        break
     except ImportError:
         variant = None
+    # an editable install of this checkout can answer for a module the commit lacks
+    if variant is not None and pathlib.Path(variant.__file__).resolve().is_relative_to(root):
+        break
+    variant = None
 ran = "paper" if variant is None else want
 ctx = contextlib.nullcontext() if variant is None else variant.using(want)
 ctx.__enter__()
