@@ -42,15 +42,19 @@ E_r = E_θ + E_m:
   legs' mean inertia share (distal mass costs runners more: Myers & Steudel 1985, J Exp Biol
   116:363–373). A bounce cost, the body's rise from its lowest point in stance to its peak in
   flight per metre (the vertical work of Cavagna et al. 1988), is added. Its weights,
-  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 10 iterations, from the previous fit)
-  of the four weights, the bounce weight, eq 9's lead
-  (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off
-  (:data:`runner_usd.model.foot.PUSH_OFF`), each loss the distance outside the human ranges of
-  :mod:`runner_usd.realism` of fresh 128 × 40 evolutions at **3, 5 and 7 m/s, seed 0**, on the
-  natural model with its knee range; 2 and 10 m/s, the speeds between and seeds 1–2 are held
-  out. Over 5 speeds × 3 seeds it put 119 of 150 run metrics inside against 112 for the fit
-  before it, and at 4, 6 and 8 m/s 76 of 90 against 71 (``runner-usd bench realism`` measures
-  the medians).
+  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 10 iterations, started from weights
+  (7.78, 0.0865, 0.0214, 0.00234, 1.12), a lead of 3.4 ms and a push-off of 0.175) of the four
+  weights, the bounce weight, eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`) and the
+  foot's push-off (:data:`runner_usd.model.foot.PUSH_OFF`), each loss the distance outside the
+  human ranges of :mod:`runner_usd.realism` of fresh 128 × 40 evolutions at **3, 5 and
+  7 m/s, seed 0**, on the natural model with its knee range; 2 and 10 m/s, the speeds between
+  and seeds 1–2 are held out. Evolved from the natural model's default gene (re-evolved with
+  these weights), 111 of 150 run metrics over 5 speeds × 3 seeds lie inside, and 75 of 90 at
+  4, 6 and 8 m/s (the starting point's: 112 and 71). Two other fits were measured the same way
+  and not kept: at 2, 5 and 10 m/s (3 and 7 held out; push-off 0.128) 108 and 72, the 2 m/s
+  jog better and the 3 m/s one worse; at 3 m/s over three seeds with 5 and 7 m/s (push-off
+  0.158) 112 and 73, the 3 m/s jog human and the 2 and 10 m/s runs worse
+  (``runner-usd bench realism`` measures the medians).
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
