@@ -58,7 +58,7 @@ def run(args) -> int:
     sp = specmod.load(args.spec)
     if sp.variant is not None and args.model not in (None, sp.variant):
         raise ParameterError("--model", args.model,
-                             f"{sp.variant!r}, the model {args.spec} runs on", args.spec)
+                             f"{sp.variant!r}, the model this spec runs on", args.spec)
     with variant.using(sp.variant or variant.current()):  # the paper's figures name theirs
         return _simulate(args, sp.gene, sp.model, sp.name)
 
