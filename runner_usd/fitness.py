@@ -53,7 +53,7 @@ E_r = E_θ + E_m:
   4, 6 and 8 m/s (the starting point's: 112 and 71). Two other fits were measured the same way
   and not kept: at 2, 5 and 10 m/s (3 and 7 held out; push-off 0.128) 108 and 72, the 2 m/s
   jog better and the 3 m/s one worse; at 3 m/s over three seeds with 5 and 7 m/s (push-off
-  0.158) 112 and 73, the 3 m/s jog human and the 2 and 10 m/s runs worse
+  0.158) 112 and 73, the 3 m/s jog nearly human and the 2 and 10 m/s runs worse
   (``runner-usd bench realism`` measures the medians).
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
