@@ -56,7 +56,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..farm import connect, run_batch, selftest
 from ..fitness import evaluate
-from ..genes import DEFAULT
+from ..genes import default_gene
 
 __all__ = ["run", "report", "main", "bench_runs"]
 
@@ -88,7 +88,7 @@ def _warm() -> int:
     # deferred: usd-core (pxr), loaded on first use
     import runner_usd.batch.stages  # noqa: F401
 
-    evaluate(DEFAULT[None, :])  # loads every kernel from numba's cache
+    evaluate(default_gene()[None, :])  # a steady run: loads every kernel from numba's cache
     return os.getpid()
 
 
