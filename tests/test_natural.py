@@ -221,3 +221,15 @@ def test_the_papers_figure_specs_run_on_the_papers_model(cli_run, capsys):
     assert cli_run("simulate", ["--spec", str(spec), "--model", "natural"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'paper', the model" in err[0], err
+
+
+def test_a_spec_naming_an_unknown_model_is_one_line(tmp_path):
+    # fixture: samples/fig06_one_leg.toml with its [model] variant changed
+    from runner_usd import run_spec
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SAMPLES / "fig06_one_leg.toml").read_text().replace('variant = "paper"',
+                                                                        'variant = "mocap"'))
+    with pytest.raises(ParameterError, match=r"bad.toml \[model\]: variant = 'mocap' is not "
+                                             r"allowed; allowed: 'natural' or 'paper'"):
+        run_spec.load(bad)
