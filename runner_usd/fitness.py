@@ -35,26 +35,28 @@ E_r = E_θ + E_m:
   out and land inside too; adding the chosen weights' own evolutions (87,000 genes) left the
   picks inside (``runner-usd bench realism`` measures it with fresh evolutions).
   Among the terms tried, a bounce term (Cavagna's vertical work per metre) took weight 0.
-* **The natural model** (:mod:`runner_usd.variant`) departs in three more places. The
+* **The natural model** (:mod:`runner_usd.variant`) departs in four more places. The
   leg is cheaper to swing as it folds: the hip's θ̈ is weighted by the whole leg's inertia
   about the hip at each node (:meth:`runner_usd.character.Character.swing_inertia`, A + B·cos of
   the knee flexion; a straight leg's is the rest inertia), and the swing cost by the swinging
   legs' mean inertia share (distal mass costs runners more: Myers & Steudel 1985, J Exp Biol
   116:363–373). A bounce cost, the body's rise from its lowest point in stance to its peak in
-  flight per metre (the vertical work of Cavagna et al. 1988), is added. Its weights,
-  :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8, 10 iterations, started from weights
-  (7.78, 0.0865, 0.0214, 0.00234, 1.12), a lead of 3.4 ms and a push-off of 0.175) of the four
-  weights, the bounce weight, eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`) and the
-  foot's push-off (:data:`runner_usd.model.foot.PUSH_OFF`), each loss the distance outside the
-  human ranges of :mod:`runner_usd.realism` of fresh 128 × 40 evolutions at **3, 5 and
-  7 m/s, seed 0**, on the natural model with its knee range; 2 and 10 m/s, the speeds between
-  and seeds 1–2 are held out. Evolved from the natural model's default gene (re-evolved with
-  these weights), 111 of 150 run metrics over 5 speeds × 3 seeds lie inside, and 75 of 90 at
-  4, 6 and 8 m/s (the starting point's: 112 and 71). Two other fits were measured the same way
-  and not kept: at 2, 5 and 10 m/s (3 and 7 held out; push-off 0.128) 108 and 72, the 2 m/s
-  jog better and the 3 m/s one worse; at 3 m/s over three seeds with 5 and 7 m/s (push-off
-  0.158) 112 and 73, the 3 m/s jog nearly human and the 2 and 10 m/s runs worse
-  (``runner-usd bench realism`` measures the medians).
+  flight per metre (the vertical work of Cavagna et al. 1988), is added. A fold cost charges
+  the knee's passive moment, which grows about e-fold per 20° of flexion (Riener & Edrich 1999,
+  J Biomech 32:539–544): with the swing's cost falling as the leg folds and nothing charging the
+  fold itself, the sprints folded the swing knee to 140–149°, where runners reach about
+  90–130° (Novacheck 1998). Its weights, :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8,
+  14 iterations, started from weights (8.79, 0.0835, 0.0462, 0.00402, 0.773, 3.0), a lead of
+  3.6 ms, a push-off of 0.165 and a push ramp of 0.5) of the six weights, eq 9's lead
+  (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off and its ramp
+  (:data:`runner_usd.model.foot.PUSH_OFF`, :data:`runner_usd.model.foot.PUSH_RAMP`), each loss
+  the distance outside the human ranges of :mod:`runner_usd.realism` of fresh 128 × 40
+  evolutions at **2, 3, 5, 7 and 10 m/s, seed 0**, on the natural model with its knee range;
+  the speeds between (4, 6 and 8 m/s) and seeds 1–2 are held out. Evolved from the natural
+  model's default gene (re-evolved with these weights), 120 of 150 run metrics over 5 speeds ×
+  3 seeds lie inside, and 82 of 90 at the held-out 4, 6 and 8 m/s (``runner-usd bench
+  realism`` measures the medians). The 2 m/s jog stays long and slow whatever the weights: its
+  steady cycles lie among soft springs (:mod:`runner_usd.model.foot` says why).
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
@@ -95,11 +97,12 @@ from . import variant
 from .constants import STANDARD_GRAVITY
 from .errors import ParameterError
 from .model import DEFAULT_H, kernels, simulate
+from .model.simulate import KNEE_RANGE
 
 __all__ = ["Scores", "gamma", "angular_effort", "metabolic", "eval_eq15", "eval_beta", "eval_any",
            "evaluate", "score", "check_beta", "GAMMA_RATE_FLOOR", "EFFORT_SCALE",
            "SWING_WEIGHT", "FORCE_WEIGHT", "KNEE_WEIGHT", "SUPPORT_WEIGHT", "NATURAL_WEIGHTS",
-           "KNEE_REFERENCE"]
+           "KNEE_REFERENCE", "FOLD_SCALE"]
 
 GAMMA_RATE_FLOOR = 1.0  # 1, rate floor of γ in units of √(g/l) (about 3.4 rad/s for l = 0.85 m)
 EFFORT_SCALE = 60.0  # 1, E_r = ∫Σ I θ̈² dt / distance / (EFFORT_SCALE · m·ẋ·g/l)
@@ -108,10 +111,13 @@ SWING_WEIGHT = 8.12  # 1
 FORCE_WEIGHT = 0.0513  # 1
 KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
-# The same four and a bounce weight for the natural model (runner_usd.variant; the fit is
-# in the module docstring).
-NATURAL_WEIGHTS = (8.79, 0.0835, 0.0231, 0.00402, 0.773)  # swing, force, knee, support, bounce; 1
+# The same four, a bounce and a fold weight for the natural model (runner_usd.variant; the
+# fit is in the module docstring): swing, force, knee, support, bounce, fold.
+NATURAL_WEIGHTS = (12.0, 0.0901, 0.0487, 0.0047, 0.770, 3.59)  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
+# The passive knee moment that resists deep flexion grows about e-fold per 20° (Riener & Edrich
+# 1999, J Biomech 32:539–544: exponent 0.0495 per degree of knee flexion).
+FOLD_SCALE = np.radians(20.0)  # rad
 _G = STANDARD_GRAVITY  # m/s²
 _DEFAULT_LEG = 0.846  # m, about the default gene's l (γ's floor when no leg length is given)
 
@@ -260,6 +266,10 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     body weight, ∝ 1/t_c, per metre.
     ``bounce`` (the natural model only): the body's rise from its lowest point in stance to its
     peak in flight, per metre (Cavagna et al. 1988, J Physiol 399:81–92).
+    ``fold`` (the natural model only): √(g·l) · ∫ (τ_p/τ_p,max)³ dt per metre over both knees,
+    the cubed passive moment of the knee's flexion, τ_p ∝ exp(θ_k/:data:`FOLD_SCALE`) (Riener &
+    Edrich 1999), relative to its value at the knee's range of motion
+    (:data:`runner_usd.model.simulate.KNEE_RANGE`): deep folds of the swing knee cost.
     ``total``: Σ weight · term with :data:`SWING_WEIGHT`, :data:`FORCE_WEIGHT`,
     :data:`KNEE_WEIGHT`, :data:`SUPPORT_WEIGHT` (:data:`NATURAL_WEIGHTS` on the natural model,
     where the swing is weighted by the swinging legs' inertia share too).
@@ -293,13 +303,25 @@ def metabolic(sim) -> dict[str, np.ndarray]:
     out = {"swing": swing, "force": force, "knee": knee, "support": support}
     if variant.natural():
         out["bounce"] = _bounce(st, dist)
+        out["fold"] = unit * _fold(sim)
         w = NATURAL_WEIGHTS
         out["total"] = (w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
-                        + w[4] * out["bounce"])
+                        + w[4] * out["bounce"] + w[5] * out["fold"])
     else:
         w = (SWING_WEIGHT, FORCE_WEIGHT, KNEE_WEIGHT, SUPPORT_WEIGHT)
         out["total"] = w[0] * swing + w[1] * force + w[2] * knee + w[3] * support
     return out
+
+
+def _fold(sim):
+    """∫ (τ_p(θ_k)/τ_p(KNEE_RANGE))³ dt over both knees, s, (B,): the cubed passive moment
+    τ_p ∝ exp(θ_k/:data:`FOLD_SCALE`) of each knee's flexion θ_k at the nodes (recovered from
+    the leg's inertia share, ``node_fold``), relative to its value at the knee's range of
+    motion (:data:`runner_usd.model.simulate.KNEE_RANGE`)."""
+    A, Bi = sim.character.swing_inertia()
+    knee = np.arccos(np.clip((sim.node_fold * (A + Bi) - A) / Bi, -1.0, 1.0))  # (B, 2, P·M)
+    rel = np.exp(3.0 * (knee - KNEE_RANGE) / FOLD_SCALE)
+    return np.sum(rel * sim.node_dt[:, None, :], axis=(1, 2))
 
 
 def _bounce(st, dist):

@@ -112,12 +112,12 @@ DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 # The default gene of each model (runner_usd.variant.NAMES), as overrides of DEFAULT (the
 # table's defaults, the paper's model's). The paper's defaults have no steady cycle on the
 # natural model's rolling foot, so the natural model starts from a steady 5 m/s run of the
-# default adult, its β = 0 evolution (128 × 40, seed 3) to 3 digits.
+# default adult, its β = 0 evolution (128 × 40, seed 6) to 3 digits.
 MODEL_DEFAULTS: dict[str, dict[str, float]] = {
     variant.PAPER: {},
-    variant.NATURAL: {"stiffness": 11800.0, "landing_angle": 0.27, "alpha": 0.549,
-                      "swing_scale_x": 1.43, "swing_scale_y": -1.93, "swing_start_x": -0.183,
-                      "swing_start_y": -0.661},
+    variant.NATURAL: {"stiffness": 14100.0, "landing_angle": 0.244, "alpha": 0.562,
+                      "swing_scale_x": 1.4, "swing_scale_y": -2.39, "swing_start_x": -0.145,
+                      "swing_start_y": -0.636},
 }
 
 # Eq 8 divides by (1 − 2α); α within this distance of 0.5 is rejected as singular.

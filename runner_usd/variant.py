@@ -9,7 +9,8 @@ departures that open human runs, each documented where it lives:
 * eq 7's blends joined C¹ to the stances at takeoff, and for the swinging leg at touchdown
   (:mod:`runner_usd.model.steps`);
 * a leg that is cheaper to swing as it folds (its inertia about the hip, in E_θ and the swing
-  cost), a bounce cost, and the objective's weights fitted for this model
+  cost), a bounce cost, a cost of the knee's deep fold, and the objective's weights fitted
+  for this model
   (:mod:`runner_usd.fitness`);
 * a knee that folds no further than its range of motion
   (:data:`runner_usd.model.simulate.KNEE_RANGE`), and a default gene that runs on the rolling

@@ -13,6 +13,7 @@ from runner_usd import fitness, genes, variant
 from runner_usd.character import SEGMENTS, default_character
 from runner_usd.constants import STANDARD_GRAVITY
 from runner_usd.errors import ParameterError
+from runner_usd.model.simulate import KNEE_RANGE
 from runner_usd.motion import Motion
 from runner_usd.rotation import (
     axis_angle,
@@ -221,11 +222,15 @@ def test_metabolic_parts_of_a_small_case_by_hand():
 
 def test_natural_metabolic_parts_of_a_small_case_by_hand():
     # the case above on the natural model: the swing cost weighted by the swinging legs'
-    # inertia share (leg 0 folded to 0.5 of its straight inertia, leg 1 to 0.8) and a bounce
+    # inertia share (leg 0 folded to 0.5 of its straight inertia, leg 1 to 0.8), a bounce and
+    # the folded knees' passive moment
     g_, l, v = STANDARD_GRAVITY, 1.0, 4.0
     P, M, K, h = 4, 2, 6, 0.05
+    body = default_character()
+    A, B = body.swing_inertia()
     fold = np.empty((1, 2, P * M))
     fold[0, 0], fold[0, 1] = 0.5, 0.8
+    knees = [math.acos((s * (A + B) - A) / B) for s in (0.5, 0.8)]  # the knee flexions, rad
     y = np.array([[[0.90, 0.85, 0.80, 0.85, 0.90, 0.70],  # the stances' hip heights, m;
                    [0.90, 0.86, 0.82, 0.84, 0.88, 0.91]]])  # past takeoff (0.2 s) not read
     vel = np.zeros((1, 2, K))  # at rest at each low point: the low is the sample itself
@@ -235,7 +240,7 @@ def test_natural_metabolic_parts_of_a_small_case_by_hand():
     sim = SimpleNamespace(
         node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05),
         node_vacc=np.zeros((1, P * M)), node_knee=np.full((1, P * M), fitness.KNEE_REFERENCE),
-        node_fold=fold, distance=np.array([2.0]), size=1,
+        node_fold=fold, distance=np.array([2.0]), size=1, character=body,
         genes=genes.default_gene(speed=v, leg_length=l)[None, :], steps=steps)
     with variant.using(variant.NATURAL):
         m = fitness.metabolic(sim)
@@ -247,6 +252,12 @@ def test_natural_metabolic_parts_of_a_small_case_by_hand():
     bounce = (0.9 + 1.0 / (2 * g_) - 0.80) * 2 / 2.0
     assert m["swing"][0] == pytest.approx(swing, rel=1e-12)
     assert m["bounce"][0] == pytest.approx(bounce, rel=1e-12)
+    # each knee held for the whole 0.4 s cycle, its passive moment cubed relative to the range's
+    top = KNEE_RANGE
+    fold_cost = math.sqrt(g_ * l) / 2.0 * sum(
+        0.4 * math.exp(3 * (k - top) / fitness.FOLD_SCALE) for k in knees)
+    assert m["fold"][0] == pytest.approx(fold_cost, rel=1e-12)
     w = fitness.NATURAL_WEIGHTS
     assert m["total"][0] == pytest.approx(w[0] * swing + w[1] * m["force"][0] + w[2] * m["knee"][0]
-                                          + w[3] * m["support"][0] + w[4] * bounce, rel=1e-12)
+                                          + w[3] * m["support"][0] + w[4] * bounce
+                                          + w[5] * fold_cost, rel=1e-12)

@@ -86,7 +86,7 @@ def test_the_natural_model_is_scored_with_its_own_weights(model):
     m = fitness.metabolic(sim)
     w = fitness.NATURAL_WEIGHTS
     expect = (w[0] * m["swing"] + w[1] * m["force"] + w[2] * m["knee"] + w[3] * m["support"]
-              + w[4] * m["bounce"])
+              + w[4] * m["bounce"] + w[5] * m["fold"])
     np.testing.assert_allclose(m["total"], expect, rtol=1e-15)
     assert w[:4] != (fitness.SWING_WEIGHT, fitness.FORCE_WEIGHT, fitness.KNEE_WEIGHT,
                      fitness.SUPPORT_WEIGHT)

@@ -18,8 +18,9 @@ from runner_usd.model import legs, simulate
 
 SAMPLES = Path(__file__).parent.parent / "samples"
 
-# A 5 m/s gene with a steady cycle on both models and a folded swing (L⃗y −0.45 m).
-GENE = dict(stiffness=12000.0, landing_angle=0.26, alpha=0.7, swing_scale_x=1.5,
+# A 5 m/s gene with a steady cycle on the natural model (none on the paper's fixed foot) and a
+# folded swing (L⃗y −0.45 m).
+GENE = dict(stiffness=14000.0, landing_angle=0.26, alpha=0.7, swing_scale_x=1.5,
             swing_scale_y=0.3, swing_start_x=-0.15, swing_start_y=-0.45)
 # A 5 m/s gene with a steady cycle on the paper's fixed foot.
 PAPER_GENE: dict = {}  # the paper model's default gene
@@ -196,16 +197,14 @@ def test_simulate_runs_each_models_own_default_gene(cli_run, capsys):
 
 @pytest.mark.parametrize("model", [variant.NATURAL], indirect=True)
 def test_the_natural_default_is_a_human_run_at_5_ms(model):
-    # every realism metric of runner_usd.realism inside its published band at 5 m/s but the
-    # stance knee, 50.3° for a band of 35–50° (the objective's 5 m/s runs flex it to 50–53°,
-    # a known miss; the paper's model crouches to 70–85°)
+    # every realism metric of runner_usd.realism inside its published band at 5 m/s (the
+    # paper's model crouches to 70–85°)
     from runner_usd.realism import RANGES, gait_summary
 
     gait = gait_summary(simulate(G.default_gene(model)[None]))
     outside = {k: (round(gait[k], 3), band) for k, band in RANGES[5.0].items()
                if not band[0] <= gait[k] <= band[1]}
-    assert outside.keys() <= {"knee_flexion_stance"}, outside
-    assert gait["knee_flexion_stance"] <= RANGES[5.0]["knee_flexion_stance"][1] + 1.0
+    assert not outside, outside
 
 
 def test_the_papers_figure_specs_run_on_the_papers_model(cli_run, capsys):

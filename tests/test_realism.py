@@ -45,10 +45,10 @@ def test_slow_jog_contact_and_cadence_are_human(runs):
     for k in ("duty_factor", "leg_stiffness", "peak_vertical_force", "trunk_lean"):
         lo, hi = human_range(2.0, k)
         assert lo <= median(runs, 2.0, k) <= hi, (k, median(runs, 2.0, k))
-    # The natural model's jog is long, slow and bouncy: medians of 0.39 s contacts at 123
-    # steps/min and 12 cm of bounce over the three seeds (a known miss, in the README's realism
-    # table: at 2 m/s its steady cycles lie in a narrow band of soft springs). It stays within
-    # 10 % of the contact band, 20 % of the cadence band and 25 % of the bounce band.
+    # The natural model's jog is long and slow: medians of 0.37 s contacts at 135 steps/min
+    # over the three seeds (a known miss, in the README's realism table: at 2 m/s its steady
+    # cycles lie among soft springs, runner_usd.model.foot). It stays within 10 % of the
+    # contact band, 20 % of the cadence band and 25 % of the bounce band.
     lo, hi = human_range(2.0, "contact_time")
     assert lo <= median(runs, 2.0, "contact_time") <= 1.1 * hi
     lo, hi = human_range(2.0, "step_frequency")
@@ -63,8 +63,8 @@ def test_sprint_force_and_stiffness_are_human_not_a_pogo_stick(runs):
     lo, hi = human_range(10.0, "peak_vertical_force")
     assert lo <= median(runs, 10.0, "peak_vertical_force") <= hi
     # Leg stiffness as the sources measure it (realism.leg_stiffness), 7-20 kN/m (Farley &
-    # González 1996): the sprint is a little stiff, 20-24 kN/m over the seeds (a known miss, in
-    # the README's realism table), nowhere near the pogo stick.
+    # González 1996): the sprint sits at the band's top, 19.9-20.9 kN/m over the seeds (in the
+    # README's realism table), nowhere near the pogo stick.
     lo, hi = human_range(10.0, "leg_stiffness")
     assert lo <= median(runs, 10.0, "leg_stiffness") <= 1.25 * hi
 
@@ -90,22 +90,31 @@ def _z_angle(q):
     return 2 * np.arctan2(q[..., 2], q[..., 3])
 
 
-def test_the_trunk_leans_forward_at_every_speed(runs, run5):
+def test_the_trunk_leans_forward_at_every_speed_and_more_at_a_sprint(runs, run5):
     # 2-15° forward (Novacheck 1998); the CM target at the foot's centre of pressure (eq 9)
     lo, hi = RANGES[5.0]["trunk_lean"]
     leans = [m["trunk_lean"] for m in runs.values()] + [run5[1]["trunk_lean"]]
     assert all(lo <= v <= hi for v in leans), leans
+    assert median(runs, 10.0, "trunk_lean") > median(runs, 2.0, "trunk_lean")
 
 
 def test_no_crouch_in_stance(runs, run5):
-    # peak stance knee flexion 35-50° (Novacheck 1998; Fukuchi et al. 2017): the natural model's
-    # 5 m/s run reaches 50.3° (within a degree of it), its 10 m/s runs 44°; the paper's model
-    # crouches to 73-84° at every speed (the README's realism table)
+    # peak stance knee flexion 35-50° (Novacheck 1998; Fukuchi et al. 2017), from the jog to
+    # the sprint; the paper's model crouches to 73-84° at every speed (the README's realism
+    # table)
     lo, hi = RANGES[5.0]["knee_flexion_stance"]
-    assert lo <= run5[1]["knee_flexion_stance"] <= hi + 1.0, run5[1]["knee_flexion_stance"]
-    assert lo <= median(runs, 10.0, "knee_flexion_stance") <= hi
-    # the jog flexes further (57° at 2 m/s, a known miss) but is no crouch
-    assert median(runs, 2.0, "knee_flexion_stance") < 60.0
+    assert lo <= run5[1]["knee_flexion_stance"] <= hi, run5[1]["knee_flexion_stance"]
+    for v in (2.0, 10.0):
+        assert lo <= median(runs, v, "knee_flexion_stance") <= hi, v
+
+
+def test_the_swing_knee_folds_as_runners_do(runs, run5):
+    # peak swing knee flexion 75-130° (Novacheck 1998): folded, but not the 140-149° that a
+    # swing cost blind to the fold gave at speed (runner_usd.fitness, the fold cost)
+    lo, hi = RANGES[5.0]["knee_flexion_swing"]
+    assert lo <= run5[1]["knee_flexion_swing"] <= hi, run5[1]["knee_flexion_swing"]
+    for v in (2.0, 10.0):
+        assert lo <= median(runs, v, "knee_flexion_swing") <= hi, v
 
 
 def test_head_steady_and_arms_counter_swing_with_flexed_elbows(run5):

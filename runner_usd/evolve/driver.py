@@ -139,9 +139,9 @@ def evolve(spec: EvolveSpec, seed: int = 0, evaluate: Callable | None = None, *,
 
 # The grid of starting_gene: landing angle θ₀ (rad) and stiffness κ relative to the default's;
 # together they decide whether a spring hop has a steady cycle at a speed (the swing genes
-# mostly do not).
-# The band of steady cycles is narrow at a jog (at 3 m/s, 3 of these 648 genes have one).
-START_ANGLES = np.linspace(0.15, 0.80, 27)  # rad
+# mostly do not). The band of steady cycles is narrow at a jog (at 2 m/s, 2 of these 744 genes
+# have one, both landing steeply: θ₀ 0.05 and 0.1), so the angles start at the gene's bound.
+START_ANGLES = np.linspace(0.05, 0.80, 31)  # rad
 START_STIFFNESS = np.geomspace(0.1, 4.0, 24)  # 1, times the body's default κ
 
 

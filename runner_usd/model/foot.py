@@ -40,14 +40,19 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_OFF a fi
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
   and cadence also have a human stance knee (35–50°; the fixed foot: none).
-* PUSH_OFF is a fit, with the objective's weights (:data:`runner_usd.fitness.NATURAL_WEIGHTS`,
-  whose docstring has the data and the held-out speeds): 0.165, 0.14 m for the adult. The
-  objective alone would put it near 0.175 (with the push-off swept over 0.1–0.25, the other
-  weights fixed, the best eval of 128 × 40 evolutions lay there at 3, 5 and 10 m/s alike).
-  Less push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more, and
-  they land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound. At a jog it sets the
-  contact: at 2 m/s with 0.13 the contacts were 0.34 s (runners 0.28–0.36), with 0.165 they are
-  0.39 s, and stiffer springs there have no steady cycle.
+* PUSH_OFF and PUSH_RAMP are a fit, with the objective's weights
+  (:data:`runner_usd.fitness.NATURAL_WEIGHTS`, whose docstring has the data and the held-out
+  speeds): 0.175 (0.15 m for the adult), complete 0.65·l past the centre of pressure. Less
+  push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more, and they
+  land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound. At a jog it sets the
+  contact, and the jog is where the model misses: the push-off lengthens the leg by the same
+  share at every speed, and at 2 m/s a stiff spring's push-off puts in more energy than its
+  short flight and the braking of eq 2's constant ẋ take out, so its only steady cycle is a
+  bound (cadence under 60 steps/min); the steady jogs are soft-sprung, long (0.37–0.44 s) and
+  slow (118–135 steps/min). Measured and not kept: a push-off of 0.12 or 0.14 opens stiffer
+  jogs (0.33–0.36 s) but they stay under 150 steps/min and the faster runs suffer; a
+  Hunt–Crossley damper in the leg opens them too, but costs the sprints more (0.3 s/m: 5.9 BW
+  and 277 steps/min at 10 m/s).
 * On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
@@ -67,8 +72,8 @@ __all__ = ["COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
 
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
-PUSH_OFF = 0.165  # 1, growth of the spring's rest length by toe-off, in units of l
-PUSH_RAMP = 0.5  # 1, the hip's place past the centre of pressure where it is complete, in l
+PUSH_OFF = 0.175  # 1, growth of the spring's rest length by toe-off, in units of l
+PUSH_RAMP = 0.65  # 1, the hip's place past the centre of pressure where it is complete, in l
 PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
 # The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share
 # of the leg's reach l short of it; the leg then approaches l smoothly (toe_pivot).

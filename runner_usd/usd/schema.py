@@ -97,7 +97,8 @@ SCORE_ATTRS: tuple[Attr, ...] = (
          "The angular-acceleration part of E_r, eq 14 as printed over the actuated joints. "
          "Unit: 1 (dimensionless).", "score"),
     Attr("metabolic", "runner:score:metabolic", "double",
-         "The metabolic part of E_r: bounce, leg swing, cubed muscle stress and support "
+         "The metabolic part of E_r: bounce, leg swing, cubed muscle stress, support and the "
+         "knee's fold "
          "(runner_usd.fitness.metabolic). Unit: 1 (dimensionless).", "score"),
     Attr("eval", "runner:score:eval", "double",
          "Fitness eval of eq 15 (or its beta form, eq 16); lower is better. Unit: 1 "
