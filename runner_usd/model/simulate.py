@@ -497,6 +497,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     """
     reason = steps.reason.copy()
     B = len(genes)
+    steps.kernel_inputs()  # once for the batch; the blocks' steps.take(sl) slice them
     grid_h = steps.duration / n_grid  # ≤ h
     out["grid_h"][idx] = grid_h
     eta = genes[:, G.INDEX["eta"]]

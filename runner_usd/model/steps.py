@@ -18,7 +18,7 @@ leg at −w, right at +w). Arrays are ``(B, ...)`` over a population.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -112,6 +112,9 @@ class Steps:
     duration: np.ndarray
     steady: bool
     reason: np.ndarray
+    # The kernel's per-individual and per-step inputs (legs_arrays), computed once per batch and
+    # model and sliced by take(): every block of the grid and the phase nodes reads them.
+    _inputs: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def num_steps(self) -> int:
@@ -125,10 +128,13 @@ class Steps:
     def take(self, idx) -> Steps:
         """The individuals ``idx`` (an index array or slice) as a new batch."""
         kw = {}
-        for name in self.__dataclass_fields__:
-            v = getattr(self, name)
-            kw[name] = v[idx] if isinstance(v, np.ndarray) else v
-        return Steps(**kw)
+        for name, f in self.__dataclass_fields__.items():
+            if f.init:
+                v = getattr(self, name)
+                kw[name] = v[idx] if isinstance(v, np.ndarray) else v
+        out = Steps(**kw)
+        out._inputs.update({k: tuple(a[idx] for a in v) for k, v in self._inputs.items()})
+        return out
 
     # -- kinematics -------------------------------------------------------------------------
 
@@ -228,24 +234,41 @@ class Steps:
         # pressure, support_x ahead of the ankle (with the ankle the CM sat behind the foot's
         # support and the trunk leaned back); on the rolling foot the point of the spring's
         # line (centre of pressure to hip) at the CM's height (_target_terms).
-        cfg = self._takeoff_configs()
-        par = np.stack([self.l, self.xdot, self.theta0, self.alpha, self.Sx, self.Sy, self.Lx,
-                        self.Ly, self.thigh, self.shank, self.half_width,
-                        self.duration, self.stride, np.arctan2(self.Lx, -self.Ly),
-                        legs.hip_angle(np.hypot(self.Lx, self.Ly), self.thigh, self.shank),
-                        legs.hip_angle(self.l, self.thigh, self.shank), self.toe_x, self.toe_y,
-                        self.cop] + self._target_terms(), axis=1)
-        step = np.stack([self.t0, self.ts, self.T, self.y_to, self.v_to, self.foot_x,
-                         cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"], cfg["thl_sup"]]
-                        + [cfg[f"m{e}_{n}"] for e in (0, 1)
-                           for n in ("phi_sup", "thl_sup", "phi_lift", "thl_lift")], axis=-1)
-        yva = np.stack([self.y, self.v, self.a], axis=-1)
+        par, step, yva = self.kernel_inputs()
         f = np.empty((24, B, Q))
         i = np.empty((3, B, Q), dtype=np.int64)
         kernels.parallel(lambda sl: kernels.legs_at(
             t[sl], bool(self.steady), float(self.h), float(hopper.GRAVITY), par[sl], step[sl],
             yva[sl], f[:, sl], i[:, sl], foot.soft_reach()), kernels.chunks(B))
         return f, i
+
+    def kernel_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The per-individual inputs of :func:`runner_usd.model.kernels.legs_at`, computed once
+        for the model that runs (:mod:`runner_usd.variant`) and kept (sliced by :meth:`take`).
+
+        Returns
+        -------
+        par : (B, 22) float64
+        step : (B, S, 18) float64
+        yva : (B, S, K, 3) float64
+            See :func:`runner_usd.model.kernels.legs_at`.
+        """
+        model = variant.current()
+        if model not in self._inputs:
+            cfg = self._takeoff_configs()
+            par = np.stack([self.l, self.xdot, self.theta0, self.alpha, self.Sx, self.Sy,
+                            self.Lx, self.Ly, self.thigh, self.shank, self.half_width,
+                            self.duration, self.stride, np.arctan2(self.Lx, -self.Ly),
+                            legs.hip_angle(np.hypot(self.Lx, self.Ly), self.thigh, self.shank),
+                            legs.hip_angle(self.l, self.thigh, self.shank), self.toe_x,
+                            self.toe_y, self.cop] + self._target_terms(), axis=1)
+            step = np.stack([self.t0, self.ts, self.T, self.y_to, self.v_to, self.foot_x,
+                             cfg["phi_sup"], cfg["phi_lift"], cfg["thl_lift"], cfg["thl_sup"]]
+                            + [cfg[f"m{e}_{n}"] for e in (0, 1)
+                               for n in ("phi_sup", "thl_sup", "phi_lift", "thl_lift")], axis=-1)
+            yva = np.stack([self.y, self.v, self.a], axis=-1)
+            self._inputs[model] = (par, step, yva)
+        return self._inputs[model]
 
     def _target_terms(self) -> list:
         """Eq 9's target terms for the kernel, (B,) each: the share of the spring's line at the
