@@ -237,47 +237,20 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
                                                    for a in (cop, push, ramp, start)), l)[:4]
     vmax = 3.0 * np.sqrt(2 * -GRAVITY * l) + 1.0
     frac = np.geomspace(0.01, 1.0, grid)
-    cand = -(frac[None, :] * vmax[:, None])  # (B, M), from small |v| to large
-    P = [a[:, None] for a in (l, xdot, kappa, m, theta0)]
-    vn, reason = step_map(*P, cand, h, cop[:, None], push[:, None], ramp[:, None],
-                          start[:, None])
-    f = vn - cand
-    sign_change = (f[:, :-1] * f[:, 1:] <= 0) & np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:])
-    has = sign_change.any(axis=1)
-    first = np.argmax(sign_change, axis=1)
-    rows = np.arange(len(l))
-    a, b = cand[rows, first], cand[rows, first + 1]
-    fa, fb = f[rows, first], f[rows, first + 1]
-    fa, fb = np.where(has, fa, -1.0), np.where(has, fb, 1.0)
-    side = np.zeros(len(l))
-    c = 0.5 * (a + b)
-    # Illinois regula falsi, each individual until its bracket has closed to REL_TOL of v (or
-    # for ``iters`` rounds): when to stop depends on the individual alone, so a gene's result
-    # does not depend on the rest of its batch.
-    todo = np.flatnonzero(has)
-    for _ in range(iters):
-        if not len(todo):
-            break
-        at, bt, fat, fbt, st = a[todo], b[todo], fa[todo], fb[todo], side[todo]
-        den = fbt - fat
-        ct = np.where(den != 0, (at * fbt - bt * fat) / np.where(den != 0, den, 1.0),
-                      0.5 * (at + bt))
-        vc, _ = step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct, h,
-                         cop[todo], push[todo], ramp[todo], start[todo])
-        fc = np.nan_to_num(vc - ct)
-        right = fc * fbt > 0  # c replaces b
-        left = ~right & (fc * fat > 0)  # c replaces a
-        exact = ~right & ~left
-        fat = np.where(right & (st == -1), fat / 2, fat)
-        fbt = np.where(left & (st == 1), fbt / 2, fbt)
-        bt, fbt = np.where(right, ct, bt), np.where(right, fc, fbt)
-        at, fat = np.where(left, ct, at), np.where(left, fc, fat)
-        at, bt = np.where(exact, ct, at), np.where(exact, ct, bt)
-        fat, fbt = np.where(exact, 0.0, fat), np.where(exact, 0.0, fbt)
-        a[todo], b[todo], fa[todo], fb[todo], c[todo] = at, bt, fat, fbt, ct
-        side[todo] = np.where(right, -1.0, np.where(left, 1.0, st))
-        todo = todo[np.abs(bt - at) > REL_TOL * np.abs(ct)]
-    v = np.where(has, c, np.nan)
-    # Report why a gene has no cycle: the failure seen for most candidates, else NO_CYCLE.
-    fail = np.where((reason != REASON_OK).all(axis=1), reason[:, 0], REASON_NO_CYCLE)
-    return v, np.where(has, REASON_OK, fail)
+    cand = np.ascontiguousarray(-(frac[None, :] * vmax[:, None]))  # (B, M), small |v| to large
+    # Each individual's scan stops at its first sign change, and its Illinois regula falsi runs
+    # until its bracket has closed to REL_TOL of v (or for ``iters`` rounds): when to stop
+    # depends on the individual alone, so a gene's result does not depend on the rest of its
+    # batch. Compiled (kernels.steady_search), with the numbers of the batched numpy scan.
+    cop, push, ramp, start = (np.ascontiguousarray(a) for a in (cop, push, ramp, start))
+    flat = [np.ascontiguousarray(a) for a in (l, xdot, kappa / m, theta0, l * np.cos(theta0))]
+    # eq 2's loop bound, as stance's (the hip is past the foot and the leg past its rest)
+    max_steps = (np.ceil((l * (1 + np.sin(theta0)) + push) / (xdot * (1.0 - cop) * h))
+                 .astype(np.int64) + 3)
+    v = np.empty(len(l))
+    reason = np.empty(len(l), dtype=np.int64)
+    kernels.parallel(lambda sl: kernels.steady_search(
+        *(a[sl] for a in flat), max_steps[sl], cand[sl], float(h), float(GRAVITY),
+        *(a[sl] for a in (cop, push, ramp, start)), int(iters), float(REL_TOL), v[sl],
+        reason[sl]), kernels.chunks(len(l)))
+    return v, reason

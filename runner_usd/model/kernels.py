@@ -28,7 +28,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
-__all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
+__all__ = ["balance_run", "stance", "stance_samples", "steady_search", "quintic", "legs_at",
+           "leg_grid",
            "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum", "THREADS",
            "thread_count",
            "chunks", "parallel", "each"]
@@ -298,6 +299,72 @@ def _reach(theta_l, thigh, shank):  # pragma: no cover - compiled
     return thigh * np.cos(theta_l) + np.sqrt(max(shank * shank - (thigh * st) * (thigh * st), 0.0))
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ramp,
+                start):  # pragma: no cover - compiled
+    """One individual's eq 2 from touchdown to takeoff: the body of :func:`stance`'s loop.
+
+    Returns
+    -------
+    reason : int
+        0, or 1 where the hip reached the ground.
+    duration, y_to, v_to, x_to : float
+        At takeoff (s, m, m/s, m from the centre of pressure).
+    n : int
+        The last compressed sample (0 where there is none).
+    stop : int
+        The iteration at which it stopped.
+    """
+    reason = 0
+    x0 = -l * np.sin(theta0)
+    u = xdot * (1.0 - cop)  # the hip's speed over the centre of pressure
+    y_cur = l * np.cos(theta0)
+    y_prev = y_cur - v_td * h
+    y_prev2 = y_prev
+    d_prev = l
+    n, y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    r_n, r_n1 = l, l
+    running = True
+    stop = max_steps - 1
+    r_prev = l
+    for k in range(max_steps):
+        x = x0 + u * (k * h)
+        r, _ = _rest(x, x0 * start, l, push, ramp)
+        d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m, h, gravity)
+        if k > 0:
+            if d > r:
+                n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
+                d_n, d_n1, r_n, r_n1 = d_prev, d, r_prev, r
+                running = False
+            elif y_cur <= 0:
+                reason = 1
+                running = False
+        y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
+        d_prev, r_prev = d, r
+        if not running:
+            stop = k
+            break
+    if running:  # the loop bound guarantees a crossing: anything still running is degenerate
+        reason = 1
+    # the crossing d = rest on the quintic through samples n, n+1: a linear guess, then Newton
+    v_n = (y_n1 - y_nm1) / (2 * h)
+    v_n1 = (y_n2 - y_n) / (2 * h)
+    a_n = (y_n1 - 2 * y_n + y_nm1) / (h * h)
+    a_n1 = (y_n2 - 2 * y_n1 + y_n) / (h * h)
+    n_safe = max(n, 0)
+    f = min(max((r_n - d_n) / max((d_n1 - d_n) - (r_n1 - r_n), 1e-15), 0.0), 1.0)
+    for _ in range(3):
+        y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
+        x_f = x0 + u * ((n_safe + f) * h)
+        d_f = np.sqrt(x_f * x_f + y_f * y_f)
+        r_f, dr_f = _rest(x_f, x0 * start, l, push, ramp)
+        slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
+        f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
+    duration = (n_safe + f) * h
+    y_to, v_to = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
+    return reason, duration, y_to, v_to, x0 + u * duration, n_safe, stop
+
+
 @numba.njit(cache=True, nogil=True)
 def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ramp,
            start):  # pragma: no cover - compiled
@@ -339,58 +406,119 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ra
     n_out = np.zeros(N, dtype=np.int64)
     last_k = -1  # the batch's loop: the iteration at which its last individual stopped
     for i in range(N):  # each individual's recursion, as far as it runs
-        x0 = -l[i] * np.sin(theta0[i])
-        u = xdot[i] * (1.0 - cop[i])  # the hip's speed over the centre of pressure
-        y_cur = l[i] * np.cos(theta0[i])
-        y_prev = y_cur - v_td[i] * h
-        y_prev2 = y_prev
-        d_prev = l[i]
-        n, y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        r_n, r_n1 = l[i], l[i]
-        running = True
-        stop = max_steps - 1
-        r_prev = l[i]
-        for k in range(max_steps):
-            x = x0 + u * (k * h)
-            r, _ = _rest(x, x0 * start[i], l[i], push[i], ramp[i])
-            d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
-            if k > 0:
-                if d > r:
-                    n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
-                    d_n, d_n1, r_n, r_n1 = d_prev, d, r_prev, r
-                    running = False
-                elif y_cur <= 0:
-                    reason[i] = 1
-                    running = False
-            y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
-            d_prev, r_prev = d, r
-            if not running:
-                stop = k
-                break
-        if running:  # the loop bound guarantees a crossing: anything still running is degenerate
-            reason[i] = 1
+        r, dur, y_to, v_to, x_to, n, stop = _stance_one(
+            l[i], xdot[i], k_over_m[i], theta0[i], v_td[i], h, max_steps, gravity, cop[i],
+            push[i], ramp[i], start[i])
+        reason[i] = r
+        takeoff[i, 0], takeoff[i, 1], takeoff[i, 2], takeoff[i, 3] = dur, y_to, v_to, x_to
+        n_out[i] = n
         last_k = max(last_k, stop)
-        # the crossing d = rest on the quintic through samples n, n+1: a linear guess, then
-        # Newton
-        v_n = (y_n1 - y_nm1) / (2 * h)
-        v_n1 = (y_n2 - y_n) / (2 * h)
-        a_n = (y_n1 - 2 * y_n + y_nm1) / (h * h)
-        a_n1 = (y_n2 - 2 * y_n1 + y_n) / (h * h)
-        n_safe = max(n, 0)
-        f = min(max((r_n - d_n) / max((d_n1 - d_n) - (r_n1 - r_n), 1e-15), 0.0), 1.0)
-        for _ in range(3):
-            y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
-            x_f = x0 + u * ((n_safe + f) * h)
-            d_f = np.sqrt(x_f * x_f + y_f * y_f)
-            r_f, dr_f = _rest(x_f, x0 * start[i], l[i], push[i], ramp[i])
-            slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
-            f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
-        duration = (n_safe + f) * h
-        y_to, v_to = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
-        takeoff[i, 0], takeoff[i, 1], takeoff[i, 2] = duration, y_to, v_to
-        takeoff[i, 3] = x0 + u * duration
-        n_out[i] = n_safe
     return reason, takeoff, n_out, last_k
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _step_map_one(l, xdot, k_over_m, theta0, y_f, v_td, h, max_steps, gravity, cop, push, ramp,
+                  start):  # pragma: no cover - compiled
+    """runner_usd.model.hopper.step_map for one touchdown velocity, operation for operation:
+    eq 2's stance, then eq 4's flight back to the touchdown height ``y_f``. Returns the next
+    touchdown velocity (NaN where the step fails) and the reason code (0, 1 or 2)."""
+    reason, _, y_to, v_to, _, _, _ = _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps,
+                                                 gravity, cop, push, ramp, start)
+    if reason != 0:
+        return np.nan, reason
+    disc = v_to * v_to + 2 * gravity * (y_f - y_to)  # eq 4 (hopper.jump_time)
+    if not disc >= 0:
+        return np.nan, 2
+    T = (-v_to - np.sqrt(disc)) / gravity
+    if not T > 0:
+        return np.nan, 2
+    return v_to + gravity * T, 0
+
+
+@numba.njit(cache=True, nogil=True)
+def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, cop, push, ramp,
+                  start, iters, rel_tol, v_out, reason_out):  # pragma: no cover - compiled
+    """The steady touchdown velocity: :func:`runner_usd.model.hopper.steady_touchdown_velocity`.
+
+    Each individual's candidates are tried in order (from small |v| to large) only until the
+    first sign change of f(v) = step(v) − v, which is all the scan of the whole grid used; then
+    Illinois regula falsi, operation for operation as the batched numpy (whose bits it gives).
+
+    Parameters
+    ----------
+    l, xdot, k_over_m, theta0 : (N,) float64
+        As :func:`stance`.
+    y_f : (N,) float64
+        The touchdown height l·cos θ₀, m (eq 4's end).
+    max_steps : (N,) int64
+        Each individual's loop bound of eq 2 (:func:`stance`'s; a larger one gives the same).
+    cand : (N, M) float64
+        The candidate touchdown velocities, m/s, from small |v| to large.
+    h, gravity : float
+    cop, push, ramp, start : (N,) float64
+        The rolling foot, as :func:`stance`.
+    iters : int
+        At most this many rounds of regula falsi.
+    rel_tol : float
+        The bracket's closing width relative to |v|.
+    v_out : (N,) float64
+        Written: the steady touchdown velocity, m/s (NaN where none).
+    reason_out : (N,) int64
+        Written: 0, 3 (no cycle) or the failure of every candidate (1 or 2).
+    """
+    N, M = cand.shape
+    for i in range(N):
+        li, xi, ki, ti, yi, ms = l[i], xdot[i], k_over_m[i], theta0[i], y_f[i], max_steps[i]
+        ci, pi, ri, si = cop[i], push[i], ramp[i], start[i]
+        has = False
+        all_failed = True
+        first_reason = 0
+        a = b = fa = fb = 0.0
+        f_prev = np.nan
+        for j in range(M):
+            vn, r = _step_map_one(li, xi, ki, ti, yi, cand[i, j], h, ms, gravity, ci, pi, ri,
+                                  si)
+            if j == 0:
+                first_reason = r
+            if r == 0:
+                all_failed = False
+            f = vn - cand[i, j]
+            if j > 0 and f_prev * f <= 0 and np.isfinite(f_prev) and np.isfinite(f):
+                has = True
+                a, b, fa, fb = cand[i, j - 1], cand[i, j], f_prev, f
+                break
+            f_prev = f
+        if not has:
+            v_out[i] = np.nan
+            reason_out[i] = first_reason if all_failed else 3
+            continue
+        side = 0.0
+        c = 0.5 * (a + b)
+        for _ in range(iters):
+            den = fb - fa
+            c = (a * fb - b * fa) / den if den != 0 else 0.5 * (a + b)
+            vc, _ = _step_map_one(li, xi, ki, ti, yi, c, h, ms, gravity, ci, pi, ri, si)
+            fc = vc - c
+            if np.isnan(fc):  # np.nan_to_num
+                fc = 0.0
+            elif np.isinf(fc):
+                fc = 1.7976931348623157e308 if fc > 0 else -1.7976931348623157e308
+            right = fc * fb > 0  # c replaces b
+            left = (not right) and fc * fa > 0  # c replaces a
+            if right:
+                if side == -1:
+                    fa = fa / 2
+                b, fb, side = c, fc, -1.0
+            elif left:
+                if side == 1:
+                    fb = fb / 2
+                a, fa, side = c, fc, 1.0
+            else:
+                a, b, fa, fb = c, c, 0.0, 0.0
+            if not abs(b - a) > rel_tol * abs(c):
+                break
+        v_out[i] = c
+        reason_out[i] = 0
 
 
 @numba.njit(cache=True, nogil=True)
