@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 __all__ = ["balance_run", "stance", "stance_samples", "steady_search", "quintic", "legs_at",
-           "leg_grid",
+           "leg_grid", "leg_points",
            "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum", "THREADS",
            "thread_count",
            "chunks", "parallel", "each"]
@@ -753,6 +753,46 @@ def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
                 lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah[b])
                            + coef[b, leg, 4])
             out[4, b, q], out[5, b, q] = lower_x, lower_y
+
+
+@numba.njit(cache=True, nogil=True)
+def leg_points(t, steady, h, gravity, par, step, yva, soft, ah, thigh, shank, coef,
+               out):  # pragma: no cover - compiled
+    """:func:`legs_at` and :func:`leg_grid` one individual at a time, keeping what the balance
+    grid and the phase nodes read (runner_usd.model.simulate._leg_grid).
+
+    The same two kernels run on one individual's row through a scratch that stays in cache,
+    instead of a pass over the batch's (24, B, Q) arrays out to memory and back: the same
+    numbers, fewer bytes moved.
+
+    Parameters
+    ----------
+    t, steady, h, gravity, par, step, yva, soft
+        As :func:`legs_at`.
+    ah, thigh, shank, coef
+        As :func:`leg_grid`.
+    out : (11, B, Q) float64
+        Written: thigh_l, knee_l, thigh_r, knee_r (rad), lower_x, lower_y (kg·m), the pelvis
+        over the ground (y_hip + ankle height, m), target_x − x_hip (m), target_z (m),
+        swing_low (m) and swing_reach (1).
+    """
+    B, Q = t.shape
+    f = np.empty((24, 1, Q))
+    i = np.empty((3, 1, Q), dtype=np.int64)
+    g = np.empty((6, 1, Q))
+    for b in range(B):
+        r = slice(b, b + 1)
+        legs_at(t[r], steady, h, gravity, par[r], step[r], yva[r], f, i, soft)
+        leg_grid(f, ah[r], thigh[r], shank[r], coef[r], g)
+        a_b = ah[b]
+        for q in range(Q):
+            for k in range(6):
+                out[k, b, q] = g[k, 0, q]
+            out[6, b, q] = f[1, 0, q] + a_b
+            out[7, b, q] = f[3, 0, q] - f[0, 0, q]
+            out[8, b, q] = f[4, 0, q]
+            out[9, b, q] = f[5, 0, q]
+            out[10, b, q] = f[6, 0, q]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -23,7 +23,8 @@ from ..errors import ParameterError
 from ..motion import Motion
 from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
-from . import balance, kernels, legs
+from . import balance, foot, kernels, legs
+from .hopper import GRAVITY
 from .steps import Steps, free_steps, steady_steps
 
 __all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
@@ -282,8 +283,7 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
         pelvis), ``target_z`` (m); and (b,) ``reach``, ``low`` (the worst
         lifted-foot reach, 1, and height, m, over the grid).
     """
-    f, _ = steps.legs_arrays(t)
-    col = (slice(None), None)
+    t = np.ascontiguousarray(t, dtype=np.float64)
     seg = {s.name: s for s in character.segments}
     coef = np.empty((len(t), 2, 5))
     for k, side in enumerate(("l", "r")):
@@ -297,14 +297,18 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
         coef[:, k, 2] = m_t + m_s * (1 - f_s)  # of the hip height
         coef[:, k, 3] = m_f * f_f * geo.toe[:, 0]
         coef[:, k, 4] = m_f * f_f * geo.toe[:, 1]
-    g = np.empty((6,) + t.shape)
-    kernels.parallel(lambda sl: kernels.leg_grid(f[:, sl], geo.ankle_height[sl], geo.thigh[sl],
-                                                 geo.shank[sl], coef[sl], g[:, sl]),
-                     kernels.chunks(len(t)))
-    out = {"pelvis_y": f[1] + geo.ankle_height[col],  # the pelvis over the ground, m
+    # the hopper's legs (eq 1–9, kernels.legs_at) and eq 5's angles with eq 10's leg moments
+    # (kernels.leg_grid), an individual at a time through a scratch that stays in cache
+    par, step, yva = steps.kernel_inputs()
+    g = np.empty((11,) + t.shape)
+    kernels.parallel(lambda sl: kernels.leg_points(
+        t[sl], bool(steps.steady), float(steps.h), float(GRAVITY), par[sl], step[sl], yva[sl],
+        foot.soft_reach(), geo.ankle_height[sl], geo.thigh[sl], geo.shank[sl], coef[sl],
+        g[:, sl]), kernels.chunks(len(t)))
+    out = {"pelvis_y": g[6],  # the pelvis over the ground, m
            "thigh_l": g[0], "knee_l": g[1], "thigh_r": g[2], "knee_r": g[3],
-           "lower_x": g[4], "lower_y": g[5], "target_x": f[3] - f[0], "target_z": f[4],
-           "reach": np.max(f[6], axis=1), "low": np.min(f[5], axis=1)}
+           "lower_x": g[4], "lower_y": g[5], "target_x": g[7], "target_z": g[8],
+           "reach": np.max(g[10], axis=1), "low": np.min(g[9], axis=1)}
     return out
 
 
