@@ -270,17 +270,25 @@ def _rest(x, x_start, l, push, ramp):  # pragma: no cover - compiled
     return l + push * (z * z * (3.0 - 2.0 * z)), push * 6.0 * z * (1.0 - z) / span
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _norm(x, y):  # pragma: no cover - compiled
+    """√(x² + y²), as eq 2's own leg length (:func:`_eq2`). np.hypot guards against overflow
+    and underflow, which lengths of a metre never meet, at about nine times the cost of the
+    square root (27 ns against 3 here); the two differ in the last bit at most."""
+    return np.sqrt(x * x + y * y)
+
+
 @numba.njit(cache=True, nogil=True)
 def _toe_pivot(hx, hy, reach, toe_x, toe_y, soft):  # pragma: no cover - compiled
     """runner_usd.model.foot.toe_pivot for scalars, operation for operation: the supporting
     ankle (from its flat place), the foot's pitch and the hip-to-ankle distance."""
-    d = np.hypot(hx, hy)
+    d = _norm(hx, hy)
     r0, delta = (1.0 - soft) * reach, soft * reach
     if not (soft > 0 and hx > 0 and d > r0):
         return 0.0, 0.0, 0.0, d
     r = r0 + delta * np.tanh((d - r0) / delta)
     ex, ey = hx - toe_x, hy - toe_y
-    D = max(np.hypot(ex, ey), 1e-12)
+    D = max(_norm(ex, ey), 1e-12)
     ex, ey = ex / D, ey / D
     rb2 = toe_x * toe_x + toe_y * toe_y
     rb = np.sqrt(rb2)
@@ -632,9 +640,9 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
                 sup_dx = foot_sup_x + ank_x - x_hip
                 sup_dy = y_hip - ank_y
                 sup_phi = np.arctan2(sup_dx, sup_dy)
-                sup_d = np.hypot(sup_dx, sup_dy)
+                sup_d = _norm(sup_dx, sup_dy)
                 lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
-                lift_d_st = np.hypot(lift_dx, lift_dy)
+                lift_d_st = _norm(lift_dx, lift_dy)
                 lift_phi = np.arctan2(lift_dx, -lift_dy)
                 lift_d = min(lift_d_st, reach)
                 # sin φ and cos φ from the leg vectors themselves (no more trigonometry)

@@ -87,6 +87,11 @@ EFFORT_NODES = 96
 # ankle–toe offset ahead of FOOT. (The rolling foot, runner_usd.model.foot, moves it instead.)
 SUPPORT_SHARE = (0.45 - 0.25) / 0.75  # 1
 
+# A steady cycle's phase nodes are computed for its first step only, the second being the first
+# mirrored (_node_legs); False computes both, for the tests' comparison.
+MIRROR_NODES = True
+MIRROR_RTOL = 1e-9  # relative, the scores' change from mirroring the second step's nodes
+
 CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
 KIN_CHUNK = 128  # individuals per slice of the grid kinematics (temporaries stay in cache)
 _FOOT_TOL = 1e-3  # m, how far a lifted foot may dip below the ground (numerical slack)
@@ -312,6 +317,31 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
     return out
 
 
+def _node_legs(steps: Steps, geo: Geometry, character: Character, t_nodes):
+    """:func:`_leg_grid`'s leg angles and pelvis height at the phase nodes (:func:`_phase_nodes`).
+
+    A steady cycle's second step is its first mirrored (the same stance and flight,
+    :func:`runner_usd.model.steps.steady_steps`, on the other leg), so its nodes' angles are
+    the first step's with left and right exchanged, and only the first step's are computed:
+    half the nodes' kinematics. Computed apart, the second step's differed from these by
+    rounding alone (its τ was recovered as (t₀ + τ) − t₀, an ulp of t₀ off, and the feet's x
+    carried t₀'s travel): the scores change by less than :data:`MIRROR_RTOL`
+    (tests/test_kernels.py).
+
+    Returns
+    -------
+    dict of (b, P·M) float64
+        ``thigh_l``, ``knee_l``, ``thigh_r``, ``knee_r`` (rad), ``pelvis_y`` (m).
+    """
+    if not steps.steady or steps.num_steps != 2 or not MIRROR_NODES:
+        return _leg_grid(steps, geo, character, t_nodes)
+    half = t_nodes.shape[1] // 2  # the first step's stance and flight nodes
+    g = _leg_grid(steps, geo, character, t_nodes[:, :half])
+    other = {"thigh_l": "thigh_r", "knee_l": "knee_r", "thigh_r": "thigh_l", "knee_r": "knee_l",
+             "pelvis_y": "pelvis_y"}
+    return {k: np.concatenate([g[k], g[m]], axis=1) for k, m in other.items()}
+
+
 def _leg_mass(geo: Geometry, character: Character):
     """The legs' mass (B,) kg and their lateral mass moment Σ m·z (B,) kg·m (constant)."""
     mass = moment = 0.0
@@ -532,7 +562,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
         t_nodes, length = node_t[sl.start] = _phase_nodes(st_sl, EFFORT_NODES)
-        gn = _leg_grid(st_sl, geo_sl, character, t_nodes)
+        gn = _node_legs(st_sl, geo_sl, character, t_nodes)
         for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
             out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
