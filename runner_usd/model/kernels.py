@@ -141,6 +141,7 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
     e1 = s0[:, 3] - s0[:, 4]
     e2 = s0[:, 4] - s0[:, 5]
     n_run = n_end[0] if B else 0
+    half = arm_balance == 0.5  # ARM_BALANCE: the arms turn by half the lean
     for n in range(n_run):  # time outside, individuals inside: rows are contiguous
         for i in range(running[n]):
             zi, xi = z[i], x[i]
@@ -159,7 +160,11 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
             cr, sr = np.cos(xi), np.sin(xi)
             y_r = uy * cr - cz[i] * sr
             z_r = uy * sr + cz[i] * cr
-            u_x = ux * np.cos(zi) + y_r * np.sin(zi)
+            if half:  # the lean from the arms' half angle (2 ulp): two of eight sines saved
+                c_z, s_z = cb * cb - sb * sb, 2.0 * sb * cb
+            else:
+                c_z, s_z = np.cos(zi), np.sin(zi)
+            u_x = ux * c_z + y_r * s_z
             # eq 11–13 and eq 12 as printed, in backward differences (balance.Rule.run)
             step_z = d1[i] - 0.5 * d2[i] + (Px[n, i] - Q[i] * u_x)
             step_x = e1[i] - 0.5 * e2[i] + (Pz[n, i] - Q[i] * z_r)

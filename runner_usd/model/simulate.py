@@ -317,29 +317,22 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
     return out
 
 
-def _node_legs(steps: Steps, geo: Geometry, character: Character, t_nodes):
-    """:func:`_leg_grid`'s leg angles and pelvis height at the phase nodes (:func:`_phase_nodes`).
+def _mirrored(steps: Steps) -> bool:
+    """Whether the phase nodes of the second step are the first step's mirrored.
 
-    A steady cycle's second step is its first mirrored (the same stance and flight,
-    :func:`runner_usd.model.steps.steady_steps`, on the other leg), so its nodes' angles are
-    the first step's with left and right exchanged, and only the first step's are computed:
-    half the nodes' kinematics. Computed apart, the second step's differed from these by
-    rounding alone (its τ was recovered as (t₀ + τ) − t₀, an ulp of t₀ off, and the feet's x
-    carried t₀'s travel): the scores change by less than :data:`MIRROR_RTOL`
-    (tests/test_kernels.py).
-
-    Returns
-    -------
-    dict of (b, P·M) float64
-        ``thigh_l``, ``knee_l``, ``thigh_r``, ``knee_r`` (rad), ``pelvis_y`` (m).
+    A steady cycle's second step is its first on the other leg (the same stance and flight,
+    :func:`runner_usd.model.steps.steady_steps`), so its nodes' angles are the first step's
+    with left and right exchanged, and only the first step's are computed: half the nodes'
+    kinematics. Computed apart, the second step's differed from these by rounding alone (its τ
+    was recovered as (t₀ + τ) − t₀, an ulp of t₀ off, and the feet's x carried t₀'s travel):
+    the scores change by less than :data:`MIRROR_RTOL` (tests/test_kernels.py).
     """
-    if not steps.steady or steps.num_steps != 2 or not MIRROR_NODES:
-        return _leg_grid(steps, geo, character, t_nodes)
-    half = t_nodes.shape[1] // 2  # the first step's stance and flight nodes
-    g = _leg_grid(steps, geo, character, t_nodes[:, :half])
-    other = {"thigh_l": "thigh_r", "knee_l": "knee_r", "thigh_r": "thigh_l", "knee_r": "knee_l",
-             "pelvis_y": "pelvis_y"}
-    return {k: np.concatenate([g[k], g[m]], axis=1) for k, m in other.items()}
+    return MIRROR_NODES and steps.steady and steps.num_steps == 2
+
+
+# the node series of the second step from the first's (_mirrored)
+_OTHER_LEG = {"thigh_l": "thigh_r", "knee_l": "knee_r", "thigh_r": "thigh_l", "knee_r": "knee_l",
+              "fold_l": "fold_r", "fold_r": "fold_l"}
 
 
 def _leg_mass(geo: Geometry, character: Character):
@@ -562,19 +555,33 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
         t_nodes, length = node_t[sl.start] = _phase_nodes(st_sl, EFFORT_NODES)
-        gn = _node_legs(st_sl, geo_sl, character, t_nodes)
-        for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
-            out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
+        # A steady cycle's second step is its first mirrored: its nodes' values are the first
+        # step's with the legs exchanged (_mirrored), computed once.
+        mirror = _mirrored(st_sl)
+        half = t_nodes.shape[1] // 2 if mirror else t_nodes.shape[1]
+        gn = _leg_grid(st_sl, geo_sl, character, t_nodes[:, :half])
+        ln = length[:, :length.shape[1] // 2] if mirror else length
+        node = {}
+        for k in ("thigh_l", "knee_l", "thigh_r", "knee_r"):
+            node[k], dt = _phase_acc(gn[k], ln)
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
-        out["node_vacc"][rows], _ = _phase_acc(hip_y, length)
-        phase = np.arange(t_nodes.shape[1]) // EFFORT_NODES  # stance, flight of each step
+        node["vacc"], _ = _phase_acc(hip_y, ln)
+        phase = np.arange(half) // EFFORT_NODES  # stance, flight of each step
         on_left = (phase % 2 == 0) & ((phase // 2) % 2 == 0)
         on_right = (phase % 2 == 0) & ((phase // 2) % 2 == 1)
-        out["node_knee"][rows] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"],
-                                                                          0.0))
+        node["knee"] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"], 0.0))
         # each leg's inertia about the hip as a share of the straight leg's
-        for j, k in enumerate(("knee_l", "knee_r")):
-            out["node_fold"][rows, j] = (I_a + I_b * np.cos(gn[k])) / (I_a + I_b)
+        for k in ("l", "r"):
+            node[f"fold_{k}"] = (I_a + I_b * np.cos(gn[f"knee_{k}"])) / (I_a + I_b)
+        dst = [(out["node_acc"][:, j], k) for j, k in enumerate(("thigh_l", "knee_l", "thigh_r",
+                                                                "knee_r"))]
+        dst += [(out["node_dt"], "dt"), (out["node_vacc"], "vacc"), (out["node_knee"], "knee"),
+                (out["node_fold"][:, 0], "fold_l"), (out["node_fold"][:, 1], "fold_r")]
+        node["dt"] = dt
+        for a, k in dst:
+            a[rows, :half] = node[k]
+            if mirror:  # the second step: the other leg's (the supporting knee's is its own)
+                a[rows, half:] = node[_OTHER_LEG.get(k, k)]
         reach[sl], low[sl] = g["reach"], g["low"]
         knee_max[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
 
