@@ -7,13 +7,16 @@ as the reference: the stance loop must match them bit for bit, the leg kinematic
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
 from runner_usd import variant
 from runner_usd.bench.model import population
 from runner_usd.character import default_character
-from runner_usd.model import balance, foot, hopper, legs
+from runner_usd.fitness import evaluate
+from runner_usd.model import balance, foot, hopper, legs, simulate
 from runner_usd.model.hopper import GRAVITY, REASON_HIP_GROUND, REASON_OK
 from runner_usd.model.simulate import DEFAULT_H, SUPPORT_SHARE
 from runner_usd.model.steps import LEFT, free_steps, steady_steps
@@ -565,3 +568,28 @@ def test_the_compiled_steady_search_is_the_batched_numpy_scan_bit_for_bit(model)
     np.testing.assert_array_equal(new[0], old[0])
     np.testing.assert_array_equal(new[1], old[1])
     assert {0, hopper.REASON_NO_CYCLE} <= set(new[1].tolist())  # steady and no cycle both seen
+
+
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
+def test_the_mirrored_second_step_scores_as_the_computed_one_to_its_tolerance(model, monkeypatch):
+    # A steady cycle's second step's phase nodes are its first step's with the legs exchanged
+    # (simulate._mirrored); computed apart they differ by rounding only. Same flags, scores
+    # within MIRROR_RTOL (measured: < 2e-12 relative on 4,096 genes near and far from the
+    # default, both models), and the grid series that do not read the nodes are unchanged.
+    sim_module = importlib.import_module("runner_usd.model.simulate")
+    g = _genes(128)
+    mirrored = evaluate(g)
+    monkeypatch.setattr(sim_module, "MIRROR_NODES", False)
+    computed = evaluate(g)
+    np.testing.assert_array_equal(mirrored.feasible, computed.feasible)
+    np.testing.assert_array_equal(mirrored.reason, computed.reason)
+    ok = mirrored.feasible
+    assert ok.sum() > 20
+    for k in ("eval", "gamma", "effort", "angular", "metabolic"):
+        np.testing.assert_allclose(getattr(mirrored, k)[ok], getattr(computed, k)[ok],
+                                   rtol=sim_module.MIRROR_RTOL, atol=0, err_msg=k)
+    a = simulate(g[:32])
+    monkeypatch.setattr(sim_module, "MIRROR_NODES", True)
+    b = simulate(g[:32])
+    np.testing.assert_array_equal(a.angles, b.angles)
+    np.testing.assert_allclose(a.node_acc, b.node_acc, rtol=1e-9, atol=1e-6)

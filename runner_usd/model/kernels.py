@@ -5,14 +5,15 @@ operations: about a dozen temporaries and a dozen interpreter round trips per ti
 every step of every cycle. Compiled, the same arithmetic runs in one pass with no temporaries.
 Each kernel here is written operation for operation as a numpy formulation (same order, same
 formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that numpy
-code as the reference: the stance and the phase-node and grid accelerations match it bit
-for bit; the leg kinematics to 1e-12 (numpy's SIMD ``arctan2`` and ``arccos`` differ from the C
-library's, which the kernels call, by an ulp, and in stance the kernel takes sin φ and cos φ
-from the leg's vector where the reference takes them of φ); the centre of mass matches eq 10
-in numpy
-(``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
-(``tests/test_model.py``). Kernels take plain arrays and know nothing of the model's objects;
-the modules that own the equations call them.
+code as the reference: the stance, the steady touchdown velocity's search and the phase-node
+and grid accelerations match it bit for bit; the leg kinematics to 1e-12 (numpy's SIMD
+``arctan2`` and ``arccos`` differ from the C library's, which the kernels call, by an ulp; in
+stance the kernel takes sin φ and cos φ from the leg's vector where the reference takes them of
+φ, and leg lengths by a square root where it calls ``hypot``); the centre of mass matches eq 10
+in numpy (``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
+(``tests/test_model.py``; the lean's sine and cosine come from the arms' half angle, 2 ulp).
+Kernels take plain arrays and know nothing of the model's objects; the modules that own the
+equations call them.
 
 numba compiles each kernel on its first call in a process and caches the machine code beside
 this module (``cache=True``), so later processes load it.
