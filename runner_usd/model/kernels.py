@@ -5,14 +5,15 @@ operations: about a dozen temporaries and a dozen interpreter round trips per ti
 every step of every cycle. Compiled, the same arithmetic runs in one pass with no temporaries.
 Each kernel here is written operation for operation as a numpy formulation (same order, same
 formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that numpy
-code as the reference: the stance and the phase-node and grid accelerations match it bit
-for bit; the leg kinematics to 1e-12 (numpy's SIMD ``arctan2`` and ``arccos`` differ from the C
-library's, which the kernels call, by an ulp, and in stance the kernel takes sin φ and cos φ
-from the leg's vector where the reference takes them of φ); the centre of mass matches eq 10
-in numpy
-(``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
-(``tests/test_model.py``). Kernels take plain arrays and know nothing of the model's objects;
-the modules that own the equations call them.
+code as the reference: the stance, the steady touchdown velocity's search and the phase-node
+and grid accelerations match it bit for bit; the leg kinematics to 1e-12 (numpy's SIMD
+``arctan2`` and ``arccos`` differ from the C library's, which the kernels call, by an ulp; in
+stance the kernel takes sin φ and cos φ from the leg's vector where the reference takes them of
+φ, and leg lengths by a square root where it calls ``hypot``); the centre of mass matches eq 10
+in numpy (``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
+(``tests/test_model.py``; the lean's sine and cosine come from the arms' half angle, 2 ulp).
+Kernels take plain arrays and know nothing of the model's objects; the modules that own the
+equations call them.
 
 numba compiles each kernel on its first call in a process and caches the machine code beside
 this module (``cache=True``), so later processes load it.
@@ -28,7 +29,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numba
 import numpy as np
 
-__all__ = ["balance_run", "stance", "stance_samples", "quintic", "legs_at", "leg_grid",
+__all__ = ["balance_run", "stance", "stance_samples", "steady_search", "quintic", "legs_at",
+           "leg_grid", "leg_points",
            "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum", "THREADS",
            "thread_count",
            "chunks", "parallel", "each"]
@@ -140,6 +142,7 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
     e1 = s0[:, 3] - s0[:, 4]
     e2 = s0[:, 4] - s0[:, 5]
     n_run = n_end[0] if B else 0
+    half = arm_balance == 0.5  # ARM_BALANCE: the arms turn by half the lean
     for n in range(n_run):  # time outside, individuals inside: rows are contiguous
         for i in range(running[n]):
             zi, xi = z[i], x[i]
@@ -158,7 +161,11 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
             cr, sr = np.cos(xi), np.sin(xi)
             y_r = uy * cr - cz[i] * sr
             z_r = uy * sr + cz[i] * cr
-            u_x = ux * np.cos(zi) + y_r * np.sin(zi)
+            if half:  # the lean from the arms' half angle (2 ulp): two of eight sines saved
+                c_z, s_z = cb * cb - sb * sb, 2.0 * sb * cb
+            else:
+                c_z, s_z = np.cos(zi), np.sin(zi)
+            u_x = ux * c_z + y_r * s_z
             # eq 11–13 and eq 12 as printed, in backward differences (balance.Rule.run)
             step_z = d1[i] - 0.5 * d2[i] + (Px[n, i] - Q[i] * u_x)
             step_x = e1[i] - 0.5 * e2[i] + (Pz[n, i] - Q[i] * z_r)
@@ -269,17 +276,25 @@ def _rest(x, x_start, l, push, ramp):  # pragma: no cover - compiled
     return l + push * (z * z * (3.0 - 2.0 * z)), push * 6.0 * z * (1.0 - z) / span
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _norm(x, y):  # pragma: no cover - compiled
+    """√(x² + y²), as eq 2's own leg length (:func:`_eq2`). np.hypot guards against overflow
+    and underflow, which lengths of a metre never meet, at about nine times the cost of the
+    square root (27 ns against 3 here); the two differ in the last bit at most."""
+    return np.sqrt(x * x + y * y)
+
+
 @numba.njit(cache=True, nogil=True)
 def _toe_pivot(hx, hy, reach, toe_x, toe_y, soft):  # pragma: no cover - compiled
     """runner_usd.model.foot.toe_pivot for scalars, operation for operation: the supporting
     ankle (from its flat place), the foot's pitch and the hip-to-ankle distance."""
-    d = np.hypot(hx, hy)
+    d = _norm(hx, hy)
     r0, delta = (1.0 - soft) * reach, soft * reach
     if not (soft > 0 and hx > 0 and d > r0):
         return 0.0, 0.0, 0.0, d
     r = r0 + delta * np.tanh((d - r0) / delta)
     ex, ey = hx - toe_x, hy - toe_y
-    D = max(np.hypot(ex, ey), 1e-12)
+    D = max(_norm(ex, ey), 1e-12)
     ex, ey = ex / D, ey / D
     rb2 = toe_x * toe_x + toe_y * toe_y
     rb = np.sqrt(rb2)
@@ -296,6 +311,72 @@ def _reach(theta_l, thigh, shank):  # pragma: no cover - compiled
     """Hip-to-foot distance for a hip angle θ_l (legs.length_from_hip_angle)."""
     st = np.sin(theta_l)
     return thigh * np.cos(theta_l) + np.sqrt(max(shank * shank - (thigh * st) * (thigh * st), 0.0))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ramp,
+                start):  # pragma: no cover - compiled
+    """One individual's eq 2 from touchdown to takeoff: the body of :func:`stance`'s loop.
+
+    Returns
+    -------
+    reason : int
+        0, or 1 where the hip reached the ground.
+    duration, y_to, v_to, x_to : float
+        At takeoff (s, m, m/s, m from the centre of pressure).
+    n : int
+        The last compressed sample (0 where there is none).
+    stop : int
+        The iteration at which it stopped.
+    """
+    reason = 0
+    x0 = -l * np.sin(theta0)
+    u = xdot * (1.0 - cop)  # the hip's speed over the centre of pressure
+    y_cur = l * np.cos(theta0)
+    y_prev = y_cur - v_td * h
+    y_prev2 = y_prev
+    d_prev = l
+    n, y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    r_n, r_n1 = l, l
+    running = True
+    stop = max_steps - 1
+    r_prev = l
+    for k in range(max_steps):
+        x = x0 + u * (k * h)
+        r, _ = _rest(x, x0 * start, l, push, ramp)
+        d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m, h, gravity)
+        if k > 0:
+            if d > r:
+                n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
+                d_n, d_n1, r_n, r_n1 = d_prev, d, r_prev, r
+                running = False
+            elif y_cur <= 0:
+                reason = 1
+                running = False
+        y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
+        d_prev, r_prev = d, r
+        if not running:
+            stop = k
+            break
+    if running:  # the loop bound guarantees a crossing: anything still running is degenerate
+        reason = 1
+    # the crossing d = rest on the quintic through samples n, n+1: a linear guess, then Newton
+    v_n = (y_n1 - y_nm1) / (2 * h)
+    v_n1 = (y_n2 - y_n) / (2 * h)
+    a_n = (y_n1 - 2 * y_n + y_nm1) / (h * h)
+    a_n1 = (y_n2 - 2 * y_n1 + y_n) / (h * h)
+    n_safe = max(n, 0)
+    f = min(max((r_n - d_n) / max((d_n1 - d_n) - (r_n1 - r_n), 1e-15), 0.0), 1.0)
+    for _ in range(3):
+        y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
+        x_f = x0 + u * ((n_safe + f) * h)
+        d_f = np.sqrt(x_f * x_f + y_f * y_f)
+        r_f, dr_f = _rest(x_f, x0 * start, l, push, ramp)
+        slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
+        f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
+    duration = (n_safe + f) * h
+    y_to, v_to = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
+    return reason, duration, y_to, v_to, x0 + u * duration, n_safe, stop
 
 
 @numba.njit(cache=True, nogil=True)
@@ -339,58 +420,119 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ra
     n_out = np.zeros(N, dtype=np.int64)
     last_k = -1  # the batch's loop: the iteration at which its last individual stopped
     for i in range(N):  # each individual's recursion, as far as it runs
-        x0 = -l[i] * np.sin(theta0[i])
-        u = xdot[i] * (1.0 - cop[i])  # the hip's speed over the centre of pressure
-        y_cur = l[i] * np.cos(theta0[i])
-        y_prev = y_cur - v_td[i] * h
-        y_prev2 = y_prev
-        d_prev = l[i]
-        n, y_nm1, y_n, y_n1, y_n2, d_n, d_n1 = -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        r_n, r_n1 = l[i], l[i]
-        running = True
-        stop = max_steps - 1
-        r_prev = l[i]
-        for k in range(max_steps):
-            x = x0 + u * (k * h)
-            r, _ = _rest(x, x0 * start[i], l[i], push[i], ramp[i])
-            d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
-            if k > 0:
-                if d > r:
-                    n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
-                    d_n, d_n1, r_n, r_n1 = d_prev, d, r_prev, r
-                    running = False
-                elif y_cur <= 0:
-                    reason[i] = 1
-                    running = False
-            y_prev2, y_prev, y_cur = y_prev, y_cur, y_next
-            d_prev, r_prev = d, r
-            if not running:
-                stop = k
-                break
-        if running:  # the loop bound guarantees a crossing: anything still running is degenerate
-            reason[i] = 1
+        r, dur, y_to, v_to, x_to, n, stop = _stance_one(
+            l[i], xdot[i], k_over_m[i], theta0[i], v_td[i], h, max_steps, gravity, cop[i],
+            push[i], ramp[i], start[i])
+        reason[i] = r
+        takeoff[i, 0], takeoff[i, 1], takeoff[i, 2], takeoff[i, 3] = dur, y_to, v_to, x_to
+        n_out[i] = n
         last_k = max(last_k, stop)
-        # the crossing d = rest on the quintic through samples n, n+1: a linear guess, then
-        # Newton
-        v_n = (y_n1 - y_nm1) / (2 * h)
-        v_n1 = (y_n2 - y_n) / (2 * h)
-        a_n = (y_n1 - 2 * y_n + y_nm1) / (h * h)
-        a_n1 = (y_n2 - 2 * y_n1 + y_n) / (h * h)
-        n_safe = max(n, 0)
-        f = min(max((r_n - d_n) / max((d_n1 - d_n) - (r_n1 - r_n), 1e-15), 0.0), 1.0)
-        for _ in range(3):
-            y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
-            x_f = x0 + u * ((n_safe + f) * h)
-            d_f = np.sqrt(x_f * x_f + y_f * y_f)
-            r_f, dr_f = _rest(x_f, x0 * start[i], l[i], push[i], ramp[i])
-            slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
-            f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
-        duration = (n_safe + f) * h
-        y_to, v_to = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
-        takeoff[i, 0], takeoff[i, 1], takeoff[i, 2] = duration, y_to, v_to
-        takeoff[i, 3] = x0 + u * duration
-        n_out[i] = n_safe
     return reason, takeoff, n_out, last_k
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _step_map_one(l, xdot, k_over_m, theta0, y_f, v_td, h, max_steps, gravity, cop, push, ramp,
+                  start):  # pragma: no cover - compiled
+    """runner_usd.model.hopper.step_map for one touchdown velocity, operation for operation:
+    eq 2's stance, then eq 4's flight back to the touchdown height ``y_f``. Returns the next
+    touchdown velocity (NaN where the step fails) and the reason code (0, 1 or 2)."""
+    reason, _, y_to, v_to, _, _, _ = _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps,
+                                                 gravity, cop, push, ramp, start)
+    if reason != 0:
+        return np.nan, reason
+    disc = v_to * v_to + 2 * gravity * (y_f - y_to)  # eq 4 (hopper.jump_time)
+    if not disc >= 0:
+        return np.nan, 2
+    T = (-v_to - np.sqrt(disc)) / gravity
+    if not T > 0:
+        return np.nan, 2
+    return v_to + gravity * T, 0
+
+
+@numba.njit(cache=True, nogil=True)
+def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, cop, push, ramp,
+                  start, iters, rel_tol, v_out, reason_out):  # pragma: no cover - compiled
+    """The steady touchdown velocity: :func:`runner_usd.model.hopper.steady_touchdown_velocity`.
+
+    Each individual's candidates are tried in order (from small |v| to large) only until the
+    first sign change of f(v) = step(v) − v, which is all the scan of the whole grid used; then
+    Illinois regula falsi, operation for operation as the batched numpy (whose bits it gives).
+
+    Parameters
+    ----------
+    l, xdot, k_over_m, theta0 : (N,) float64
+        As :func:`stance`.
+    y_f : (N,) float64
+        The touchdown height l·cos θ₀, m (eq 4's end).
+    max_steps : (N,) int64
+        Each individual's loop bound of eq 2 (:func:`stance`'s; a larger one gives the same).
+    cand : (N, M) float64
+        The candidate touchdown velocities, m/s, from small |v| to large.
+    h, gravity : float
+    cop, push, ramp, start : (N,) float64
+        The rolling foot, as :func:`stance`.
+    iters : int
+        At most this many rounds of regula falsi.
+    rel_tol : float
+        The bracket's closing width relative to |v|.
+    v_out : (N,) float64
+        Written: the steady touchdown velocity, m/s (NaN where none).
+    reason_out : (N,) int64
+        Written: 0, 3 (no cycle) or the failure of every candidate (1 or 2).
+    """
+    N, M = cand.shape
+    for i in range(N):
+        li, xi, ki, ti, yi, ms = l[i], xdot[i], k_over_m[i], theta0[i], y_f[i], max_steps[i]
+        ci, pi, ri, si = cop[i], push[i], ramp[i], start[i]
+        has = False
+        all_failed = True
+        first_reason = 0
+        a = b = fa = fb = 0.0
+        f_prev = np.nan
+        for j in range(M):
+            vn, r = _step_map_one(li, xi, ki, ti, yi, cand[i, j], h, ms, gravity, ci, pi, ri,
+                                  si)
+            if j == 0:
+                first_reason = r
+            if r == 0:
+                all_failed = False
+            f = vn - cand[i, j]
+            if j > 0 and f_prev * f <= 0 and np.isfinite(f_prev) and np.isfinite(f):
+                has = True
+                a, b, fa, fb = cand[i, j - 1], cand[i, j], f_prev, f
+                break
+            f_prev = f
+        if not has:
+            v_out[i] = np.nan
+            reason_out[i] = first_reason if all_failed else 3
+            continue
+        side = 0.0
+        c = 0.5 * (a + b)
+        for _ in range(iters):
+            den = fb - fa
+            c = (a * fb - b * fa) / den if den != 0 else 0.5 * (a + b)
+            vc, _ = _step_map_one(li, xi, ki, ti, yi, c, h, ms, gravity, ci, pi, ri, si)
+            fc = vc - c
+            if np.isnan(fc):  # np.nan_to_num
+                fc = 0.0
+            elif np.isinf(fc):
+                fc = 1.7976931348623157e308 if fc > 0 else -1.7976931348623157e308
+            right = fc * fb > 0  # c replaces b
+            left = (not right) and fc * fa > 0  # c replaces a
+            if right:
+                if side == -1:
+                    fa = fa / 2
+                b, fb, side = c, fc, -1.0
+            elif left:
+                if side == 1:
+                    fb = fb / 2
+                a, fa, side = c, fc, 1.0
+            else:
+                a, b, fa, fb = c, c, 0.0, 0.0
+            if not abs(b - a) > rel_tol * abs(c):
+                break
+        v_out[i] = c
+        reason_out[i] = 0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -504,9 +646,9 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
                 sup_dx = foot_sup_x + ank_x - x_hip
                 sup_dy = y_hip - ank_y
                 sup_phi = np.arctan2(sup_dx, sup_dy)
-                sup_d = np.hypot(sup_dx, sup_dy)
+                sup_d = _norm(sup_dx, sup_dy)
                 lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
-                lift_d_st = np.hypot(lift_dx, lift_dy)
+                lift_d_st = _norm(lift_dx, lift_dy)
                 lift_phi = np.arctan2(lift_dx, -lift_dy)
                 lift_d = min(lift_d_st, reach)
                 # sin φ and cos φ from the leg vectors themselves (no more trigonometry)
@@ -625,6 +767,46 @@ def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
                 lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah[b])
                            + coef[b, leg, 4])
             out[4, b, q], out[5, b, q] = lower_x, lower_y
+
+
+@numba.njit(cache=True, nogil=True)
+def leg_points(t, steady, h, gravity, par, step, yva, soft, ah, thigh, shank, coef,
+               out):  # pragma: no cover - compiled
+    """:func:`legs_at` and :func:`leg_grid` one individual at a time, keeping what the balance
+    grid and the phase nodes read (runner_usd.model.simulate._leg_grid).
+
+    The same two kernels run on one individual's row through a scratch that stays in cache,
+    instead of a pass over the batch's (24, B, Q) arrays out to memory and back: the same
+    numbers, fewer bytes moved.
+
+    Parameters
+    ----------
+    t, steady, h, gravity, par, step, yva, soft
+        As :func:`legs_at`.
+    ah, thigh, shank, coef
+        As :func:`leg_grid`.
+    out : (11, B, Q) float64
+        Written: thigh_l, knee_l, thigh_r, knee_r (rad), lower_x, lower_y (kg·m), the pelvis
+        over the ground (y_hip + ankle height, m), target_x − x_hip (m), target_z (m),
+        swing_low (m) and swing_reach (1).
+    """
+    B, Q = t.shape
+    f = np.empty((24, 1, Q))
+    i = np.empty((3, 1, Q), dtype=np.int64)
+    g = np.empty((6, 1, Q))
+    for b in range(B):
+        r = slice(b, b + 1)
+        legs_at(t[r], steady, h, gravity, par[r], step[r], yva[r], f, i, soft)
+        leg_grid(f, ah[r], thigh[r], shank[r], coef[r], g)
+        a_b = ah[b]
+        for q in range(Q):
+            for k in range(6):
+                out[k, b, q] = g[k, 0, q]
+            out[6, b, q] = f[1, 0, q] + a_b
+            out[7, b, q] = f[3, 0, q] - f[0, 0, q]
+            out[8, b, q] = f[4, 0, q]
+            out[9, b, q] = f[5, 0, q]
+            out[10, b, q] = f[6, 0, q]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -23,7 +23,8 @@ from ..errors import ParameterError
 from ..motion import Motion
 from ..roles import ROLES
 from ..rotation import axis_angle, hemisphere_align, quat_multiply
-from . import balance, kernels, legs
+from . import balance, foot, kernels, legs
+from .hopper import GRAVITY
 from .steps import Steps, free_steps, steady_steps
 
 __all__ = ["simulate", "Simulation", "REASONS", "FIT_ANGLES", "DEFAULT_H", "MAX_CYCLE_PERIOD",
@@ -85,6 +86,11 @@ EFFORT_NODES = 96
 # the foot from the heel and the toe 75 % ahead of it, so the support lies (45 − 25)/75 of the
 # ankle–toe offset ahead of FOOT. (The rolling foot, runner_usd.model.foot, moves it instead.)
 SUPPORT_SHARE = (0.45 - 0.25) / 0.75  # 1
+
+# A steady cycle's phase nodes are computed for its first step only, the second being the first
+# mirrored (_node_legs); False computes both, for the tests' comparison.
+MIRROR_NODES = True
+MIRROR_RTOL = 1e-9  # relative, the scores' change from mirroring the second step's nodes
 
 CHUNK = 2048  # individuals per pass through the balance rule (bounds memory)
 KIN_CHUNK = 128  # individuals per slice of the grid kinematics (temporaries stay in cache)
@@ -282,8 +288,7 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
         pelvis), ``target_z`` (m); and (b,) ``reach``, ``low`` (the worst
         lifted-foot reach, 1, and height, m, over the grid).
     """
-    f, _ = steps.legs_arrays(t)
-    col = (slice(None), None)
+    t = np.ascontiguousarray(t, dtype=np.float64)
     seg = {s.name: s for s in character.segments}
     coef = np.empty((len(t), 2, 5))
     for k, side in enumerate(("l", "r")):
@@ -297,15 +302,37 @@ def _leg_grid(steps: Steps, geo: Geometry, character: Character, t):
         coef[:, k, 2] = m_t + m_s * (1 - f_s)  # of the hip height
         coef[:, k, 3] = m_f * f_f * geo.toe[:, 0]
         coef[:, k, 4] = m_f * f_f * geo.toe[:, 1]
-    g = np.empty((6,) + t.shape)
-    kernels.parallel(lambda sl: kernels.leg_grid(f[:, sl], geo.ankle_height[sl], geo.thigh[sl],
-                                                 geo.shank[sl], coef[sl], g[:, sl]),
-                     kernels.chunks(len(t)))
-    out = {"pelvis_y": f[1] + geo.ankle_height[col],  # the pelvis over the ground, m
+    # the hopper's legs (eq 1–9, kernels.legs_at) and eq 5's angles with eq 10's leg moments
+    # (kernels.leg_grid), an individual at a time through a scratch that stays in cache
+    par, step, yva = steps.kernel_inputs()
+    g = np.empty((11,) + t.shape)
+    kernels.parallel(lambda sl: kernels.leg_points(
+        t[sl], bool(steps.steady), float(steps.h), float(GRAVITY), par[sl], step[sl], yva[sl],
+        foot.soft_reach(), geo.ankle_height[sl], geo.thigh[sl], geo.shank[sl], coef[sl],
+        g[:, sl]), kernels.chunks(len(t)))
+    out = {"pelvis_y": g[6],  # the pelvis over the ground, m
            "thigh_l": g[0], "knee_l": g[1], "thigh_r": g[2], "knee_r": g[3],
-           "lower_x": g[4], "lower_y": g[5], "target_x": f[3] - f[0], "target_z": f[4],
-           "reach": np.max(f[6], axis=1), "low": np.min(f[5], axis=1)}
+           "lower_x": g[4], "lower_y": g[5], "target_x": g[7], "target_z": g[8],
+           "reach": np.max(g[10], axis=1), "low": np.min(g[9], axis=1)}
     return out
+
+
+def _mirrored(steps: Steps) -> bool:
+    """Whether the phase nodes of the second step are the first step's mirrored.
+
+    A steady cycle's second step is its first on the other leg (the same stance and flight,
+    :func:`runner_usd.model.steps.steady_steps`), so its nodes' angles are the first step's
+    with left and right exchanged, and only the first step's are computed: half the nodes'
+    kinematics. Computed apart, the second step's differed from these by rounding alone (its τ
+    was recovered as (t₀ + τ) − t₀, an ulp of t₀ off, and the feet's x carried t₀'s travel):
+    the scores change by less than :data:`MIRROR_RTOL` (tests/test_kernels.py).
+    """
+    return MIRROR_NODES and steps.steady and steps.num_steps == 2
+
+
+# the node series of the second step from the first's (_mirrored)
+_OTHER_LEG = {"thigh_l": "thigh_r", "knee_l": "knee_r", "thigh_r": "thigh_l", "knee_r": "knee_l",
+              "fold_l": "fold_r", "fold_r": "fold_l"}
 
 
 def _leg_mass(geo: Geometry, character: Character):
@@ -497,6 +524,7 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
     """
     reason = steps.reason.copy()
     B = len(genes)
+    steps.kernel_inputs()  # once for the batch; the blocks' steps.take(sl) slice them
     grid_h = steps.duration / n_grid  # ≤ h
     out["grid_h"][idx] = grid_h
     eta = genes[:, G.INDEX["eta"]]
@@ -527,19 +555,33 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         rule.fill(sl, (g["lower_x"], g["lower_y"]), g["pelvis_y"], (g["target_x"], g["target_z"]),
                   g["thigh_l"], g["thigh_r"])
         t_nodes, length = node_t[sl.start] = _phase_nodes(st_sl, EFFORT_NODES)
-        gn = _leg_grid(st_sl, geo_sl, character, t_nodes)
-        for j, k in enumerate(("thigh_l", "knee_l", "thigh_r", "knee_r")):
-            out["node_acc"][rows, j], out["node_dt"][rows] = _phase_acc(gn[k], length)
+        # A steady cycle's second step is its first mirrored: its nodes' values are the first
+        # step's with the legs exchanged (_mirrored), computed once.
+        mirror = _mirrored(st_sl)
+        half = t_nodes.shape[1] // 2 if mirror else t_nodes.shape[1]
+        gn = _leg_grid(st_sl, geo_sl, character, t_nodes[:, :half])
+        ln = length[:, :length.shape[1] // 2] if mirror else length
+        node = {}
+        for k in ("thigh_l", "knee_l", "thigh_r", "knee_r"):
+            node[k], dt = _phase_acc(gn[k], ln)
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
-        out["node_vacc"][rows], _ = _phase_acc(hip_y, length)
-        phase = np.arange(t_nodes.shape[1]) // EFFORT_NODES  # stance, flight of each step
+        node["vacc"], _ = _phase_acc(hip_y, ln)
+        phase = np.arange(half) // EFFORT_NODES  # stance, flight of each step
         on_left = (phase % 2 == 0) & ((phase // 2) % 2 == 0)
         on_right = (phase % 2 == 0) & ((phase // 2) % 2 == 1)
-        out["node_knee"][rows] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"],
-                                                                          0.0))
+        node["knee"] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"], 0.0))
         # each leg's inertia about the hip as a share of the straight leg's
-        for j, k in enumerate(("knee_l", "knee_r")):
-            out["node_fold"][rows, j] = (I_a + I_b * np.cos(gn[k])) / (I_a + I_b)
+        for k in ("l", "r"):
+            node[f"fold_{k}"] = (I_a + I_b * np.cos(gn[f"knee_{k}"])) / (I_a + I_b)
+        dst = [(out["node_acc"][:, j], k) for j, k in enumerate(("thigh_l", "knee_l", "thigh_r",
+                                                                "knee_r"))]
+        dst += [(out["node_dt"], "dt"), (out["node_vacc"], "vacc"), (out["node_knee"], "knee"),
+                (out["node_fold"][:, 0], "fold_l"), (out["node_fold"][:, 1], "fold_r")]
+        node["dt"] = dt
+        for a, k in dst:
+            a[rows, :half] = node[k]
+            if mirror:  # the second step: the other leg's (the supporting knee's is its own)
+                a[rows, half:] = node[_OTHER_LEG.get(k, k)]
         reach[sl], low[sl] = g["reach"], g["low"]
         knee_max[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
 
