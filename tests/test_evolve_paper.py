@@ -48,9 +48,9 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
                 x.append((score(simulate(r.gene)).effort[0] - ref["effort"]) / ref["angular"])
         assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
         # on the aim (γ and E_m trade against it in eq 16, and a 128 × 40 evolution stops
-        # short of it: measured within 0.17 of it for every seed, 0.13 for the median, both
-        # at 10 m/s and β = 0.2, whose runs undershoot: 0.08–0.22 for an aim of 0.25)
-        assert np.all(np.abs(np.array(x) - target) < 0.15 + 0.1 * target), (seed, x)
+        # short of it: measured within 0.08 of it for every seed, at 5 m/s and β = 0.45,
+        # 0.83–0.90 for an aim of 0.82)
+        assert np.all(np.abs(np.array(x) - target) < 0.1 + 0.05 * target), (seed, x)
         xs.append(x)
     median = np.median(np.array(xs), axis=0)
-    assert np.all(np.abs(median - target) < 0.11 + 0.1 * target), xs
+    assert np.all(np.abs(median - target) < 0.06 + 0.05 * target), xs
