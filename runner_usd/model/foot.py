@@ -53,9 +53,9 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_OFF a fi
   jogs (0.33–0.36 s) but they stay under 150 steps/min and the faster runs suffer; a
   Hunt–Crossley damper in the leg opens them too, but costs the sprints more (0.3 s/m: 5.9 BW
   and 277 steps/min at 10 m/s). A push-off in proportion to the spring's peak compression
-  while the leg shortens (a gain, not a length) opens them without hurting the sprints: with
-  the weights not refitted, a gain of 1.5 gave 0.27 s and 182 steps/min at 2 m/s, 1.2 gave
-  0.37 s and 137; it needs the weights, lead and ramp refitted with it.
+  while the leg shortens (a gain, not a length) opens them: with the weights not refitted, a
+  gain of 1.5 gave 0.27 s and 182 steps/min at 2 m/s (and 5.1 BW at 10 m/s), 1.2 gave 0.37 s
+  and 137; it needs the weights, lead and ramp refitted with it.
 * On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
