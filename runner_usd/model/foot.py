@@ -55,7 +55,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_OFF a fi
   and 277 steps/min at 10 m/s). A push-off in proportion to the spring's peak compression
   while the leg shortens (a gain, not a length) opens them: with the weights not refitted, a
   gain of 1.5 gave 0.27 s and 182 steps/min at 2 m/s (and 5.1 BW at 10 m/s), 1.2 gave 0.37 s
-  and 137; it needs the weights, lead and ramp refitted with it.
+  and 137. Refitted with it (gain 1.08, the same loss and seed), 130 of 150 run metrics
+  lie inside over 5 speeds × 3 seeds and 84 of 90 at 4, 6 and 8 m/s, the 2 m/s contacts
+  human (0.32–0.33 s, 148–154 steps/min), but on a stiff leg (25 kN/m) and with 3.6 BW at
+  5 m/s for two seeds of three: not kept yet.
 * On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
