@@ -231,16 +231,19 @@ def angular_effort(sim) -> np.ndarray:
     for p in np.flatnonzero(stance):
         leg = (p // 2) % 2
         actuated[2 * leg:2 * leg + 2, p] = False
-    if variant.natural():
-        # the hip turns the whole leg, whose inertia falls as the knee folds
-        acc = acc.copy()
-        acc[:, (0, 2)] *= np.sqrt(sim.node_fold.reshape(B, 2, P, M))
     # ∫ Σ I θ̈² dt over the run, each gene on its own (compiled: kernels.effort_sum)
     work = np.empty(B)
     acc, dt = np.ascontiguousarray(acc), np.ascontiguousarray(dt)
     inertia, act = np.ascontiguousarray(sim.inertia, dtype=np.float64), actuated.astype(np.float64)
-    kernels.parallel(lambda sl: kernels.effort_sum(acc[sl], inertia[sl], act, dt[sl], work[sl]),
-                     kernels.chunks(B))
+    if variant.natural():
+        # the hip turns the whole leg, whose inertia falls as the knee folds: the hips' θ̈
+        # times √fold, in the kernel (no copy of node_acc)
+        fold = np.ascontiguousarray(sim.node_fold.reshape(B, 2, P, M))
+        kernels.parallel(lambda sl: kernels.effort_sum_folded(
+            acc[sl], fold[sl], inertia[sl], act, dt[sl], work[sl]), kernels.chunks(B))
+    else:
+        kernels.parallel(lambda sl: kernels.effort_sum(
+            acc[sl], inertia[sl], act, dt[sl], work[sl]), kernels.chunks(B))
     per_metre = work / sim.distance  # eq 14: ∫ Σ |θ̈|² I dt / (x_tf − x_ts)
     g = sim.genes
     unit = (EFFORT_SCALE * g[:, G.INDEX["mass"]] * g[:, G.INDEX["speed"]] * _G

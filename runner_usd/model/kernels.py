@@ -31,7 +31,8 @@ import numpy as np
 
 __all__ = ["balance_run", "stance", "stance_samples", "steady_search", "quintic", "legs_at",
            "leg_grid", "leg_points",
-           "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum", "THREADS",
+           "phase_acc", "grid_acc_at", "balance_cm", "put_rows", "effort_sum",
+           "effort_sum_folded", "THREADS",
            "thread_count",
            "chunks", "parallel", "each"]
 
@@ -204,6 +205,24 @@ def put_rows(dst, rows, src):  # pragma: no cover - compiled
             dst[i, c] = last
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _effort_sum(acc, fold, folded, inertia, actuated, dt, out):  # pragma: no cover - compiled
+    """:func:`effort_sum`, and with ``folded`` the hips' θ̈ (angles 0 and 2) scaled by √fold."""
+    b, K, P, M = acc.shape
+    for i in range(b):
+        total = 0.0
+        for p in range(P):
+            for m in range(M):
+                node = 0.0
+                for k in range(K):  # a fixed order, as the numpy sum's
+                    a = acc[i, k, p, m]
+                    if folded and (k == 0 or k == 2):
+                        a = a * np.sqrt(fold[i, k // 2, p, m])
+                    node += (inertia[i, k] * actuated[k, p]) * (a * a)
+                total += node * dt[i, p, m]
+        out[i] = total
+
+
 @numba.njit(cache=True, nogil=True)
 def effort_sum(acc, inertia, actuated, dt, out):  # pragma: no cover - compiled
     """∫ Σ_k I_k θ̈_k² dt over the phase nodes: ``runner_usd.fitness.angular_effort``'s sum.
@@ -221,17 +240,15 @@ def effort_sum(acc, inertia, actuated, dt, out):  # pragma: no cover - compiled
     out : (b,) float64
         Written, kg·m²/s³·s.
     """
-    b, K, P, M = acc.shape
-    for i in range(b):
-        total = 0.0
-        for p in range(P):
-            for m in range(M):
-                node = 0.0
-                for k in range(K):  # a fixed order, as the numpy sum's
-                    a = acc[i, k, p, m]
-                    node += (inertia[i, k] * actuated[k, p]) * (a * a)
-                total += node * dt[i, p, m]
-        out[i] = total
+    _effort_sum(acc, acc, False, inertia, actuated, dt, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def effort_sum_folded(acc, fold, inertia, actuated, dt, out):  # pragma: no cover - compiled
+    """:func:`effort_sum` with the hips' θ̈ (angles 0 and 2) each times √fold of its leg,
+    ``fold`` (b, 2, P, M) (the natural model: the leg's inertia falls as the knee folds): the
+    product ``acc[:, (0, 2)] * np.sqrt(fold)`` rounded as numpy's, without a copy of ``acc``."""
+    _effort_sum(acc, fold, True, inertia, actuated, dt, out)
 
 
 @numba.njit(cache=True, nogil=True)
