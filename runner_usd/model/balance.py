@@ -288,7 +288,7 @@ class Rule:
         if keep:
             Zt, Xt = (self.Z, self.X) if sel is None else (np.empty((N1, Bs)), np.empty((N1, Bs)))
         else:
-            Zt = Xt = np.empty((1, 1))
+            Zt, Xt = np.empty((1, 1)), np.empty((1, 1))  # unused; apart (no aliasing)
         # eq 12 as printed: Z_t = Z_{t−h} + (Ż_{t−h}·h + Z̈_{t−h}·h² + zd_{t−h}) / 2 with Ż, Z̈
         # the backward differences of Z (so h cancels); in the differences the state keeps,
         # d1 = Z_{t−h} − Z_{t−2h} and d2 = Z_{t−2h} − Z_{t−3h}, that is
@@ -301,9 +301,8 @@ class Rule:
         def part(sl):  # each slice of individuals on its own: its own running prefix
             run = np.clip(running.astype(np.int64) - sl.start, 0, sl.stop - sl.start)
             return kernels.balance_run(
-                A1[:, sl], A2[:, sl], Px[:, sl], Pz[:, sl], *(c[sl] for c in consts), n_end[sl],
-                run, s0[sl], bool(keep), Zt[:, sl] if keep else Zt, Xt[:, sl] if keep else Xt,
-                float(ARM_BALANCE), float(NECK_COMPENSATION))
+                A1, A2, Px, Pz, sl.start, *(c[sl] for c in consts), n_end[sl], run, s0[sl],
+                bool(keep), Zt, Xt, float(ARM_BALANCE), float(NECK_COMPENSATION))
 
         state = np.concatenate(kernels.parallel(part, kernels.chunks(Bs)))
         if keep and sel is not None:

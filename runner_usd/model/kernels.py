@@ -28,6 +28,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 __all__ = ["balance_run", "stance", "stance_samples", "steady_search", "quintic", "legs_at",
            "leg_grid", "leg_points",
@@ -106,15 +109,118 @@ def each(fn, items) -> list:
     return list(_block_pool[0].map(run, items))
 
 
+
+# Trigonometry of the per-step loops, branch-free, so that a loop over individuals compiles to
+# SIMD lanes (a libm call per element stops LLVM's vectoriser: the balance rule's eq 12 spent
+# most of its time in six such calls per step, the legs in atan2 and acos). Each function is a
+# fixed sequence of IEEE operations and selects (no fused multiply-add: numba contracts nothing
+# without fastmath), so a lane gives the bits of the scalar code whatever its place in a vector
+# or batch. Accuracy (tests/test_kernels.py, against extended precision): sin and cos 1.5 ulp
+# (|x| ≤ 30), atan2 1.5 ulp, acos 2.1 ulp; the C library's are 0.5 ulp. The model's scores move
+# by TRIG_RTOL at most (tests/test_kernels.py: against the libm formulation kept there).
+TRIG_RTOL = 1e-11  # relative, the scores' change from the polynomial trigonometry
+
+_INV_PIO2 = 6.36619772367581382433e-01
+# π/2 in three parts of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3): k·part is exact for |k| < 2²⁰
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e+00, 6.07710050630396597660e-11, \
+    2.02226624871116645580e-21
+# fdlibm's __kernel_sin and __kernel_cos minimax coefficients on [−π/4, π/4]
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, \
+    -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, \
+    1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, \
+    2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, \
+    -1.13596475577881948265e-11
+# Cephes atan: the reduction's thresholds, tan(3π/8), and its rational P(z)/Q(z), z = t²
+_T3P8, _MOREBITS = 2.41421356237309504880, 6.123233995736765886130e-17
+_P0, _P1, _P2, _P3, _P4 = (-8.750608600031904122785e-01, -1.615753718733365076637e+01,
+                           -7.500855792314704667340e+01, -1.228866684490136173410e+02,
+                           -6.485021904942025371773e+01)
+_Q0, _Q1, _Q2, _Q3, _Q4 = (2.485846490142306297962e+01, 1.650270098316988542046e+02,
+                           4.328810604912902668951e+02, 4.853903996359136964868e+02,
+                           1.945506571482613964425e+02)
+_PI_HI, _PI_LO = 3.14159265358979311600e+00, 1.22464679914735317720e-16
+_PIO2, _PIO4 = 1.57079632679489661923, 0.785398163397448309616
+
+
+@intrinsic
+def sqrt(typingctx, x):  # pragma: no cover - compiled
+    """√x for a float64 as LLVM's ``llvm.sqrt`` (the processor's correctly rounded square root,
+    the bits of ``np.sqrt``), which the vectoriser takes into SIMD lanes; numba's ``np.sqrt``
+    calls the C library's ``sqrt``, a call that stops it."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        fn = builder.module.declare_intrinsic("llvm.sqrt", [ir.DoubleType()])
+        return builder.call(fn, [args[0]])
+
+    return types.float64(types.float64), codegen
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sincos(x):  # pragma: no cover - compiled
+    """(sin x, cos x), 1.5 ulp for |x| < 2²⁰·π/2, branch-free (see :data:`TRIG_RTOL`).
+
+    x = k·π/2 + r, |r| ≤ π/4 (Cody–Waite, three parts), fdlibm's kernels on r, and the
+    quadrant k mod 4 by selects."""
+    k = np.floor(x * _INV_PIO2 + 0.5)
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    s = r + (r * z) * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz)
+             + (z * z) * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    q = k - 4.0 * np.floor(k * 0.25)  # 0, 1, 2, 3
+    odd = (q == 1.0) | (q == 3.0)
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if q >= 2.0 else sn
+    cs = -cs if (q == 1.0) | (q == 2.0) else cs
+    return sn, cs
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def atan2(y, x):  # pragma: no cover - compiled
+    """atan2(y, x) in (−π, π], 1.5 ulp, branch-free (Cephes' atan on the ratio's reduced form,
+    with one division for the reduction; atan2(±0, x ≥ 0) = ±0, atan2(0, 0) = 0)."""
+    ay, ax = abs(y), abs(x)
+    big = ay > _T3P8 * ax
+    mid = ay > 0.66 * ax
+    num = -ax if big else (ay - ax if mid else ay)
+    den = ay if big else (ay + ax if mid else ax)
+    t = num / (den if den > 0.0 else 1.0)
+    base = _PIO2 if big else (_PIO4 if mid else 0.0)
+    extra = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
+    z = t * t
+    p = (z * ((((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4)
+         / (((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4))
+    a = base + ((t * p + t) + extra)
+    a = (_PI_HI - a) + _PI_LO if x < 0.0 else a
+    return -a if y < 0.0 else a
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def acos(c):  # pragma: no cover - compiled
+    """arccos c for c in [−1, 1], 2.1 ulp: atan2(√((1 − c)(1 + c)), c), branch-free."""
+    return atan2(sqrt((1.0 - c) * (1.0 + c)), c)
+
+
 @numba.njit(cache=True, nogil=True)
-def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, keep, Zt, Xt,
+def balance_run(A1, A2, Px, Pz, col, cx, cy, cz, whx, why, Q, n_end, running, s0, keep, Zt, Xt,
                 arm_balance, neck):  # pragma: no cover - compiled
     """Eq 10–13 over a time grid: :meth:`runner_usd.model.balance.Rule.run`'s loop.
 
     Parameters
     ----------
-    A1, A2, Px, Pz : (N+1, B) float64
-        The grid terms of :meth:`~runner_usd.model.balance.Rule.fill`, time-major.
+    A1, A2, Px, Pz : (N+1, B') float64
+        The grid terms of :meth:`~runner_usd.model.balance.Rule.fill`, time-major; this call's
+        individuals are the columns ``col`` to ``col + B`` (whole rows are passed, so that the
+        compiled loop sees unit strides and runs in SIMD lanes).
+    col : int
     cx, cy, cz, whx, why, Q : (B,) float64
         The upper body's constant moments and the gain of eq 13 over the total mass.
     n_end : (B,) int64
@@ -124,8 +230,8 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
     s0 : (B, 6) float64
         (Z_0, Z_-1, Z_-2, X_0, X_-1, X_-2), rad.
     keep : bool
-        Write the trunk angles at every grid point into ``Zt``, ``Xt`` (N+1, B), held past
-        each individual's end.
+        Write the trunk angles at every grid point into ``Zt``, ``Xt`` (N+1, B'), columns
+        ``col`` on, held past each individual's end.
     arm_balance, neck : float
         :data:`~runner_usd.model.balance.ARM_BALANCE`,
         :data:`~runner_usd.model.balance.NECK_COMPENSATION`.
@@ -145,31 +251,32 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
     n_run = n_end[0] if B else 0
     half = arm_balance == 0.5  # ARM_BALANCE: the arms turn by half the lean
     for n in range(n_run):  # time outside, individuals inside: rows are contiguous
+        if keep:  # apart from the step's loop, which then touches no more arrays (SIMD lanes)
+            for i in range(running[n]):
+                Zt[n, col + i] = z[i]
+                Xt[n, col + i] = x[i]
         for i in range(running[n]):
             zi, xi = z[i], x[i]
-            if keep:
-                Zt[n, i] = zi
-                Xt[n, i] = xi
             # eq 10: the upper body's Σ m·p in the trunk frame; arms and head turn with Z
             bz = arm_balance * zi
-            cb, sb = np.cos(bz), np.sin(bz)
+            sb, cb = sincos(bz)
             hz = neck * zi
-            ch, sh = np.cos(hz), np.sin(hz)
-            a1, a2 = A1[n, i], A2[n, i]
+            sh, ch = sincos(hz)
+            a1, a2 = A1[n, col + i], A2[n, col + i]
             ux = cx[i] + cb * a1 - sb * a2 + whx[i] * ch - why[i] * sh
             uy = cy[i] + cb * a2 + sb * a1 + whx[i] * sh + why[i] * ch
             # trunk frame -> world: roll X about x, then lean (−Z about z)
-            cr, sr = np.cos(xi), np.sin(xi)
+            sr, cr = sincos(xi)
             y_r = uy * cr - cz[i] * sr
             z_r = uy * sr + cz[i] * cr
             if half:  # the lean from the arms' half angle (2 ulp): two of eight sines saved
                 c_z, s_z = cb * cb - sb * sb, 2.0 * sb * cb
             else:
-                c_z, s_z = np.cos(zi), np.sin(zi)
+                s_z, c_z = sincos(zi)
             u_x = ux * c_z + y_r * s_z
             # eq 11–13 and eq 12 as printed, in backward differences (balance.Rule.run)
-            step_z = d1[i] - 0.5 * d2[i] + (Px[n, i] - Q[i] * u_x)
-            step_x = e1[i] - 0.5 * e2[i] + (Pz[n, i] - Q[i] * z_r)
+            step_z = d1[i] - 0.5 * d2[i] + (Px[n, col + i] - Q[i] * u_x)
+            step_x = e1[i] - 0.5 * e2[i] + (Pz[n, col + i] - Q[i] * z_r)
             d2[i] = d1[i]
             d1[i] = step_z
             z[i] = zi + step_z
@@ -179,8 +286,8 @@ def balance_run(A1, A2, Px, Pz, cx, cy, cz, whx, why, Q, n_end, running, s0, kee
     if keep:
         for i in range(B):
             for n in range(n_end[i], N1):
-                Zt[n, i] = z[i]
-                Xt[n, i] = x[i]
+                Zt[n, col + i] = z[i]
+                Xt[n, col + i] = x[i]
     out = np.empty((B, 6))
     for i in range(B):
         z1 = z[i] - d1[i]
@@ -301,7 +408,7 @@ def _norm(x, y):  # pragma: no cover - compiled
     return np.sqrt(x * x + y * y)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _toe_pivot(hx, hy, reach, toe_x, toe_y, soft):  # pragma: no cover - compiled
     """runner_usd.model.foot.toe_pivot for scalars, operation for operation: the supporting
     ankle (from its flat place), the foot's pitch and the hip-to-ankle distance."""
@@ -320,14 +427,14 @@ def _toe_pivot(hx, hy, reach, toe_x, toe_y, soft):  # pragma: no cover - compile
     ax = toe_x + a * ex - hh * ey
     ay = toe_y + a * ey + hh * ex
     ux, uy, vx, vy = ax - toe_x, ay - toe_y, -toe_x, -toe_y
-    return ax, ay, np.arctan2(ux * vy - uy * vx, ux * vx + uy * vy), r
+    return ax, ay, atan2(ux * vy - uy * vx, ux * vx + uy * vy), r
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _reach(theta_l, thigh, shank):  # pragma: no cover - compiled
     """Hip-to-foot distance for a hip angle θ_l (legs.length_from_hip_angle)."""
-    st = np.sin(theta_l)
-    return thigh * np.cos(theta_l) + np.sqrt(max(shank * shank - (thigh * st) * (thigh * st), 0.0))
+    st, ct = sincos(theta_l)
+    return thigh * ct + np.sqrt(max(shank * shank - (thigh * st) * (thigh * st), 0.0))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -573,7 +680,7 @@ def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K, cop, push, ra
     return samples
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
             soft):  # pragma: no cover - compiled
     """Hip, legs, feet and CM target at times ``t``: :meth:`runner_usd.model.steps.Steps.legs_at`.
@@ -662,11 +769,11 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
                                                     soft)
                 sup_dx = foot_sup_x + ank_x - x_hip
                 sup_dy = y_hip - ank_y
-                sup_phi = np.arctan2(sup_dx, sup_dy)
+                sup_phi = atan2(sup_dx, sup_dy)
                 sup_d = _norm(sup_dx, sup_dy)
                 lift_dx, lift_dy = fa_x - x_hip, fa_y - y_hip
                 lift_d_st = _norm(lift_dx, lift_dy)
-                lift_phi = np.arctan2(lift_dx, -lift_dy)
+                lift_phi = atan2(lift_dx, -lift_dy)
                 lift_d = min(lift_d_st, reach)
                 # sin φ and cos φ from the leg vectors themselves (no more trigonometry)
                 sup_sin, sup_cos = sup_dx / max(sup_d, 1e-300), sup_dy / max(sup_d, 1e-300)
@@ -693,8 +800,8 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
                 trail_thl, land_thl = max(trail_thl, 0.0), max(land_thl, 0.0)
                 sup_d = _reach(trail_thl, thigh, shank)
                 lift_d = _reach(land_thl, thigh, shank)
-                sup_sin, sup_cos = np.sin(sup_phi), np.cos(sup_phi)
-                lift_sin, lift_cos = np.sin(lift_phi), np.cos(lift_phi)
+                sup_sin, sup_cos = sincos(sup_phi)
+                lift_sin, lift_cos = sincos(lift_phi)
             left_sup = support == 0
             fy_low = np.inf  # the lower raw foot height (no array: this runs per grid point)
             for leg in range(2):
@@ -741,7 +848,24 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
             out_i[2, b, q] = 1 if in_stance else 0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _leg_moment(phi, d, sin_phi, cos_phi, fx, fy, t, s, arm, at_ankle, at_hip, c3, c4, x_hip,
+                hip_y, ah, lower_x, lower_y):  # pragma: no cover - compiled
+    """One leg of :func:`leg_grid`: its thigh and knee angles, and the lower body's mass
+    moment (x, y) with this leg's added (``arm`` … ``c4``: the leg's five coefficients)."""
+    dc = min(max(d, 1e-9), t + s)  # eq 5 by the law of cosines (legs.hip_cosine)
+    cos_a = min(max((dc * dc + t * t - s * s) / (2 * dc * t), -1.0), 1.0)
+    cos_b = min(max((dc * dc + s * s - t * t) / (2 * dc * s), -1.0), 1.0)
+    a = acos(cos_a)
+    sin_a = sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
+    sin_th = sin_phi * cos_a + cos_phi * sin_a  # sin(φ + θ_l)
+    cos_th = cos_phi * cos_a - sin_phi * sin_a
+    lower_x = lower_x + arm * sin_th + at_ankle * (fx - x_hip) + c3
+    lower_y = lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah) + c4
+    return phi + a, a + acos(cos_b), lower_x, lower_y
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
     """Thigh and knee angles (eq 5) and the legs' mass moment (eq 10) on a grid.
 
@@ -759,34 +883,25 @@ def leg_grid(f, ah, thigh, shank, coef, out):  # pragma: no cover - compiled
     """
     B, Q = f.shape[1], f.shape[2]
     for b in range(B):
-        t, s = thigh[b], shank[b]
-        for q in range(Q):
+        t, s, a_h = thigh[b], shank[b], ah[b]
+        l0, l1, l2, l3, l4 = coef[b, 0, 0], coef[b, 0, 1], coef[b, 0, 2], coef[b, 0, 3], \
+            coef[b, 0, 4]
+        r0, r1, r2, r3, r4 = coef[b, 1, 0], coef[b, 1, 1], coef[b, 1, 2], coef[b, 1, 3], \
+            coef[b, 1, 4]
+        for q in range(Q):  # branch-free (the legs written out): SIMD lanes over q
             x_hip, y_hip = f[0, b, q], f[1, b, q]
-            hip_y = y_hip + ah[b]
-            lower_x = 0.0
-            lower_y = 0.0
-            for leg in range(2):
-                o = 8 + 7 * leg
-                phi, d = f[o, b, q], f[o + 1, b, q]
-                sin_phi, cos_phi = f[o + 2, b, q], f[o + 3, b, q]
-                fx, fy = f[o + 4, b, q], f[o + 5, b, q]
-                dc = min(max(d, 1e-9), t + s)  # eq 5 by the law of cosines (legs.hip_cosine)
-                cos_a = min(max((dc * dc + t * t - s * s) / (2 * dc * t), -1.0), 1.0)
-                cos_b = min(max((dc * dc + s * s - t * t) / (2 * dc * s), -1.0), 1.0)
-                a = np.arccos(cos_a)
-                out[2 * leg, b, q] = phi + a
-                out[2 * leg + 1, b, q] = a + np.arccos(cos_b)
-                sin_a = np.sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
-                sin_th = sin_phi * cos_a + cos_phi * sin_a  # sin(φ + θ_l)
-                cos_th = cos_phi * cos_a - sin_phi * sin_a
-                arm, at_ankle, at_hip = coef[b, leg, 0], coef[b, leg, 1], coef[b, leg, 2]
-                lower_x = lower_x + arm * sin_th + at_ankle * (fx - x_hip) + coef[b, leg, 3]
-                lower_y = (lower_y + at_hip * hip_y - arm * cos_th + at_ankle * (fy + ah[b])
-                           + coef[b, leg, 4])
-            out[4, b, q], out[5, b, q] = lower_x, lower_y
+            hip_y = y_hip + a_h
+            th_l, kn_l, lx, ly = _leg_moment(f[8, b, q], f[9, b, q], f[10, b, q], f[11, b, q],
+                                             f[12, b, q], f[13, b, q], t, s, l0, l1, l2, l3,
+                                             l4, x_hip, hip_y, a_h, 0.0, 0.0)
+            th_r, kn_r, lx, ly = _leg_moment(f[15, b, q], f[16, b, q], f[17, b, q],
+                                             f[18, b, q], f[19, b, q], f[20, b, q], t, s, r0,
+                                             r1, r2, r3, r4, x_hip, hip_y, a_h, lx, ly)
+            out[0, b, q], out[1, b, q], out[2, b, q], out[3, b, q] = th_l, kn_l, th_r, kn_r
+            out[4, b, q], out[5, b, q] = lx, ly
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def leg_points(t, steady, h, gravity, par, step, yva, soft, ah, thigh, shank, coef,
                out):  # pragma: no cover - compiled
     """:func:`legs_at` and :func:`leg_grid` one individual at a time, keeping what the balance
@@ -892,7 +1007,14 @@ def grid_acc_at(v, grid_h, n_grid, t, out):  # pragma: no cover - compiled
             out[r, q] = (1.0 - f) * acc[i] + f * acc[i + 1]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
+def _turned(px, py, pz, wx, wy, wz, a):  # pragma: no cover - compiled
+    """(px, py, pz) plus the moment (wx, wy, wz) turned by ``a`` about z (:func:`balance_cm`)."""
+    sa, ca = sincos(a)
+    return px + wx * ca - wy * sa, py + wx * sa + wy * ca, pz + wz
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def balance_cm(Z, X, thigh_l, thigh_r, red, base_x, base_y, base_z, mass, arm_swing,
                arm_balance, neck, out):  # pragma: no cover - compiled
     """The current CM (eq 10) along trunk angles: :meth:`runner_usd.model.balance.Rule.cm`.
@@ -912,28 +1034,25 @@ def balance_cm(Z, X, thigh_l, thigh_r, red, base_x, base_y, base_z, mass, arm_sw
     """
     b, W = Z.shape
     for i in range(b):
-        for n in range(W):
+        c0, c1, c2 = red[i, 0], red[i, 1], red[i, 2]
+        l0, l1, l2 = red[i, 3], red[i, 4], red[i, 5]  # left arm, right arm, head
+        r0, r1, r2 = red[i, 6], red[i, 7], red[i, 8]
+        h0, h1, h2 = red[i, 9], red[i, 10], red[i, 11]
+        m, b_z = mass[i], base_z[i]
+        for n in range(W):  # no branches (the three limbs written out): SIMD lanes over n
             z, x = Z[i, n], X[i, n]
-            px, py, pz = red[i, 0], red[i, 1], red[i, 2]
-            for k in range(3):  # left arm, right arm, head
-                if k == 0:
-                    a = -arm_swing * thigh_l[i, n] + arm_balance * z
-                elif k == 1:
-                    a = -arm_swing * thigh_r[i, n] + arm_balance * z
-                else:
-                    a = neck * z
-                wx, wy, wz = red[i, 3 + 3 * k], red[i, 4 + 3 * k], red[i, 5 + 3 * k]
-                ca, sa = np.cos(a), np.sin(a)
-                px = px + wx * ca - wy * sa
-                py = py + wx * sa + wy * ca
-                pz = pz + wz
-            cx, sx = np.cos(x), np.sin(x)
+            px, py, pz = _turned(c0, c1, c2, l0, l1, l2,
+                                 -arm_swing * thigh_l[i, n] + arm_balance * z)
+            px, py, pz = _turned(px, py, pz, r0, r1, r2,
+                                 -arm_swing * thigh_r[i, n] + arm_balance * z)
+            px, py, pz = _turned(px, py, pz, h0, h1, h2, neck * z)
+            sx, cx = sincos(x)
             py, pz = py * cx - pz * sx, py * sx + pz * cx
-            cz, sz = np.cos(z), np.sin(z)  # world rotation of −Z about z
+            sz, cz = sincos(z)  # world rotation of −Z about z
             ux, uy = px * cz + py * sz, -px * sz + py * cz
-            out[0, i, n] = (base_x[i, n] + ux) / mass[i]
-            out[1, i, n] = (base_y[i, n] + uy) / mass[i]
-            out[2, i, n] = (base_z[i] + pz) / mass[i]
+            out[0, i, n] = (base_x[i, n] + ux) / m
+            out[1, i, n] = (base_y[i, n] + uy) / m
+            out[2, i, n] = (b_z + pz) / m
 
 
 @numba.njit(cache=True, nogil=True)
@@ -968,7 +1087,8 @@ def balance_fill(lower_x, lower_y, pelvis_y, target_x, target_z, thigh_l, thigh_
             by = lower_y[r, k] + m_u * (pelvis_y[r, k] + so_y)
             base_x[c, n], base_y[c, n] = bx, by
             s_l, s_r = -arm_swing * thigh_l[r, k], -arm_swing * thigh_r[r, k]
-            cl, sn_l, cr, sn_r = np.cos(s_l), np.sin(s_l), np.cos(s_r), np.sin(s_r)
+            sn_l, cl = sincos(s_l)
+            sn_r, cr = sincos(s_r)
             A1[n, c] = wlx * cl - wly * sn_l + wrx * cr - wry * sn_r
             A2[n, c] = wlx * sn_l + wly * cl + wrx * sn_r + wry * cr
             Px[n, c] = hg * (target_x[r, k] - bx * inv_m)
