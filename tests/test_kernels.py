@@ -593,3 +593,140 @@ def test_the_mirrored_second_step_scores_as_the_computed_one_to_its_tolerance(mo
     b = simulate(g[:32])
     np.testing.assert_array_equal(a.angles, b.angles)
     np.testing.assert_allclose(a.node_acc, b.node_acc, rtol=1e-9, atol=1e-6)
+
+
+# --- the kernels' branch-free trigonometry (kernels.sincos, atan2, acos) --------------------
+
+def _ulps(got, ref):
+    """max |got − ref| in units of the last place of ``ref`` (ref in extended precision)."""
+    scale = np.spacing(np.abs(ref.astype(np.float64))).astype(np.longdouble)
+    return float(np.max(np.abs(got.astype(np.longdouble) - ref) / scale))
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="needs x87 extended precision")
+def test_the_branch_free_trigonometry_is_within_its_ulps_of_the_exact_values():
+    import numba
+
+    from runner_usd.model import kernels
+
+    @numba.njit
+    def sc(x, s, c):  # a loop over lanes, as the kernels' (vectorised)
+        for i in range(len(x)):
+            s[i], c[i] = kernels.sincos(x[i])
+
+    @numba.njit
+    def at(y, x, out):
+        for i in range(len(x)):
+            out[i] = kernels.atan2(y[i], x[i])
+
+    @numba.njit
+    def ac(c, out):
+        for i in range(len(c)):
+            out[i] = kernels.acos(c[i])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-30, 30, 200_000), rng.uniform(-1e-3, 1e-3, 1000),
+                        [0.0, -0.0, np.pi / 2, -np.pi, 1e-300, 5e-324]])
+    s, c = np.empty_like(x), np.empty_like(x)
+    sc(x, s, c)
+    X = x.astype(np.longdouble)
+    assert _ulps(s, np.sin(X)) <= 1.6 and _ulps(c, np.cos(X)) <= 1.6
+    y, xx = rng.standard_normal(200_000), rng.standard_normal(200_000)
+    xx[:100], y[100:200], xx[200:300] = 0.0, 0.0, -np.abs(xx[200:300])
+    a = np.empty_like(y)
+    at(y, xx, a)
+    assert _ulps(a, np.arctan2(y.astype(np.longdouble), xx.astype(np.longdouble))) <= 1.6
+    cs = np.concatenate([rng.uniform(-1, 1, 200_000), [-1.0, 1.0, 0.0, 1 - 2**-52, -1 + 2**-53]])
+    a = np.empty_like(cs)
+    ac(cs, a)
+    assert _ulps(a, np.arccos(cs.astype(np.longdouble))) <= 2.2
+    # the edges exactly: the quadrants, signed zeros, atan2(0, 0) = 0
+    a = np.empty(6)
+    at(np.array([0.0, -0.0, 0.0, 1.0, -1.0, 0.0]), np.array([1.0, 1.0, 0.0, 0.0, 0.0, -1.0]), a)
+    assert a.tolist() == [0.0, -0.0, 0.0, np.pi / 2, -np.pi / 2, np.pi]
+    assert np.signbit(a[1])
+    # a lane gives the bits of the scalar code wherever it sits in a vector
+    one = np.empty(1), np.empty(1)
+    for i in (0, 1, 2, 3, 5, 17):
+        sc(x[i:i + 1], *one)
+        assert one[0][0] == s[i] and one[1][0] == c[i]
+
+
+@pytest.fixture(scope="module")
+def libm_kernels():
+    """runner_usd.model.kernels compiled apart (uncached) with the C library's sin, cos, atan2
+    and acos in place of the branch-free polynomials: the formulation before them (its scores
+    are main's bit for bit; only the trigonometry differs)."""
+    import importlib.util
+
+    import numba
+    from numba.core.caching import NullCache
+    from numba.core.registry import CPUDispatcher
+
+    from runner_usd.model import kernels
+
+    spec = importlib.util.spec_from_file_location("runner_usd_kernels_libm", kernels.__file__)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    @numba.njit(inline="always")
+    def sincos(x):
+        return np.sin(x), np.cos(x)
+
+    @numba.njit(inline="always")
+    def atan2(y, x):
+        return np.arctan2(y, x)
+
+    @numba.njit(inline="always")
+    def acos(c):
+        return np.arccos(c)
+
+    mod.sincos, mod.atan2, mod.acos = sincos, atan2, acos
+    for v in vars(mod).values():
+        if isinstance(v, CPUDispatcher):
+            v._cache = NullCache()  # compiled here, never from (or into) the module's cache
+    return mod
+
+
+def _use_kernels(monkeypatch, mod):
+    for name in ("runner_usd.model.simulate", "runner_usd.model.balance",
+                 "runner_usd.model.steps", "runner_usd.model.hopper", "runner_usd.fitness"):
+        m = importlib.import_module(name)
+        if hasattr(m, "kernels"):
+            monkeypatch.setattr(m, "kernels", mod)
+
+
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
+def test_the_polynomial_trigonometry_scores_as_the_c_librarys_to_its_tolerance(
+        model, monkeypatch, libm_kernels):
+    # The same flags on 4,096 genes near the default and far from it, the scores within
+    # kernels.TRIG_RTOL (measured: 9e-13 relative at most, E_θ; γ 7e-14), the trunk's and the
+    # legs' grid series within 1e-13 rad.
+    from runner_usd.model import kernels
+
+    g = _genes(2048)
+    new, sim_new = evaluate(g), simulate(g[:256])
+    _use_kernels(monkeypatch, libm_kernels)
+    old, sim_old = evaluate(g), simulate(g[:256])
+    np.testing.assert_array_equal(new.feasible, old.feasible)
+    np.testing.assert_array_equal(new.reason, old.reason)
+    ok = new.feasible
+    assert 1000 < ok.sum() < len(g)
+    for k in ("eval", "gamma", "effort", "angular", "metabolic"):
+        np.testing.assert_allclose(getattr(new, k)[ok], getattr(old, k)[ok],
+                                   rtol=kernels.TRIG_RTOL, atol=0, err_msg=k)
+    for k in ("angles", "Z", "X", "cm"):
+        np.testing.assert_allclose(getattr(sim_new, k), getattr(sim_old, k), rtol=0, atol=1e-13,
+                                   err_msg=k)
+
+
+def test_a_short_evolution_returns_the_same_gene_with_either_trigonometry(monkeypatch,
+                                                                           libm_kernels):
+    from runner_usd.evolve import EvolveSpec, evolve
+
+    spec = EvolveSpec(speed=4.0, population=48, generations=8)
+    new = evolve(spec, seed=1, progress=False)
+    _use_kernels(monkeypatch, libm_kernels)
+    old = evolve(spec, seed=1, progress=False)
+    np.testing.assert_array_equal(new.gene, old.gene)
+    assert new.scores["eval"] == pytest.approx(old.scores["eval"], rel=1e-11)

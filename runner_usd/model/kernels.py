@@ -121,9 +121,11 @@ def each(fn, items) -> list:
 TRIG_RTOL = 1e-11  # relative, the scores' change from the polynomial trigonometry
 
 _INV_PIO2 = 6.36619772367581382433e-01
-# π/2 in three parts of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3): k·part is exact for |k| < 2²⁰
+# π/2 in three parts of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3: k·part is exact for
+# |k| < 2²⁰) and the rest (pio2_3t), so that r keeps its bits near a zero of sin or cos too
 _PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e+00, 6.07710050630396597660e-11, \
     2.02226624871116645580e-21
+_PIO2_3T = 8.47842766036889956997e-32
 # fdlibm's __kernel_sin and __kernel_cos minimax coefficients on [−π/4, π/4]
 _S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, \
     -1.98412698298579493134e-04
@@ -164,10 +166,10 @@ def sqrt(typingctx, x):  # pragma: no cover - compiled
 def sincos(x):  # pragma: no cover - compiled
     """(sin x, cos x), 1.5 ulp for |x| < 2²⁰·π/2, branch-free (see :data:`TRIG_RTOL`).
 
-    x = k·π/2 + r, |r| ≤ π/4 (Cody–Waite, three parts), fdlibm's kernels on r, and the
+    x = k·π/2 + r, |r| ≤ π/4 (Cody–Waite, four parts), fdlibm's kernels on r, and the
     quadrant k mod 4 by selects."""
     k = np.floor(x * _INV_PIO2 + 0.5)
-    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    r = (((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3) - k * _PIO2_3T
     z = r * r
     s = r + (r * z) * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
     hz = 0.5 * z
@@ -200,7 +202,7 @@ def atan2(y, x):  # pragma: no cover - compiled
          / (((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4))
     a = base + ((t * p + t) + extra)
     a = (_PI_HI - a) + _PI_LO if x < 0.0 else a
-    return -a if y < 0.0 else a
+    return np.copysign(a, y)  # the sign of y, a zero's too (as the C library's)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
