@@ -6,14 +6,26 @@ every step of every cycle. Compiled, the same arithmetic runs in one pass with n
 Each kernel here is written operation for operation as a numpy formulation (same order, same
 formulas, no ``fastmath``), and is deterministic. ``tests/test_kernels.py`` keeps that numpy
 code as the reference: the stance, the steady touchdown velocity's search and the phase-node
-and grid accelerations match it bit for bit; the leg kinematics to 1e-12 (numpy's SIMD
-``arctan2`` and ``arccos`` differ from the C library's, which the kernels call, by an ulp; in
-stance the kernel takes sin φ and cos φ from the leg's vector where the reference takes them of
-φ, and leg lengths by a square root where it calls ``hypot``); the centre of mass matches eq 10
-in numpy (``balance.upper_moment``) to 1e-13, and the balance rule eq 10–13 as printed
-(``tests/test_model.py``; the lean's sine and cosine come from the arms' half angle, 2 ulp).
+and grid accelerations match it bit for bit; the leg kinematics to 1e-12 (the kernels' own
+branch-free ``sin``, ``cos``, ``atan2`` and ``acos``, :func:`sincos`, differ from numpy's by an
+ulp or two; in stance the kernel takes sin φ and cos φ from the leg's vector where the
+reference takes them of φ, and leg lengths by a square root where it calls ``hypot``); the
+centre of mass matches eq 10 in numpy (``balance.upper_moment``) to 1e-13, and the balance
+rule eq 10–13 as printed (``tests/test_model.py``; the lean's sine and cosine come from the
+arms' half angle, 2 ulp).
 Kernels take plain arrays and know nothing of the model's objects; the modules that own the
 equations call them.
+
+The loops over individuals or grid points of the balance rule (:func:`balance_run`, over
+individuals at each time step), eq 5's angles (:func:`leg_grid`), the CM (:func:`balance_cm`)
+and the balance grid (:func:`balance_fill`) compile to SIMD lanes: no calls (the trigonometry
+is :func:`sincos`, :func:`atan2`, :func:`acos`, the square root :func:`sqrt`), no branches
+(selects), unit strides, arrays that cannot alias, and ``error_model="numpy"`` where they
+divide (no zero-division check; every divisor there is guarded positive). No fused
+multiply-adds (no ``fastmath``), so a lane's bits are the scalar code's: the results do not
+depend on the batch, its split or a gene's place in it. With the C library's trigonometry in
+place of the polynomials the model's scores and series are main's bit for bit (the test of
+:data:`TRIG_RTOL`); with them they move by less than :data:`TRIG_RTOL`.
 
 numba compiles each kernel on its first call in a process and caches the machine code beside
 this module (``cache=True``), so later processes load it.
@@ -1057,6 +1069,19 @@ def balance_cm(Z, X, thigh_l, thigh_r, red, base_x, base_y, base_z, mass, arm_sw
             out[2, i, n] = (b_z + pz) / m
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _fill_one(lx, ly, py, tx, tz, th_l, th_r, m_u, so_x, so_y, wlx, wly, wrx, wry, hg, inv_m, bz,
+              arm_swing):  # pragma: no cover - compiled
+    """One grid point of :func:`balance_fill`: base x, y, A1, A2, Px, Pz."""
+    bx = lx + m_u * so_x
+    by = ly + m_u * (py + so_y)
+    sn_l, cl = sincos(-arm_swing * th_l)
+    sn_r, cr = sincos(-arm_swing * th_r)
+    return (bx, by, wlx * cl - wly * sn_l + wrx * cr - wry * sn_r,
+            wlx * sn_l + wly * cl + wrx * sn_r + wry * cr, hg * (tx - bx * inv_m),
+            hg * (tz - bz * inv_m))
+
+
 @numba.njit(cache=True, nogil=True)
 def balance_fill(lower_x, lower_y, pelvis_y, target_x, target_z, thigh_l, thigh_r, per, cols,
                  arm_swing, base_x, base_y, A1, A2, Px, Pz):  # pragma: no cover - compiled
@@ -1083,15 +1108,20 @@ def balance_fill(lower_x, lower_y, pelvis_y, target_x, target_z, thigh_l, thigh_
         m_u, so_x, so_y = per[r, 0], per[r, 1], per[r, 2]
         wlx, wly, wrx, wry = per[r, 3], per[r, 4], per[r, 5], per[r, 6]
         hg, inv_m, bz = per[r, 7], per[r, 8], per[r, 9]
-        for n in range(N1):
-            k = min(n, w - 1)  # past the slice's grid: its last column, held
-            bx = lower_x[r, k] + m_u * so_x
-            by = lower_y[r, k] + m_u * (pelvis_y[r, k] + so_y)
-            base_x[c, n], base_y[c, n] = bx, by
-            s_l, s_r = -arm_swing * thigh_l[r, k], -arm_swing * thigh_r[r, k]
-            sn_l, cl = sincos(s_l)
-            sn_r, cr = sincos(s_r)
-            A1[n, c] = wlx * cl - wly * sn_l + wrx * cr - wry * sn_r
-            A2[n, c] = wlx * sn_l + wly * cl + wrx * sn_r + wry * cr
-            Px[n, c] = hg * (target_x[r, k] - bx * inv_m)
-            Pz[n, c] = hg * (target_z[r, k] - bz * inv_m)
+        # the slice's grid, then past it its last column held (k = n, then k = w − 1: two
+        # loops whose indices the vectoriser can follow)
+        for n in range(min(w, N1)):
+            bx, by, a1, a2, px, pz = _fill_one(
+                lower_x[r, n], lower_y[r, n], pelvis_y[r, n], target_x[r, n], target_z[r, n],
+                thigh_l[r, n], thigh_r[r, n], m_u, so_x, so_y, wlx, wly, wrx, wry, hg, inv_m, bz,
+                arm_swing)
+            base_x[c, n], base_y[c, n], A1[n, c], A2[n, c], Px[n, c], Pz[n, c] = \
+                bx, by, a1, a2, px, pz
+        k = w - 1
+        for n in range(min(w, N1), N1):
+            bx, by, a1, a2, px, pz = _fill_one(
+                lower_x[r, k], lower_y[r, k], pelvis_y[r, k], target_x[r, k], target_z[r, k],
+                thigh_l[r, k], thigh_r[r, k], m_u, so_x, so_y, wlx, wly, wrx, wry, hg, inv_m, bz,
+                arm_swing)
+            base_x[c, n], base_y[c, n], A1[n, c], A2[n, c], Px[n, c], Pz[n, c] = \
+                bx, by, a1, a2, px, pz
