@@ -759,11 +759,14 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
             s = max(tau - ts, 0.0)
             # hip: x at constant speed (§3.1.1), y by eq 2 in stance, eq 3 in flight
             x_hip = -l * sin_t0 + xdot * t_loc + shift
-            u = min(tau, ts) / h
-            k = min(max(np.int64(np.floor(u)), 0), K - 2)
-            f = u - k
-            y_st, vy_st = quintic(f, h, yva[b, j, k, 0], yva[b, j, k, 1], yva[b, j, k, 2],
-                                  yva[b, j, k + 1, 0], yva[b, j, k + 1, 1], yva[b, j, k + 1, 2])
+            y_st, vy_st = 0.0, 0.0  # read in stance only: the quintic is half the point's cost
+            if in_stance:
+                u = min(tau, ts) / h
+                k = min(max(np.int64(np.floor(u)), 0), K - 2)
+                f = u - k
+                y_st, vy_st = quintic(f, h, yva[b, j, k, 0], yva[b, j, k, 1], yva[b, j, k, 2],
+                                      yva[b, j, k + 1, 0], yva[b, j, k + 1, 1],
+                                      yva[b, j, k + 1, 2])
             y_to, v_to = step[b, j, 3], step[b, j, 4]
             y_fl = y_to + v_to * s + 0.5 * gravity * s * s  # eq 3
             vy_fl = v_to + gravity * s
