@@ -24,8 +24,9 @@ is :func:`sincos`, :func:`atan2`, :func:`acos`, the square root :func:`sqrt`), n
 divide (no zero-division check; every divisor there is guarded positive). No fused
 multiply-adds (no ``fastmath``), so a lane's bits are the scalar code's: the results do not
 depend on the batch, its split or a gene's place in it. With the C library's trigonometry in
-place of the polynomials the model's scores and series are main's bit for bit (the test of
-:data:`TRIG_RTOL`); with them they move by less than :data:`TRIG_RTOL`.
+place of the polynomials the model's scores and series are bit for bit those of the libm
+formulation (the test of :data:`TRIG_RTOL` keeps it); with them they move by less than
+:data:`TRIG_RTOL`.
 
 numba compiles each kernel on its first call in a process and caches the machine code beside
 this module (``cache=True``), so later processes load it.
