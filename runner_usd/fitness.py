@@ -45,18 +45,18 @@ E_r = E_θ + E_m:
   the knee's passive moment, which grows about e-fold per 20° of flexion (Riener & Edrich 1999,
   J Biomech 32:539–544): with the swing's cost falling as the leg folds and nothing charging the
   fold itself, the sprints folded the swing knee to 140–149°, where runners reach about
-  90–130° (Novacheck 1998). Its weights, :data:`NATURAL_WEIGHTS`, are a CMA-ES fit (popsize 8,
-  14 iterations, started from weights (8.79, 0.0835, 0.0462, 0.00402, 0.773, 3.0), a lead of
-  3.6 ms, a push-off of 0.165 and a push ramp of 0.5) of the six weights, eq 9's lead
-  (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off and its ramp
-  (:data:`runner_usd.model.foot.PUSH_OFF`, :data:`runner_usd.model.foot.PUSH_RAMP`), each loss
-  the distance outside the human ranges of :mod:`runner_usd.realism` of fresh 128 × 40
-  evolutions at **2, 3, 5, 7 and 10 m/s, seed 0**, on the natural model with its knee range;
-  the speeds between (4, 6 and 8 m/s) and seeds 1–2 are held out. Evolved from the natural
-  model's default gene (re-evolved with these weights), 120 of 150 run metrics over 5 speeds ×
-  3 seeds lie inside, and 82 of 90 at the held-out 4, 6 and 8 m/s (``runner-usd bench
-  realism`` measures the medians). The 2 m/s jog stays long and slow whatever the weights: its
-  steady cycles lie among soft springs (:mod:`runner_usd.model.foot` says why).
+  90–130° (Novacheck 1998). Its weights, :data:`NATURAL_WEIGHTS`, are a fit of the six weights,
+  eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off gain and
+  its ramp (:data:`runner_usd.model.foot.PUSH_GAIN`, :data:`runner_usd.model.foot.PUSH_RAMP`),
+  each loss the distance outside the human ranges of :mod:`runner_usd.realism` of fresh
+  128 × 40 evolutions at **2, 3, 5, 7 and 10 m/s**, on the natural model with its knee range:
+  CMA-ES (popsize 8) first over seed 0 (10 iterations from weights (12.0, 0.0901, 0.0487,
+  0.0047, 0.770, 3.59), a lead of 3.9 ms, a gain of 1.35 and a ramp of 0.65·l), then over
+  seeds 0 and 1 (8 iterations from the first's best: weights (9.58, 0.0854, 0.120, 0.0119,
+  0.557, 8.69), a lead of 4.4 ms, a gain of 1.08 and a ramp of 0.59·l). Held out:
+  the speeds between (4, 6 and 8 m/s) and seed 2. ``runner-usd bench realism`` measures the
+  result with fresh evolutions from the natural model's default gene (re-evolved with these
+  weights); the README quotes it.
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
@@ -114,7 +114,7 @@ KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 # The same four, a bounce and a fold weight for the natural model (runner_usd.variant; the
 # fit is in the module docstring): swing, force, knee, support, bounce, fold.
-NATURAL_WEIGHTS = (12.0, 0.0901, 0.0487, 0.0047, 0.770, 3.59)  # 1
+NATURAL_WEIGHTS = (9.463, 0.07627, 0.1243, 0.007852, 0.7215, 10.38)  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 # The passive knee moment that resists deep flexion grows about e-fold per 20° (Riener & Edrich
 # 1999, J Biomech 32:539–544: exponent 0.0495 per degree of knee flexion).

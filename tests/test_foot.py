@@ -51,16 +51,39 @@ def test_a_rolling_stance_is_eq2_at_the_hips_speed_over_the_centre_of_pressure()
         np.testing.assert_array_equal(getattr(rolled, k), getattr(fixed, k), err_msg=k)
 
 
-def test_the_push_off_lengthens_the_leg_and_the_stance_continuously():
+def test_the_push_off_lengthens_the_leg_by_its_gain_times_the_compression():
     l, xdot, kappa, m, th, v = 0.846, 5.0, 12000.0, 70.0, 0.35, -0.6
     base = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H)
-    pushes = np.array([1e-7, 0.02, 0.05, 0.1])
-    st = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, push=pushes, ramp=0.5 * l)
+    gains = np.array([1e-7, 0.3, 0.6, 1.2])
+    ramp = 0.5 * l
+    st = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, push=gains, ramp=ramp)
     d_to = np.hypot(st.x_takeoff, st.y_takeoff)
-    z = np.clip(st.x_takeoff / (0.5 * l), 0, 1)
-    np.testing.assert_allclose(d_to, l + pushes * z * z * (3 - 2 * z), atol=1e-9)  # at rest
+    x0 = -l * np.sin(th)  # eq 1
+    for i, gain in enumerate(gains):
+        # the rule by hand over the kernel's samples: the rest length at sample k is
+        # l + gain·(peak compression so far while the leg shortens)·smoothstep(x)
+        squeeze, d_prev = 0.0, l
+        for k in range(int(st.n[i]) + 2):
+            x = x0 + xdot * k * DEFAULT_H
+            z = np.clip(x / ramp, 0.0, 1.0)  # from over the centre of pressure (start 0)
+            rest = l + gain * squeeze * z * z * (3 - 2 * z)
+            d = np.hypot(x, st.y[i, k])
+            if d < d_prev or k == 0:
+                squeeze = max(squeeze, rest - d)
+            d_prev = d
+        z = np.clip(st.x_takeoff[i] / ramp, 0.0, 1.0)
+        assert 0.02 < squeeze < 0.2  # a running leg's compression, m
+        np.testing.assert_allclose(d_to[i], l + gain * squeeze * z * z * (3 - 2 * z), atol=1e-9)
     assert (np.diff(d_to) > 0).all() and (np.diff(st.duration) > 0).all()
     assert abs(st.duration[0] - base.duration) < 1e-6  # a vanishing push is the paper's stance
+
+
+def test_a_stiffer_leg_pushes_off_less():
+    # the push follows the load: a stiffer spring compresses less and lengthens less by toe-off
+    l, xdot, m, th, v = 0.846, 5.0, 70.0, 0.35, -0.6
+    kappa = np.array([8000.0, 12000.0, 20000.0])
+    st = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, push=1.0, ramp=0.5 * l)
+    assert (np.diff(np.hypot(st.x_takeoff, st.y_takeoff)) < 0).all()
 
 
 def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(model):

@@ -17,10 +17,14 @@ longer than its leg's sweep for two reasons, and the model takes both:
 * **The leg pushes off.** The ankle plantarflexes and the hip extends, and the leg from the hip
   to the ground is longer at toe-off than at touchdown: the stance is asymmetric, the foot
   landing about 0.2–0.3 m ahead of the hip and leaving about 0.4–0.5 m behind it at 4–5 m/s
-  (Novacheck 1998; Dorn et al. 2012). The spring's rest length grows by :data:`PUSH_OFF`·l
-  (0.15 m for the adult: the ankle's rise on its toe, about 0.1 m at 25–30° of plantarflexion,
-  and the knee's extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l
-  past the centre of pressure; the spring does the push-off's positive work. A push that starts
+  (Novacheck 1998; Dorn et al. 2012). The spring's rest length grows by :data:`PUSH_GAIN`
+  times the spring's peak compression while the leg shortens (the ankle's rise on its toe and
+  the knee's extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l past
+  the centre of pressure; the spring does the push-off's positive work. The push follows the
+  load because the stretch–shortening cycle's positive work does: tendon returns what the
+  stance's compression stored, and a muscle shortens harder after a larger stretch (Komi 2000,
+  J Biomech 33:1197–1206); at 5 m/s the adult's leg compresses about 0.1 m and pushes off by
+  about as much. A push that starts
   only once the hip has passed the centre of pressure loads the leg late and hard: peak forces
   were 3.1–3.4 body weights at 5 m/s where runners reach 2.5–2.9.
 
@@ -33,32 +37,26 @@ the CM; under the centre of pressure itself the trunk leaned back 20–30°), le
 own offset flat (its 1.45 % of the mass moves by a few centimetres).
 
 The constants are the body's, not genes (as genes, the genetic algorithm bought long, crouched
-stances from a big push-off): COP_SHARE within the published band, PUSH_OFF a fit (below).
+stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a fit (below).
 
 **Part of the natural model** (:mod:`runner_usd.variant`, the default); the paper's model
 (``--model paper``) keeps the fixed, flat foot bit for bit. What the rolling foot does:
 
 * It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
   and cadence also have a human stance knee (35–50°; the fixed foot: none).
-* PUSH_OFF and PUSH_RAMP are a fit, with the objective's weights
+* PUSH_GAIN and PUSH_RAMP are a fit, with the objective's weights
   (:data:`runner_usd.fitness.NATURAL_WEIGHTS`, whose docstring has the data and the held-out
-  speeds): 0.175 (0.15 m for the adult), complete 0.65·l past the centre of pressure. Less
-  push-off, and the runs land far ahead of the hip and crouch (knee 57–99°); more, and they
-  land under the hip on a stiff leg (knee 30–34°, 3.7–5 BW) or bound. At a jog it sets the
-  contact, and the jog is where the model misses: the push-off lengthens the leg by the same
-  share at every speed, and at 2 m/s a stiff spring's push-off puts in more energy than its
-  short flight and the braking of eq 2's constant ẋ take out, so its only steady cycle is a
-  bound (cadence under 60 steps/min); the steady jogs are soft-sprung, long (0.37–0.44 s) and
-  slow (118–135 steps/min). Measured and not kept: a push-off of 0.12 or 0.14 opens stiffer
-  jogs (0.33–0.36 s) but they stay under 150 steps/min and the faster runs suffer; a
-  Hunt–Crossley damper in the leg opens them too, but costs the sprints more (0.3 s/m: 5.9 BW
-  and 277 steps/min at 10 m/s). A push-off in proportion to the spring's peak compression
-  while the leg shortens (a gain, not a length) opens them: with the weights not refitted, a
-  gain of 1.5 gave 0.27 s and 182 steps/min at 2 m/s (and 5.1 BW at 10 m/s), 1.2 gave 0.37 s
-  and 137. Refitted with it (gain 1.08, the same loss and seed), 130 of 150 run metrics
-  lie inside over 5 speeds × 3 seeds and 84 of 90 at 4, 6 and 8 m/s, the 2 m/s contacts
-  human (0.32–0.33 s, 148–154 steps/min), but on a stiff leg (25 kN/m) and with 3.6 BW at
-  5 m/s for two seeds of three: not kept yet.
+  speeds): 1.13, complete 0.58·l past the centre of pressure. Less push-off, and the runs land
+  far ahead of the hip and crouch; more, and they land under the hip on a stiff leg or bound.
+  At a jog it sets the contact. A push-off of a fixed share of the leg (0.175·l, refitted the
+  same way) put the jog wrong: on a stiff leg it puts in more energy than the jog's short
+  flight and the braking of eq 2's constant ẋ take out, so the only steady cycle is a bound,
+  and the steady jogs were soft-sprung, long (0.37 s) and slow (135 steps/min). A push in
+  proportion to the compression is small on a stiff leg, which compresses little, so stiff
+  jogs run steadily: 0.30–0.33 s at 152–161 steps/min (runners 0.28–0.36 s, 150–170).
+  Measured and not kept: a fixed push-off of 0.12 or 0.14·l opens stiffer jogs but they stay
+  under 150 steps/min and the faster runs suffer; a Hunt–Crossley damper in the leg opens them
+  too, but costs the sprints more (0.3 s/m: 5.9 BW and 277 steps/min at 10 m/s).
 * On the rolling foot alone the swing stayed low (L⃗y ≈ −0.8 m, a shuffling jog): eq 7's rate
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
@@ -74,12 +72,12 @@ import numpy as np
 
 from .. import variant
 
-__all__ = ["COP_SHARE", "PUSH_OFF", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
+__all__ = ["COP_SHARE", "PUSH_GAIN", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
 
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
-PUSH_OFF = 0.175  # 1, growth of the spring's rest length by toe-off, in units of l
-PUSH_RAMP = 0.65  # 1, the hip's place past the centre of pressure where it is complete, in l
+PUSH_GAIN = 1.132  # 1, the rest length's growth by toe-off per m of the spring's peak compression
+PUSH_RAMP = 0.585  # 1, the hip's place past the centre of pressure where it is complete, in l
 PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
 # The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share
 # of the leg's reach l short of it; the leg then approaches l smoothly (toe_pivot).
@@ -151,9 +149,9 @@ def soft_reach() -> float:
 
 def stance_foot(l):
     """Per-individual rolling-foot parameters for :func:`runner_usd.model.hopper.stance` from
-    the leg lengths l (B,) m: ``cop`` (1), ``push`` (m), ``ramp`` (m) and ``start`` (1),
-    each (B,)."""
+    the leg lengths l (B,) m: ``cop`` (1), ``push`` (1, the gain), ``ramp`` (m) and ``start``
+    (1), each (B,)."""
     l = np.asarray(l, dtype=np.float64)
     on = 1.0 if variant.natural() else 0.0
-    return {"cop": np.full(l.shape, on * COP_SHARE), "push": on * PUSH_OFF * l,
+    return {"cop": np.full(l.shape, on * COP_SHARE), "push": np.full(l.shape, on * PUSH_GAIN),
             "ramp": PUSH_RAMP * l, "start": np.full(l.shape, PUSH_START)}

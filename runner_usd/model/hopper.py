@@ -91,10 +91,11 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True, cop=0.0, push=
         Keep the sampled trajectory (needed for kinematics; the fixed-point search does not).
     cop, push, ramp, start : array-like, broadcastable
         The rolling foot (:mod:`runner_usd.model.foot`): the centre of pressure moves forward
-        at cop·ẋ (1), and the rest length grows by push (m), complete when the hip is ramp
-        (m) past it, from where the hip was start × its touchdown place (1). The defaults, 0,
-        0, 1 and 0, are eq 2 as printed: a fixed foot and a constant rest length. x is
-        measured from the moving centre of pressure.
+        at cop·ẋ (1), and the rest length grows by push (1, a gain) times the spring's peak
+        compression while the leg shortens, complete when the hip is ramp (m) past it, from
+        where the hip was start × its touchdown place (1). The defaults, 0, 0, 1 and 0, are
+        eq 2 as printed: a fixed foot and a constant rest length. x is measured from the
+        moving centre of pressure.
 
     Returns
     -------
@@ -105,8 +106,9 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True, cop=0.0, push=
                                                      push, ramp, start)))
     shape = l.shape
     # The hip passes the centre of pressure and the leg lengthens past its rest no later than
-    # x = l + push (the hip moves over it at (1 − cop)·ẋ).
-    max_steps = int(np.ceil(np.max((l * (1 + np.sin(theta0)) + push)
+    # x = l·(1 + push) (the push-off adds push times a compression under l; the hip moves over
+    # the centre of pressure at (1 − cop)·ẋ).
+    max_steps = int(np.ceil(np.max(l * (1 + np.sin(theta0) + push)
                                    / (xdot * (1.0 - cop) * h)))) + 3
     k_over_m = kappa / m
     # eq 1: HIP₀ = (−l sin θ₀, l cos θ₀), FOOT₀ = (0, 0); the touchdown velocity seeds the
@@ -245,7 +247,7 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
     cop, push, ramp, start = (np.ascontiguousarray(a) for a in (cop, push, ramp, start))
     flat = [np.ascontiguousarray(a) for a in (l, xdot, kappa / m, theta0, l * np.cos(theta0))]
     # eq 2's loop bound, as stance's (the hip is past the foot and the leg past its rest)
-    max_steps = (np.ceil((l * (1 + np.sin(theta0)) + push) / (xdot * (1.0 - cop) * h))
+    max_steps = (np.ceil(l * (1 + np.sin(theta0) + push) / (xdot * (1.0 - cop) * h))
                  .astype(np.int64) + 3)
     v = np.empty(len(l))
     reason = np.empty(len(l), dtype=np.int64)

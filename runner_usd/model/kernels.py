@@ -405,7 +405,9 @@ def _eq2(x, y_cur, y_prev, l, k_over_m, h, gravity):  # pragma: no cover - compi
 @numba.njit(cache=True, nogil=True, inline="always")
 def _rest(x, x_start, l, push, ramp):  # pragma: no cover - compiled
     """The spring's rest length with the push-off (runner_usd.model.foot): l until the hip
-    passes x_start, then a smoothstep to l + push by x = ramp; and its derivative in x."""
+    passes x_start, then a smoothstep to l + push by x = ramp; and its derivative in x.
+    ``push`` (m) is the push-off's gain times the spring's peak compression so far while the
+    leg shortens (:func:`_stance_one`)."""
     if push == 0.0 or x <= x_start:
         return l, 0.0
     span = ramp - x_start
@@ -480,10 +482,16 @@ def _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, pus
     running = True
     stop = max_steps - 1
     r_prev = l
+    squeeze = 0.0  # the spring's peak compression while the leg shortens, m
     for k in range(max_steps):
         x = x0 + u * (k * h)
-        r, _ = _rest(x, x0 * start, l, push, ramp)
+        r, _ = _rest(x, x0 * start, l, push * squeeze, ramp)
         d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m, h, gravity)
+        # the leg still shortens: its compression's peak so far, at most l (the rest length's
+        # growth feeds the compression back, and on a soft spring landing hard it runs away;
+        # the loop bound, l·(1 + sin θ₀ + push) of x, counts on the cap)
+        if d < d_prev or k == 0:
+            squeeze = min(max(squeeze, r - d), l)
         if k > 0:
             if d > r:
                 n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
@@ -510,7 +518,7 @@ def _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, pus
         y_f, vy_f = quintic(f, h, y_n, v_n, a_n, y_n1, v_n1, a_n1)
         x_f = x0 + u * ((n_safe + f) * h)
         d_f = np.sqrt(x_f * x_f + y_f * y_f)
-        r_f, dr_f = _rest(x_f, x0 * start, l, push, ramp)
+        r_f, dr_f = _rest(x_f, x0 * start, l, push * squeeze, ramp)
         slope = ((x_f * u + y_f * vy_f) / max(d_f, 1e-12) - dr_f * u) * h
         f = min(max(f - (d_f - r_f) / (slope if abs(slope) > 1e-12 else 1e-12), 0.0), 1.0)
     duration = (n_safe + f) * h
@@ -535,10 +543,11 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ra
         Signed g, m/s².
     cop, push, ramp, start : (N,) float64
         The rolling foot (runner_usd.model.foot): the centre of pressure's speed as a share of
-        ẋ (1), the push-off's growth of the rest length (m), the hip's place over the centre
-        of pressure where it is complete (m) and where it starts, as a share of the
-        touchdown's (1: at touchdown, 0: over the centre of pressure). With cop = push = 0
-        this is eq 2 as printed.
+        ẋ (1), the push-off's gain (1: the rest length grows by it times the spring's peak
+        compression while the leg shortens), the hip's place over the centre of pressure
+        where it is complete (m) and where it starts, as a share of the touchdown's (1: at
+        touchdown, 0: over the centre of pressure). With cop = push = 0 this is eq 2 as
+        printed.
 
     Returns
     -------
@@ -686,10 +695,15 @@ def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K, cop, push, ra
         y_cur = l[i] * np.cos(theta0[i])
         y_prev = y_cur - v_td[i] * h
         samples[i, 0], samples[i, 1] = y_prev, y_cur
+        squeeze = 0.0  # as _stance_one's
+        d_prev = l[i]
         for k in range(K - 2):
             x = x0 + u * (k * h)
-            r, _ = _rest(x, x0 * start[i], l[i], push[i], ramp[i])
-            _, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
+            r, _ = _rest(x, x0 * start[i], l[i], push[i] * squeeze, ramp[i])
+            d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
+            if d < d_prev or k == 0:
+                squeeze = min(max(squeeze, r - d), l[i])
+            d_prev = d
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
     return samples

@@ -35,7 +35,7 @@ LEFT, RIGHT = 0, 1
 # kept on the line itself, where the ground force has no moment about it, holds the trunk
 # upright on average, while runners lean forward a few degrees, more at speed (Novacheck 1998,
 # Gait & Posture 7:77–95).
-TARGET_LEAD = 0.0039  # s
+TARGET_LEAD = 0.0040  # s
 _RATE_DT = 1e-6  # s, the one-sided difference for a stance's rates at its ends
 
 
@@ -57,7 +57,7 @@ class Steps:
         over it (eq 9's target lies on the spring's line at that height).
     cop, push, ramp, start : (B,) float64
         The rolling foot (:mod:`runner_usd.model.foot`): the centre of pressure's speed share
-        (1), the push-off (m), where it is complete (m) and where it starts (1).
+        (1), the push-off's gain (1), where it is complete (m) and where it starts (1).
     h : float
         Integration step of eq 2, s.
     t0, ts, T : (B, S) float64
