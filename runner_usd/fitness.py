@@ -66,8 +66,8 @@ E_r = E_θ + E_m:
   γ = mean of r² over the four leg angles and both switches of each step (takeoff as printed,
   and touchdown, which a looping clip shows too). γ ∈ [0, 1], smooth in the genes; over the
   genes an evolution scores it spreads about 0.32–0.56 (5–95 %) on the paper's model and is
-  about 40 % of eval, 0.08–0.21 and about a fifth of eval on the natural one, and it reorders
-  about 40–50 % of the pairs whose E_r differ by under 1 % (measured by ``runner-usd bench
+  about 40 % of eval, about 0.08–0.38 and a fifth of eval on the natural one, and it reorders
+  about 40–55 % of the pairs whose E_r differ by under 1 % (measured by ``runner-usd bench
   realism``).
 * **β.** β = 0 is eq 15 with E_r. For β > 0, eq 16 as printed aims E_r itself at β/(1−β), and
   the least E_r of a speed (0.6–0.9 with the metabolic part) lies above the targets of β = 0.2
@@ -81,7 +81,8 @@ E_r = E_θ + E_m:
   for about 40 times the limb effort, which the genetic algorithm found only in stiff pogo runs
   at 10 m/s (0.073 s contacts, 5 body weights). There β aims at the whole effort's excess
   over the most economical run, counted in units of that run's own limb effort E_θ,0, while
-  the metabolic part stays as small as it can, so that the excess goes into the limbs: E_r
+  the metabolic part is charged besides, so the excess goes where it costs least (measured
+  at 5 m/s, β = 0.7: mostly into quicker steps, E_m 8–14 % up and E_θ 1.2–1.4×): E_r
   rises with β by construction (aimed at E_θ alone, the genetic algorithm's noise in E_m, about
   2 % of E_r between seeds, was larger than β = 0.2's step). The Pareto mode (a front over
   (γ, E_r)) keeps eq 16 as printed.
@@ -363,7 +364,7 @@ def eval_beta(gamma_, effort_, beta, reference=None, angular=None, metabolic_=No
     limbs and trunk, β = 0.7 for 233 %, at every speed; E_m ranks the genes that reach it. On
     the natural model x is the whole effort's excess in units of the economical run's limb
     effort, x = (E_r − E_r,0) / E_θ,0: β = 0.2 asks for a quarter of E_θ,0 more effort, and
-    E_m as small as it can be puts it into the limbs.
+    E_m's charge sends it where it costs least.
 
     Parameters
     ----------
