@@ -347,6 +347,43 @@ def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady, model):
     assert new["in_stance"].any() and (~new["in_stance"]).any()
 
 
+@pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
+@pytest.mark.parametrize("steady", [True, False])
+def test_the_fused_leg_points_are_legs_at_and_leg_grid_bit_for_bit(steady, model):
+    # kernels.leg_points takes legs_at's values on through leg_grid's arithmetic without a
+    # store between, a span of one step's stance or flight at a time in SIMD lanes: on a grid
+    # in order, on times in no order (spans of one point) and past one cycle, its outputs are
+    # those of the two kernels run one after the other, bit for bit.
+    from runner_usd.model import kernels
+
+    g = _genes(128)
+    geo = _geometry(g)
+    st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
+    sub = st.take(np.flatnonzero(st.reason == 0))
+    B = len(sub.l)
+    rng = np.random.default_rng(5)
+    ordered = np.linspace(0.0, 1.0, 301)[None, :] * (1.6 * sub.duration[:, None])
+    shuffled = rng.uniform(0.0, 1.2, (B, 64)) * sub.duration[:, None]
+    par, step, yva = sub.kernel_inputs()
+    soft = foot.soft_reach()
+    ah, thigh, shank = (rng.uniform(0.05, 0.5, B) for _ in range(3))
+    coef = rng.uniform(0.1, 2.0, (B, 2, 5))
+    for t in (ordered, shuffled):
+        t = np.ascontiguousarray(t)
+        f = np.empty((24,) + t.shape)
+        i = np.empty((3,) + t.shape, dtype=np.int64)
+        kernels.legs_at(t, bool(sub.steady), float(sub.h), float(GRAVITY), par, step, yva, f,
+                        i, soft)
+        grid = np.empty((6,) + t.shape)
+        kernels.leg_grid(f, ah, thigh, shank, coef, grid)
+        want = np.concatenate([grid, (f[1] + ah[:, None])[None], (f[3] - f[0])[None], f[4:7]])
+        got = np.empty((11,) + t.shape)
+        kernels.leg_points(t, bool(sub.steady), float(sub.h), float(GRAVITY), par, step, yva,
+                           soft, ah, thigh, shank, coef, got)
+        np.testing.assert_array_equal(got, want)
+        assert (i[2] == 1).any() and (i[2] == 0).any()
+
+
 def phase_acc_numpy(theta, length):
     """simulate._phase_acc as numpy code."""
     b, P = length.shape

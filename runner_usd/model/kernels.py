@@ -17,11 +17,14 @@ Kernels take plain arrays and know nothing of the model's objects; the modules t
 equations call them.
 
 The loops over individuals or grid points of the balance rule (:func:`balance_run`, over
-individuals at each time step), eq 5's angles (:func:`leg_grid`), the CM (:func:`balance_cm`)
-and the balance grid (:func:`balance_fill`) compile to SIMD lanes: no calls (the trigonometry
-is :func:`sincos`, :func:`atan2`, :func:`acos`, the square root :func:`sqrt`), no branches
-(selects), unit strides, arrays that cannot alias, and ``error_model="numpy"`` where they
-divide (no zero-division check; every divisor there is guarded positive). No fused
+individuals at each time step), eq 5's angles (:func:`leg_grid`), the legs on the grid and at
+the phase nodes (:func:`leg_points`, a span of one step's stance or flight at a time), the CM
+(:func:`balance_cm`) and the balance grid (:func:`balance_fill`) compile to SIMD lanes: no
+calls (the trigonometry is :func:`sincos`, :func:`atan2`, :func:`acos`, the square root
+:func:`sqrt`, min and max of two floats :func:`_min`, :func:`_max`), no branches (selects),
+unit strides, unsigned indices where a loop starts past 0 (no wraparound selects), few enough
+arrays for LLVM's alias checks, and ``error_model="numpy"`` where they divide (no
+zero-division check; every divisor there is guarded positive). No fused
 multiply-adds (no ``fastmath``), so a lane's bits are the scalar code's: the results do not
 depend on the batch, its split or a gene's place in it. With the C library's trigonometry in
 place of the polynomials the model's scores and series are bit for bit those of the libm
@@ -866,14 +869,313 @@ def legs_at(t, steady, h, gravity, par, step, yva, out_f, out_i,
             out_i[2, b, q] = 1 if in_stance else 0
 
 
+def _select_intrinsic(pred):
+    """An intrinsic for two float64: b where ``pred`` (``fcmp``'s predicate) holds for (b, a),
+    else a: numba's builtin min and max of two floats, as one compare and select (the builtin
+    is a call, which LLVM inlines only after its vectoriser has passed a large loop by)."""
+
+    def typer(typingctx, a, b):
+        if a != types.float64 or b != types.float64:
+            return None
+
+        def codegen(context, builder, signature, args):
+            x, y = args
+            return builder.select(builder.fcmp_ordered(pred, y, x), y, x)
+
+        return types.float64(types.float64, types.float64), codegen
+
+    return intrinsic(typer)
+
+
+_min = _select_intrinsic("<")  # min(a, b) of two float64, as the builtin
+_max = _select_intrinsic(">")  # max(a, b) of two float64, as the builtin
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _quintic_at(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
+    """:func:`quintic` for scalars, inlined (the same operations, so the same bits)."""
+    v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
+    f2 = f * f
+    f3 = f2 * f
+    f4 = f3 * f
+    f5 = f4 * f
+    y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
+         + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0 + (10 * f3 - 15 * f4 + 6 * f5) * y1
+         + (-4 * f3 + 7 * f4 - 3 * f5) * v1 + (0.5 * f3 - f4 + 0.5 * f5) * a1)
+    dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
+          + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
+          + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
+    return y, dy
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _reach_v(theta_l, thigh, shank):  # pragma: no cover - compiled
+    """:func:`_reach` inlined, its square root in SIMD lanes (:func:`sqrt`: the same bits)."""
+    st, ct = sincos(theta_l)
+    return thigh * ct + sqrt(_max(shank * shank - (thigh * st) * (thigh * st), 0.0))
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _stance_at(W, q, pivot, foot_x, cs, c):  # pragma: no cover - compiled
+    """One stance point of a span (:func:`_row`): the hip, and the supporting leg from the
+    fixed foot (or the foot lifted with the heel, with ``pivot``) and the lifted foot by eq 6.
+
+    W (6, Q) holds the point's t_loc, shift, τ, the stance height and its rate (the quintic
+    through the samples) and the heel's tanh; ``cs``: the stance's constants, ``c``: the
+    individual's. Returns the point (:func:`_leg_values`' ``pt``) and the legs (``legs``)."""
+    y_td, Sx, Sy, Lx, Ly, toe_x, toe_y, soft = cs
+    reach, ts, T, w, xdot, l, sin_t0, cop, cm_ratio, lead, offset = c
+    t_loc, shift, tau, y_st, vy_st = W[0, q], W[1, q], W[2, q], W[3, q], W[4, q]
+    s = _max(tau - ts, 0.0)
+    x_hip = -l * sin_t0 + xdot * t_loc + shift  # x at constant speed (§3.1.1)
+    foot_sup_x = foot_x + shift
+    fa_y_raw = y_td + Ly + Sy * (y_st - y_td)
+    # the lifted foot by eq 6, integrated exactly from HIP + L⃗
+    x_hip_td = foot_sup_x - l * sin_t0
+    fa_x = x_hip_td + Lx + xdot * Sx * tau
+    fa_y = _max(fa_y_raw, 0.0)
+    # the supporting ankle: flat where it landed, or lifted with the heel (_toe_pivot as
+    # selects, its tanh from W[5])
+    ank_x, ank_y, pitch = 0.0, 0.0, 0.0
+    if pivot:
+        hx, hy = x_hip - foot_sup_x, y_st
+        d = sqrt(hx * hx + hy * hy)
+        r0, delta = (1.0 - soft) * l, soft * l
+        lifted = (soft > 0) & (hx > 0) & (d > r0)
+        r = r0 + delta * W[5, q]
+        ex, ey = hx - toe_x, hy - toe_y
+        D = _max(sqrt(ex * ex + ey * ey), 1e-12)
+        ex, ey = ex / D, ey / D
+        rb2 = toe_x * toe_x + toe_y * toe_y
+        rb = sqrt(rb2)
+        a = _min(_max((rb2 - r * r + D * D) / (2 * D), -rb), rb)
+        hh = sqrt(_max(rb2 - a * a, 0.0))
+        ax = toe_x + a * ex - hh * ey
+        ay = toe_y + a * ey + hh * ex
+        ux, uy, vx, vy = ax - toe_x, ay - toe_y, -toe_x, -toe_y
+        pa = atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+        ank_x = ax if lifted else 0.0
+        ank_y = ay if lifted else 0.0
+        pitch = pa if lifted else 0.0
+    sup_dx = foot_sup_x + ank_x - x_hip
+    sup_dy = y_st - ank_y
+    sup_phi = atan2(sup_dx, sup_dy)
+    sup_d = sqrt(sup_dx * sup_dx + sup_dy * sup_dy)
+    lift_dx, lift_dy = fa_x - x_hip, fa_y - y_st
+    lift_d_st = sqrt(lift_dx * lift_dx + lift_dy * lift_dy)
+    lift_phi = atan2(lift_dx, -lift_dy)
+    lift_d = _min(lift_d_st, reach)
+    # sin φ and cos φ from the leg vectors themselves (no more trigonometry)
+    sup_sin, sup_cos = sup_dx / _max(sup_d, 1e-300), sup_dy / _max(sup_d, 1e-300)
+    lift_sin = lift_dx / _max(lift_d_st, 1e-300)
+    lift_cos = -lift_dy / _max(lift_d_st, 1e-300)
+    return ((x_hip, y_st, vy_st, t_loc, s, tau, foot_sup_x, fa_y_raw, lift_d_st),
+            (sup_phi, sup_d, sup_sin, sup_cos, lift_phi, lift_d, lift_sin, lift_cos, ank_x,
+             ank_y, pitch))
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _flight_at(W, q, fc, c):  # pragma: no cover - compiled
+    """One flight point of a span (:func:`_row`): eq 3's hip, eq 7 and 8's legs (θ_l linear, φ
+    by B_c, from the takeoff's configuration to the next touchdown's). ``fc``: the step's flight
+    terms; returns as :func:`_stance_at`."""
+    (y_to, v_to, phi_sup0, phi_lift0, thl_lift0, thl_sup0, m0_ps, m0_ts, m0_pl, m0_tl, m1_ps,
+     m1_ts, m1_pl, m1_tl, alpha, phi_L, thl_L, thl_l, theta0, thigh, shank, gravity,
+     foot_x) = fc
+    reach, ts, T, w, xdot, l, sin_t0, cop, cm_ratio, lead, offset = c
+    t_loc, shift, tau = W[0, q], W[1, q], W[2, q]
+    s = _max(tau - ts, 0.0)
+    x_hip = -l * sin_t0 + xdot * t_loc + shift
+    y_fl = y_to + v_to * s + 0.5 * gravity * s * s  # eq 3
+    vy_fl = v_to + gravity * s
+    foot_sup_x = foot_x + shift
+    bl = s / T
+    uu = s / T
+    bc = (uu * uu - 2 * alpha * uu) / (1 - 2 * alpha)
+    # the cubic Hermite terms that join each blend's rates to the stances' (0 on the paper's
+    # model: runner_usd.model.steps.Steps._takeoff_configs)
+    h0 = s * (1.0 - uu) * (1.0 - uu)
+    h1 = -T * (1.0 - uu) * uu * uu
+    trail_thl = thl_sup0 + (thl_L - thl_sup0) * bl + m0_ts * h0 + m1_ts * h1
+    sup_phi = phi_sup0 + (phi_L - phi_sup0) * bc + m0_ps * h0 + m1_ps * h1
+    land_thl = thl_lift0 + (thl_l - thl_lift0) * bl + m0_tl * h0 + m1_tl * h1
+    lift_phi = phi_lift0 + (theta0 - phi_lift0) * bc + m0_pl * h0 + m1_pl * h1
+    trail_thl, land_thl = _max(trail_thl, 0.0), _max(land_thl, 0.0)
+    sup_d = _reach_v(trail_thl, thigh, shank)
+    lift_d = _reach_v(land_thl, thigh, shank)
+    sup_sin, sup_cos = sincos(sup_phi)
+    lift_sin, lift_cos = sincos(lift_phi)
+    return ((x_hip, y_fl, vy_fl, t_loc, s, tau, foot_sup_x, 0.0, 0.0),
+            (sup_phi, sup_d, sup_sin, sup_cos, lift_phi, lift_d, lift_sin, lift_cos, 0.0, 0.0,
+             0.0))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _leg_values(mine, in_stance, x_hip, y_hip, legs, foot_sup_x):  # pragma: no cover - compiled
+    """One leg's φ, d, sin φ, cos φ, foot x and y (raw: not clamped), contact and pitch: the
+    supporting leg's (``mine``) or the lifted one's."""
+    (sup_phi, sup_d, sup_sin, sup_cos, lift_phi, lift_d, lift_sin, lift_cos, ank_x, ank_y,
+     pitch) = legs
+    phi = sup_phi if mine else lift_phi
+    d = sup_d if mine else lift_d
+    sin_phi = sup_sin if mine else lift_sin
+    cos_phi = sup_cos if mine else lift_cos
+    fx = x_hip + d * sin_phi
+    fy = y_hip - d * cos_phi
+    contact = mine and in_stance  # the supporting foot is pinned where it landed
+    if contact:
+        fx, fy = foot_sup_x + ank_x, ank_y
+    return phi, d, sin_phi, cos_phi, fx, fy, contact, pitch if contact else 0.0
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _targets(pt, c, in_stance, left_sup, fy_low):  # pragma: no cover - compiled
+    """Eq 9's CM target (x, z), the lowest lifted foot and the lifted foot's reach of a point."""
+    x_hip, y_hip, vy_hip, t_loc, s, tau, foot_sup_x, fa_y_raw, lift_d_st = pt
+    reach, ts, T, w, xdot, l, sin_t0, cop, cm_ratio, lead, offset = c
+    fl_low = np.inf if in_stance else fy_low
+    # the CM target, at the supporting foot's mean CoP, then to the landing point
+    z_sup = -w if left_sup else w
+    z_lift = -z_sup
+    landing_x = foot_sup_x + xdot * (ts + T)
+    frac = 0.0 if in_stance else s / T
+    # on the rolling foot (runner_usd.model.foot), on the spring's line at the CM's height
+    # (cm_ratio): the ground force of eq 2 runs from the centre of pressure through the hip,
+    # and a CM on that line feels no moment from it; on the paper's fixed foot (cop = cm_ratio
+    # = lead = 0) its mean centre of pressure, offset ahead of the ankle. In flight from the
+    # takeoff's point to the next touchdown's.
+    cop_x = foot_sup_x + cop * xdot * _min(tau, ts)
+    hip_x = foot_sup_x - l * sin_t0 + xdot * _min(tau, ts)
+    tgt = cop_x + (hip_x - cop_x) * cm_ratio
+    tgt_next = landing_x - l * sin_t0 * cm_ratio
+    return (tgt + (tgt_next - tgt) * frac + xdot * lead + offset,
+            z_sup + (z_lift - z_sup) * frac,
+            _min(fa_y_raw if in_stance else np.inf, fl_low),
+            lift_d_st / reach if in_stance else 0.0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _grid_out(G, q, pt, legs, c, in_stance, left_sup, gc):  # pragma: no cover - compiled
+    """:func:`leg_points`' outputs at point q into G (11, Q): :func:`legs_at`'s values taken
+    on through :func:`leg_grid`'s eq 5 and eq 10 without a store between (``gc``: ankle
+    height, thigh, shank and the legs' coefficients)."""
+    a_h, t, s, l0, l1, l2, l3, l4, r0, r1, r2, r3, r4 = gc
+    x_hip, y_hip = pt[0], pt[1]
+    hip_y = y_hip + a_h
+    phi, d, sin_phi, cos_phi, fx, fy, _, _ = _leg_values(left_sup, in_stance, x_hip, y_hip,
+                                                         legs, pt[6])
+    fy_low = _min(np.inf, fy)
+    th_l, kn_l, lx, ly = _leg_moment(phi, d, sin_phi, cos_phi, fx, _max(fy, 0.0), t, s, l0, l1,
+                                     l2, l3, l4, x_hip, hip_y, a_h, 0.0, 0.0)
+    phi, d, sin_phi, cos_phi, fx, fy, _, _ = _leg_values(not left_sup, in_stance, x_hip, y_hip,
+                                                         legs, pt[6])
+    fy_low = _min(fy_low, fy)
+    th_r, kn_r, lx, ly = _leg_moment(phi, d, sin_phi, cos_phi, fx, _max(fy, 0.0), t, s, r0, r1,
+                                     r2, r3, r4, x_hip, hip_y, a_h, lx, ly)
+    tx, tz, low, rch = _targets(pt, c, in_stance, left_sup, fy_low)
+    G[0, q], G[1, q], G[2, q], G[3, q] = th_l, kn_l, th_r, kn_r
+    G[4, q], G[5, q] = lx, ly
+    G[6, q] = y_hip + a_h
+    G[7, q] = tx - x_hip
+    G[8, q], G[9, q], G[10, q] = tz, low, rch
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _points_row(t, steady, h, gravity, p, st, yva, soft, G, J, W,
+                gc):  # pragma: no cover - compiled
+    """One individual of :func:`leg_points`: ``t`` (Q,), ``p`` (22,), ``st`` (S, 18), ``yva``
+    (S, K, 3) as :func:`legs_at`'s rows, ``gc`` as :func:`_grid_out`'s; written: G (11, Q);
+    J (Q,) int64 and W (6, Q) are scratch.
+
+    A pass over the points finds each one's step and phase; the points of a step's stance and
+    of its flight are consecutive (t is ordered; otherwise the spans are only shorter). A
+    stance's heights (the quintic, which reads the samples at each point's own place) and the
+    heel's tanh (a call) come first, in a loop of their own; then each span runs as a loop of
+    one phase's formulas with the step's terms constant and no branches (selects), which
+    compiles to SIMD lanes over the points. Each point's arithmetic is :func:`legs_at`'s and
+    :func:`leg_grid`'s, operation for operation."""
+    Q = t.shape[0]
+    S, K = yva.shape[0], yva.shape[1]
+    l, xdot, theta0, alpha = p[0], p[1], p[2], p[3]
+    Sx, Sy, Lx, Ly = p[4], p[5], p[6], p[7]
+    thigh, shank, w = p[8], p[9], p[10]
+    duration, stride, phi_L, thl_L, thl_l = p[11], p[12], p[13], p[14], p[15]
+    toe_x, toe_y, cop, cm_ratio, lead, offset = p[16], p[17], p[18], p[19], p[20], p[21]
+    y_td = l * np.cos(theta0)
+    sin_t0 = np.sin(theta0)
+    reach = thigh + shank
+    for q in range(Q):
+        tq = t[q]
+        if steady:
+            cycle = np.floor(tq / duration + 1e-12)
+            t_loc = max(tq - cycle * duration, 0.0)
+            shift = cycle * stride
+        else:
+            t_loc = min(max(tq, 0.0), duration)
+            shift = 0.0
+        # the step in progress: the last one whose touchdown is not after t
+        j = -1
+        for k in range(S):
+            if t_loc >= st[k, 0]:
+                j += 1
+        j = min(max(j, 0), S - 1)
+        W[0, q], W[1, q], W[2, q] = t_loc, shift, t_loc - st[j, 0]
+        J[q] = j
+    q0 = 0
+    while q0 < Q:  # spans of one step's stance or flight
+        j = J[q0]
+        ts, T = st[j, 1], st[j, 2]
+        in_stance = W[2, q0] < ts
+        q1 = q0 + 1
+        while q1 < Q and J[q1] == j and (W[2, q1] < ts) == in_stance:
+            q1 += 1
+        left = j % 2 == 0
+        foot_x = st[j, 5]
+        c = (reach, ts, T, w, xdot, l, sin_t0, cop, cm_ratio, lead, offset)
+        n = np.uint64(q1 - q0)
+        u0 = np.uint64(q0)  # unsigned indices: no wraparound selects (SIMD lanes)
+        if in_stance:
+            yv = yva[j]
+            r0, delta = (1.0 - soft) * l, soft * l
+            for q in range(q0, q1):
+                shift, tau = W[1, q], W[2, q]
+                u = min(tau, ts) / h
+                k = min(max(np.int64(np.floor(u)), 0), K - 2)
+                y_st, vy_st = _quintic_at(u - k, h, yv[k, 0], yv[k, 1], yv[k, 2], yv[k + 1, 0],
+                                          yv[k + 1, 1], yv[k + 1, 2])
+                W[3, q], W[4, q] = y_st, vy_st
+                if soft > 0:  # the heel's lift (_toe_pivot): its tanh
+                    x_hip = -l * sin_t0 + xdot * W[0, q] + shift
+                    hx = x_hip - (foot_x + shift)
+                    d = np.sqrt(hx * hx + y_st * y_st)
+                    W[5, q] = np.tanh((d - r0) / delta) if hx > 0 and d > r0 else 0.0
+            cs = (y_td, Sx, Sy, Lx, Ly, toe_x, toe_y, soft)
+            if soft > 0:  # the heel's pivot a constant: a loop for each
+                for i in range(n):
+                    pt, legs = _stance_at(W, u0 + i, True, foot_x, cs, c)
+                    _grid_out(G, u0 + i, pt, legs, c, True, left, gc)
+            else:
+                for i in range(n):
+                    pt, legs = _stance_at(W, u0 + i, False, foot_x, cs, c)
+                    _grid_out(G, u0 + i, pt, legs, c, True, left, gc)
+        else:  # flight (eq 7, 8): θ_l linear, φ by B_c, from takeoff to the next touchdown
+            fc = (st[j, 3], st[j, 4], st[j, 6], st[j, 7], st[j, 8], st[j, 9], st[j, 10],
+                  st[j, 11], st[j, 12], st[j, 13], st[j, 14], st[j, 15], st[j, 16], st[j, 17],
+                  alpha, phi_L, thl_L, thl_l, theta0, thigh, shank, gravity, foot_x)
+            for i in range(n):
+                pt, legs = _flight_at(W, u0 + i, fc, c)
+                _grid_out(G, u0 + i, pt, legs, c, False, left, gc)
+        q0 = q1
+
+
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _leg_moment(phi, d, sin_phi, cos_phi, fx, fy, t, s, arm, at_ankle, at_hip, c3, c4, x_hip,
                 hip_y, ah, lower_x, lower_y):  # pragma: no cover - compiled
     """One leg of :func:`leg_grid`: its thigh and knee angles, and the lower body's mass
     moment (x, y) with this leg's added (``arm`` … ``c4``: the leg's five coefficients)."""
-    dc = min(max(d, 1e-9), t + s)  # eq 5 by the law of cosines (legs.hip_cosine)
-    cos_a = min(max((dc * dc + t * t - s * s) / (2 * dc * t), -1.0), 1.0)
-    cos_b = min(max((dc * dc + s * s - t * t) / (2 * dc * s), -1.0), 1.0)
+    dc = _min(_max(d, 1e-9), t + s)  # eq 5 by the law of cosines (legs.hip_cosine)
+    cos_a = _min(_max((dc * dc + t * t - s * s) / (2 * dc * t), -1.0), 1.0)
+    cos_b = _min(_max((dc * dc + s * s - t * t) / (2 * dc * s), -1.0), 1.0)
     a = acos(cos_a)
     sin_a = sqrt(1.0 - cos_a * cos_a)  # θ_l ∈ [0, π]
     sin_th = sin_phi * cos_a + cos_phi * sin_a  # sin(φ + θ_l)
@@ -925,9 +1227,10 @@ def leg_points(t, steady, h, gravity, par, step, yva, soft, ah, thigh, shank, co
     """:func:`legs_at` and :func:`leg_grid` one individual at a time, keeping what the balance
     grid and the phase nodes read (runner_usd.model.simulate._leg_grid).
 
-    The same two kernels run on one individual's row through a scratch that stays in cache,
-    instead of a pass over the batch's (24, B, Q) arrays out to memory and back: the same
-    numbers, fewer bytes moved.
+    Each individual's points run through :func:`_row` with :func:`leg_grid`'s arithmetic on
+    :func:`legs_at`'s values taken on without a store between (:func:`_grid_out`), one span of
+    a step's stance or flight at a time in SIMD lanes over the points: the same numbers, bit
+    for bit (tests/test_kernels.py), with eleven stores a point instead of thirty.
 
     Parameters
     ----------
@@ -941,22 +1244,17 @@ def leg_points(t, steady, h, gravity, par, step, yva, soft, ah, thigh, shank, co
         swing_low (m) and swing_reach (1).
     """
     B, Q = t.shape
-    f = np.empty((24, 1, Q))
-    i = np.empty((3, 1, Q), dtype=np.int64)
-    g = np.empty((6, 1, Q))
+    G = np.empty((11, Q))
+    J = np.empty(Q, dtype=np.int64)
+    W = np.empty((6, Q))
     for b in range(B):
-        r = slice(b, b + 1)
-        legs_at(t[r], steady, h, gravity, par[r], step[r], yva[r], f, i, soft)
-        leg_grid(f, ah[r], thigh[r], shank[r], coef[r], g)
-        a_b = ah[b]
-        for q in range(Q):
-            for k in range(6):
-                out[k, b, q] = g[k, 0, q]
-            out[6, b, q] = f[1, 0, q] + a_b
-            out[7, b, q] = f[3, 0, q] - f[0, 0, q]
-            out[8, b, q] = f[4, 0, q]
-            out[9, b, q] = f[5, 0, q]
-            out[10, b, q] = f[6, 0, q]
+        gc = (ah[b], thigh[b], shank[b], coef[b, 0, 0], coef[b, 0, 1], coef[b, 0, 2],
+              coef[b, 0, 3], coef[b, 0, 4], coef[b, 1, 0], coef[b, 1, 1], coef[b, 1, 2],
+              coef[b, 1, 3], coef[b, 1, 4])
+        _points_row(t[b], steady, h, gravity, par[b], step[b], yva[b], soft, G, J, W, gc)
+        for k in range(11):
+            for q in range(Q):
+                out[k, b, q] = G[k, q]
 
 
 @numba.njit(cache=True, nogil=True)
