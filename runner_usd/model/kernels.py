@@ -1108,8 +1108,10 @@ def _points_row(t, steady, h, gravity, p, st, yva, soft, G, J, W,
     y_td = l * np.cos(theta0)
     sin_t0 = np.sin(theta0)
     reach = thigh + shank
-    for q in range(Q):  # legs_at's location of each point, written out (as a shared inlined
-        tq = t[q]       # helper both kernels ran 9 % slower)
+    # legs_at's location of each point, written out: as a helper inlined into both, the model
+    # ran 9 % slower
+    for q in range(Q):
+        tq = t[q]
         if steady:
             cycle = np.floor(tq / duration + 1e-12)
             t_loc = max(tq - cycle * duration, 0.0)
