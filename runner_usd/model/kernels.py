@@ -376,10 +376,10 @@ def effort_sum_folded(acc, fold, inertia, actuated, dt, out):  # pragma: no cove
     _effort_sum(acc, fold, True, inertia, actuated, dt, out)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _quintic_at(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
-    """The quintic Hermite through two samples (:func:`quintic`), inlined where it is called:
-    in the SIMD loops of :func:`leg_points` a call would stop the vectoriser."""
+@numba.njit(cache=True, nogil=True)
+def quintic(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
+    """:func:`runner_usd.model.hopper.quintic`: the quintic Hermite through two samples, for
+    scalars or arrays (numba fuses the array expression into one loop)."""
     v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
     f2 = f * f
     f3 = f2 * f
@@ -392,13 +392,6 @@ def _quintic_at(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
           + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
           + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
     return y, dy
-
-
-@numba.njit(cache=True, nogil=True)
-def quintic(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
-    """:func:`runner_usd.model.hopper.quintic`: the quintic Hermite through two samples, for
-    scalars or arrays (numba fuses the array expression into one loop)."""
-    return _quintic_at(f, h, y0, v0, a0, y1, v1, a1)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -910,6 +903,23 @@ def _select_intrinsic(pred):
 
 _min = _select_intrinsic("<")  # min(a, b) of two float64, as the builtin
 _max = _select_intrinsic(">")  # max(a, b) of two float64, as the builtin
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _quintic_at(f, h, y0, v0, a0, y1, v1, a1):  # pragma: no cover - compiled
+    """:func:`quintic` for scalars, inlined (the same operations, so the same bits)."""
+    v0, v1, a0, a1 = v0 * h, v1 * h, a0 * (h * h), a1 * (h * h)
+    f2 = f * f
+    f3 = f2 * f
+    f4 = f3 * f
+    f5 = f4 * f
+    y = ((1 - 10 * f3 + 15 * f4 - 6 * f5) * y0 + (f - 6 * f3 + 8 * f4 - 3 * f5) * v0
+         + (0.5 * f2 - 1.5 * f3 + 1.5 * f4 - 0.5 * f5) * a0 + (10 * f3 - 15 * f4 + 6 * f5) * y1
+         + (-4 * f3 + 7 * f4 - 3 * f5) * v1 + (0.5 * f3 - f4 + 0.5 * f5) * a1)
+    dy = ((-30 * f2 + 60 * f3 - 30 * f4) * y0 + (1 - 18 * f2 + 32 * f3 - 15 * f4) * v0
+          + (f - 4.5 * f2 + 6 * f3 - 2.5 * f4) * a0 + (30 * f2 - 60 * f3 + 30 * f4) * y1
+          + (-12 * f2 + 28 * f3 - 15 * f4) * v1 + (1.5 * f2 - 4 * f3 + 2.5 * f4) * a1) / h
+    return y, dy
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
