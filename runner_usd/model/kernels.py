@@ -1118,8 +1118,8 @@ def _points_row(t, steady, h, gravity, p, st, yva, soft, G, J, W,
     y_td = l * np.cos(theta0)
     sin_t0 = np.sin(theta0)
     reach = thigh + shank
-    # legs_at's location of each point, written out: as a helper inlined into both, the model
-    # ran 9 % slower
+    # legs_at's location of each point (the same arithmetic, so the same bits), written out
+    # beside this kernel's SIMD loops
     for q in range(Q):
         tq = t[q]
         if steady:
