@@ -113,7 +113,7 @@ DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 # table's defaults, the paper's model's). The paper's defaults have no steady cycle on the
 # natural model's rolling foot, so the natural model starts from a steady 5 m/s run of the
 # default adult: a β = 0 evolution (128 × 40, seed 6) to 3 digits, made with a push-off of a
-# fixed share of the leg (runner_usd.model.foot says why that went). With the push in
+# fixed share of the leg (the alternative runner_usd.model.foot measured). With the push in
 # proportion to the compression it runs with every realism metric inside at 5 m/s, and 77 % of
 # its ±5 % κ / ±2 % θ₀ neighbours run: more than any of 12 seeds' re-evolutions from it
 # (41–73 %), whose swing genes also started the other speeds' evolutions worse (125 of 150
