@@ -115,7 +115,7 @@ KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 # The same four, a bounce and a fold weight for the natural model (runner_usd.variant; the
 # fit is in the module docstring): swing, force, knee, support, bounce, fold.
-NATURAL_WEIGHTS = (9.463, 0.07627, 0.1243, 0.007852, 0.7215, 10.38)  # 1
+NATURAL_WEIGHTS = (11.50, 0.04717, 0.1165, 0.005700, 1.266, 13.33)  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 # The passive knee moment that resists deep flexion grows about e-fold per 20° (Riener & Edrich
 # 1999, J Biomech 32:539–544: exponent 0.0495 per degree of knee flexion).

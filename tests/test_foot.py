@@ -10,7 +10,6 @@ from runner_usd.gait import metrics
 from runner_usd.model import DEFAULT_H, foot, hopper, simulate
 
 TOE = (0.20, -0.068)  # m, the default adult's toe tip from the ankle, about
-# A 5 m/s gene with a steady cycle on the rolling foot.
 # A gene with a steady cycle on the rolling foot: the natural model's default (5 m/s).
 ROLLING_GENE = dict(G.MODEL_DEFAULTS["natural"])
 
@@ -61,16 +60,12 @@ def test_the_push_off_lengthens_the_leg_by_its_gain_times_the_compression():
     x0 = -l * np.sin(th)  # eq 1
     for i, gain in enumerate(gains):
         # the rule by hand over the kernel's samples: the rest length at sample k is
-        # l + gain·(peak compression so far while the leg shortens)·smoothstep(x)
-        squeeze, d_prev = 0.0, l
+        # l + gain·(the leg's peak shortening l − d over the samples before k)·smoothstep(x)
+        squeeze = 0.0
         for k in range(int(st.n[i]) + 2):
             x = x0 + xdot * k * DEFAULT_H
-            z = np.clip(x / ramp, 0.0, 1.0)  # from over the centre of pressure (start 0)
-            rest = l + gain * squeeze * z * z * (3 - 2 * z)
             d = np.hypot(x, st.y[i, k])
-            if d < d_prev or k == 0:
-                squeeze = max(squeeze, rest - d)
-            d_prev = d
+            squeeze = max(squeeze, l - d)
         z = np.clip(st.x_takeoff[i] / ramp, 0.0, 1.0)
         assert 0.02 < squeeze < 0.2  # a running leg's compression, m
         np.testing.assert_allclose(d_to[i], l + gain * squeeze * z * z * (3 - 2 * z), atol=1e-9)
@@ -84,6 +79,57 @@ def test_a_stiffer_leg_pushes_off_less():
     kappa = np.array([8000.0, 12000.0, 20000.0])
     st = hopper.stance(l, xdot, kappa, m, th, v, DEFAULT_H, push=1.0, ramp=0.5 * l)
     assert (np.diff(np.hypot(st.x_takeoff, st.y_takeoff)) < 0).all()
+
+
+# A 5 m/s gene (κ, θ₀) whose leg turned from shortening to lengthening within a sample of the
+# touchdown velocity's steady value, where a push-off that counted only the samples of a
+# shortening leg jumped by 9 mm of rest length: the step map jumped by 0.3 m/s there, and the
+# steady search had closed on the jump (a touchdown velocity 0.2 m/s off the flight's).
+JUMP_GENE = dict(stiffness=12675.1, landing_angle=0.27229)
+
+
+def _hopper_args(genes):
+    """(l, ẋ, κ, m, θ₀) of genes (B, G) for :mod:`runner_usd.model.hopper`."""
+    return [genes[:, G.INDEX[k]] for k in ("leg_length", "speed", "stiffness", "mass",
+                                            "landing_angle")]
+
+
+def _step_residual(genes, v):
+    """step(v) − v of eq 2–4 on the rolling foot for genes (B, G) at touchdown velocities v."""
+    args = _hopper_args(genes)
+    vn, _ = hopper.step_map(*args, v, DEFAULT_H, **foot.stance_foot(args[0]))
+    return vn - v
+
+
+def test_the_step_map_is_continuous_in_the_touchdown_velocity(model):
+    # the push-off is a running maximum of the leg's shortening over the samples, so no
+    # sample's place decides it: f(v) = step(v) − v moves by about its slope between close v
+    for gene in (G.default_gene(**ROLLING_GENE), G.default_gene(**{**ROLLING_GENE, **JUMP_GENE})):
+        args = _hopper_args(gene[None])
+        v0, reason = hopper.steady_touchdown_velocity(*args, DEFAULT_H,
+                                                      **foot.stance_foot(args[0]))
+        assert reason[0] == hopper.REASON_OK
+        # from harder landings to softer ones, short of where the flight fails (eq 4's root,
+        # whose slope grows without bound there)
+        v = v0[0] + np.linspace(-0.1, 0.03, 1301)
+        f = _step_residual(np.repeat(gene[None], len(v), 0), v)
+        assert np.isfinite(f).all()
+        assert np.abs(np.diff(f)).max() < 10 * (v[1] - v[0])  # |f'| is 1–3 here; a jump 300×
+
+
+def test_every_steady_cycle_is_a_fixed_point_of_the_step_map(model):
+    # the steady touchdown velocity is one the step map returns; a sign change of f across a
+    # jump would be passed over (hopper.FIX_TOL)
+    rng = np.random.default_rng(11)
+    g = np.repeat(G.default_gene(**ROLLING_GENE)[None], 1500, 0)
+    g[:, G.INDEX["speed"]] = rng.uniform(2.0, 10.0, len(g))
+    g[:, G.INDEX["stiffness"]] = rng.uniform(6e3, 4e4, len(g))
+    g[:, G.INDEX["landing_angle"]] = rng.uniform(0.1, 0.5, len(g))
+    sim = simulate(g, grids=False)
+    ok = sim.feasible
+    assert ok.sum() > 100
+    f = _step_residual(g[ok], sim.steps.v_td[ok, 0])
+    assert np.abs(f).max() <= hopper.FIX_TOL
 
 
 def test_a_simulated_stance_keeps_the_toe_on_the_ground_and_leaves_on_it(model):

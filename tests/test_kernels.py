@@ -547,7 +547,8 @@ def test_the_effort_sum_is_the_numpy_sum_of_eq14(paper_model):
 def steady_numpy(l, xdot, kappa, m, theta0, h, grid=24, iters=24, cop=0.0, push=0.0,
                  ramp=1.0, start=0.0):
     """hopper.steady_touchdown_velocity as batched numpy (the model's before it was compiled):
-    the whole grid of candidates through hopper.step_map, then Illinois regula falsi."""
+    the whole grid of candidates through hopper.step_map, then Illinois regula falsi on the
+    first sign change, and on the next where that one closes on a jump (|f| > FIX_TOL)."""
     l, xdot, kappa, m, theta0 = (np.asarray(a, dtype=np.float64) for a in
                                  (l, xdot, kappa, m, theta0))
     cop, push, ramp, start = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64)
@@ -559,44 +560,55 @@ def steady_numpy(l, xdot, kappa, m, theta0, h, grid=24, iters=24, cop=0.0, push=
                                  start[:, None])
     f = vn - cand
     sign_change = (f[:, :-1] * f[:, 1:] <= 0) & np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:])
-    has = sign_change.any(axis=1)
-    first = np.argmax(sign_change, axis=1)
     rows = np.arange(len(l))
-    a, b = cand[rows, first], cand[rows, first + 1]
-    fa, fb = np.where(has, f[rows, first], -1.0), np.where(has, f[rows, first + 1], 1.0)
-    side = np.zeros(len(l))
-    c = 0.5 * (a + b)
-    todo = np.flatnonzero(has)
-    for _ in range(iters):
-        if not len(todo):
+    c_out = np.full(len(l), np.nan)
+    found = np.zeros(len(l), dtype=bool)
+    while True:
+        has = sign_change.any(axis=1) & ~found
+        if not has.any():
             break
-        at, bt, fat, fbt, st = a[todo], b[todo], fa[todo], fb[todo], side[todo]
-        den = fbt - fat
-        ct = np.where(den != 0, (at * fbt - bt * fat) / np.where(den != 0, den, 1.0),
-                      0.5 * (at + bt))
-        vc, _ = hopper.step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct, h,
-                                cop[todo], push[todo], ramp[todo], start[todo])
-        fc = np.nan_to_num(vc - ct)
-        right = fc * fbt > 0
-        left = ~right & (fc * fat > 0)
-        exact = ~right & ~left
-        fat = np.where(right & (st == -1), fat / 2, fat)
-        fbt = np.where(left & (st == 1), fbt / 2, fbt)
-        bt, fbt = np.where(right, ct, bt), np.where(right, fc, fbt)
-        at, fat = np.where(left, ct, at), np.where(left, fc, fat)
-        at, bt = np.where(exact, ct, at), np.where(exact, ct, bt)
-        fat, fbt = np.where(exact, 0.0, fat), np.where(exact, 0.0, fbt)
-        a[todo], b[todo], fa[todo], fb[todo], c[todo] = at, bt, fat, fbt, ct
-        side[todo] = np.where(right, -1.0, np.where(left, 1.0, st))
-        todo = todo[np.abs(bt - at) > hopper.REL_TOL * np.abs(ct)]
+        first = np.argmax(sign_change, axis=1)
+        a, b = cand[rows, first], cand[rows, first + 1]
+        fa, fb = np.where(has, f[rows, first], -1.0), np.where(has, f[rows, first + 1], 1.0)
+        side = np.zeros(len(l))
+        c = 0.5 * (a + b)
+        fcs = np.zeros(len(l))
+        todo = np.flatnonzero(has)
+        for _ in range(iters):
+            if not len(todo):
+                break
+            at, bt, fat, fbt, st = a[todo], b[todo], fa[todo], fb[todo], side[todo]
+            den = fbt - fat
+            ct = np.where(den != 0, (at * fbt - bt * fat) / np.where(den != 0, den, 1.0),
+                          0.5 * (at + bt))
+            vc, _ = hopper.step_map(l[todo], xdot[todo], kappa[todo], m[todo], theta0[todo], ct,
+                                    h, cop[todo], push[todo], ramp[todo], start[todo])
+            fc = np.nan_to_num(vc - ct)
+            right = fc * fbt > 0
+            left = ~right & (fc * fat > 0)
+            exact = ~right & ~left
+            fat = np.where(right & (st == -1), fat / 2, fat)
+            fbt = np.where(left & (st == 1), fbt / 2, fbt)
+            bt, fbt = np.where(right, ct, bt), np.where(right, fc, fbt)
+            at, fat = np.where(left, ct, at), np.where(left, fc, fat)
+            at, bt = np.where(exact, ct, at), np.where(exact, ct, bt)
+            fat, fbt = np.where(exact, 0.0, fat), np.where(exact, 0.0, fbt)
+            a[todo], b[todo], fa[todo], fb[todo], c[todo], fcs[todo] = at, bt, fat, fbt, ct, fc
+            side[todo] = np.where(right, -1.0, np.where(left, 1.0, st))
+            todo = todo[np.abs(bt - at) > hopper.REL_TOL * np.abs(ct)]
+        ok = has & (np.abs(fcs) <= hopper.FIX_TOL)
+        c_out[ok], found[ok] = c[ok], True
+        jump = np.flatnonzero(has & ~ok)  # closed on a jump: that sign change is passed over
+        sign_change[jump, first[jump]] = False
     fail = np.where((reason != REASON_OK).all(axis=1), reason[:, 0], hopper.REASON_NO_CYCLE)
-    return np.where(has, c, np.nan), np.where(has, REASON_OK, fail)
+    return c_out, np.where(found, REASON_OK, fail)
 
 
 @pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
 def test_the_compiled_steady_search_is_the_batched_numpy_scan_bit_for_bit(model):
-    # the compiled search stops each gene's scan at its first sign change; the numbers must be
-    # those of the scan over the whole grid, failures and their reasons included
+    # the compiled search stops each gene's scan at its first sign change that holds a fixed
+    # point; the numbers must be those of the scan over the whole grid, failures and their
+    # reasons included
     g = _genes(256)
     l, xdot, kappa, m, th = (g[:, i] for i in (0, 1, 2, 4, 3))
     rolling = foot.stance_foot(l)

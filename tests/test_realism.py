@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from runner_usd.evolve import EvolveSpec, evolve
+from runner_usd.gait import metrics
 from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
 from runner_usd.realism import RANGES, gait_summary, human_range
 
@@ -74,11 +75,12 @@ def test_the_knee_is_flexed_at_touchdown(runs):
 
 @pytest.fixture(scope="module")
 def run5():
-    """The 5 m/s β = 0 run of seed 0 (128 × 40) as a 240 fps Motion and its summary."""
+    """The 5 m/s β = 0 run of seed 0 (128 × 40) as a 240 fps Motion, its summary and its
+    Simulation."""
     r = evolve(EvolveSpec(speed=5.0, beta=0.0, population=128, generations=40), seed=0,
                progress=False)
     sim = simulate(r.gene)
-    return sim.motion(0, fps=240), gait_summary(sim)
+    return sim.motion(0, fps=240), gait_summary(sim), sim
 
 
 def _z_angle(q):
@@ -115,8 +117,25 @@ def test_the_swing_knee_folds_as_runners_do(runs, run5):
     assert 0.95 * lo <= median(runs, 2.0, "knee_flexion_swing") <= hi
 
 
+def test_the_evolved_run_lands_without_a_hitch(run5):
+    # a steady cycle's flight ends at the touchdown velocity its stance starts from: the same
+    # peak vertical force at 240 and 120 fps (a jump in the pelvis's vertical speed at
+    # touchdown is a one-frame spike that grows with the frame rate)
+    m, summary, sim = run5
+    coarse = metrics(sim.motion(0, fps=120))["peak_vertical_force"]
+    assert abs(summary["peak_vertical_force"] - coarse) < 0.05 * coarse
+    # frame to frame at 1000 fps the pelvis's vertical speed changes by |ÿ|/1000 and, at
+    # touchdown, by eq 2's start (y₋₁ = y₀ − v_td·h is half a step's gravity, g·h/2 = 0.02 m/s,
+    # off the flight's end; the paper's as printed); a run on a jump of the step map jumped
+    # by 0.1-0.2 m/s
+    y = sim.motion(0, fps=1000).root_translation[:, 1]
+    assert np.abs(np.diff(y, 2)).max() * 1000 < 0.05
+    lo, hi = RANGES[5.0]["peak_vertical_force"]  # 2.5-2.9 BW (Keller et al. 1996)
+    assert lo <= summary["peak_vertical_force"] <= hi
+
+
 def test_head_steady_and_arms_counter_swing_with_flexed_elbows(run5):
-    m, _ = run5
+    m = run5[0]
     J = list(m.joint_names)
     P = m.joint_positions()
     head = P[:, J.index("head")] - P[:, J.index("neck")]

@@ -18,13 +18,19 @@ longer than its leg's sweep for two reasons, and the model takes both:
   to the ground is longer at toe-off than at touchdown: the stance is asymmetric, the foot
   landing about 0.2–0.3 m ahead of the hip and leaving about 0.4–0.5 m behind it at 4–5 m/s
   (Novacheck 1998; Dorn et al. 2012). The spring's rest length grows by :data:`PUSH_GAIN`
-  times the spring's peak compression while the leg shortens (the ankle's rise on its toe and
-  the knee's extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l past
-  the centre of pressure; the spring does the push-off's positive work. The push follows the
-  load because the stretch–shortening cycle's positive work does: tendon returns what the
-  stance's compression stored, and a muscle shortens harder after a larger stretch (Komi 2000,
-  J Biomech 33:1197–1206); at 5 m/s the adult's leg compresses about 0.1 m and pushes off by
-  about as much. A push that starts
+  times the leg's peak shortening so far, l − d (the ankle's rise on its toe and the knee's
+  extension), a smoothstep from touchdown until the hip is :data:`PUSH_RAMP`·l past the centre
+  of pressure; the spring does the push-off's positive work. The push follows the load because
+  the stretch–shortening cycle's positive work does: tendon returns what the stance's
+  compression stored, and a muscle shortens harder after a larger stretch (Komi 2000, J Biomech
+  33:1197–1206); at 5 m/s the adult's leg shortens about 0.06 m and pushes off by about 0.12 m.
+  The shortening is a running maximum over eq 2's samples, with no condition on which samples
+  count, so the push-off, and with it the step map, is continuous in the touchdown velocity.
+  Measured and not kept: the spring's compression r − d over the samples where the leg still
+  shortened. Whether the leg's turn fell before or after a sample moved the rest length by up
+  to 9 mm, the step map jumped by 0.3 m/s there, and its steady search closed on the jumps:
+  every evolved run at 5 and 7 m/s landed 0.1–0.2 m/s slower than its flight ended (a hitch in
+  the hip at each touchdown, 4.4 body weights at 240 fps). A push that starts
   only once the hip has passed the centre of pressure loads the leg late and hard: peak forces
   were 3.1–3.4 body weights at 5 m/s where runners reach 2.5–2.9.
 
@@ -76,8 +82,8 @@ __all__ = ["COP_SHARE", "PUSH_GAIN", "PUSH_RAMP", "PUSH_START", "SOFT_REACH",
            "soft_reach", "toe_pivot", "stance_foot"]
 
 COP_SHARE = 0.2  # 1, the centre of pressure's speed over the ground as a share of ẋ
-PUSH_GAIN = 1.132  # 1, the rest length's growth by toe-off per m of the spring's peak compression
-PUSH_RAMP = 0.585  # 1, the hip's place past the centre of pressure where it is complete, in l
+PUSH_GAIN = 2.101  # 1, the rest length's growth by toe-off per m of the leg's peak shortening
+PUSH_RAMP = 0.6294  # 1, the hip's place past the centre of pressure where it is complete, in l
 PUSH_START = 1.0  # 1, where it starts, as a share of the hip's place at touchdown
 # The heel starts to rise, with the hip ahead of the ankle, once the flat ankle is this share
 # of the leg's reach l short of it; the leg then approaches l smoothly (toe_pivot).

@@ -37,6 +37,11 @@ REASON_NO_CYCLE = 3  # no touchdown velocity repeats itself (no steady run)
 # The fixed-point search stops once the bracket around the steady touchdown velocity is this
 # small relative to it: far below anything the kinematics or the scores resolve.
 REL_TOL = 1e-13  # 1
+# A touchdown velocity is steady when the step map returns it within this: far below anything
+# the kinematics resolve (over a flight, 1e-7 m), far above the search's own residual (about
+# 1e-13 m/s). A sign change of step(v) − v across a jump of the step map closes on the jump
+# with a residual of its size, and is no steady run.
+FIX_TOL = 1e-6  # m/s
 
 
 @dataclass
@@ -91,8 +96,8 @@ def stance(l, xdot, kappa, m, theta0, v_td, h, keep_samples=True, cop=0.0, push=
         Keep the sampled trajectory (needed for kinematics; the fixed-point search does not).
     cop, push, ramp, start : array-like, broadcastable
         The rolling foot (:mod:`runner_usd.model.foot`): the centre of pressure moves forward
-        at cop·ẋ (1), and the rest length grows by push (1, a gain) times the spring's peak
-        compression while the leg shortens, complete when the hip is ramp (m) past it, from
+        at cop·ẋ (1), and the rest length grows by push (1, a gain) times the leg's peak
+        shortening so far (l − d), complete when the hip is ramp (m) past it, from
         where the hip was start × its touchdown place (1). The defaults, 0, 0, 1 and 0, are
         eq 2 as printed: a fixed foot and a constant rest length. x is measured from the
         moving centre of pressure.
@@ -216,7 +221,10 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
     Scans v_td on a geometric grid from −0.01 m/s to about three times the free-fall speed
     from leg height, takes the first sign change of f(v) = step(v) − v (the lowest steady
     hop) and refines it by regula falsi. The step map is continuous in v because the takeoff is
-    interpolated between integration samples.
+    interpolated between integration samples and the push-off follows a running maximum of the
+    leg's shortening (:mod:`runner_usd.model.foot`); should a bracket still close on a jump
+    (|f| > :data:`FIX_TOL` there), it is no steady run and the scan goes on to the next sign
+    change.
 
     Parameters
     ----------
@@ -240,10 +248,10 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
     vmax = 3.0 * np.sqrt(2 * -GRAVITY * l) + 1.0
     frac = np.geomspace(0.01, 1.0, grid)
     cand = np.ascontiguousarray(-(frac[None, :] * vmax[:, None]))  # (B, M), small |v| to large
-    # Each individual's scan stops at its first sign change, and its Illinois regula falsi runs
-    # until its bracket has closed to REL_TOL of v (or for ``iters`` rounds): when to stop
-    # depends on the individual alone, so a gene's result does not depend on the rest of its
-    # batch. Compiled (kernels.steady_search), with the numbers of the batched numpy scan.
+    # Each individual's scan stops at its first sign change that holds a root, and its
+    # Illinois regula falsi runs until its bracket has closed to REL_TOL of v (or for ``iters``
+    # rounds): when to stop depends on the individual alone, so a gene's result does not depend
+    # on the rest of its batch. Compiled (kernels.steady_search), with the numbers of the batched numpy scan.
     cop, push, ramp, start = (np.ascontiguousarray(a) for a in (cop, push, ramp, start))
     flat = [np.ascontiguousarray(a) for a in (l, xdot, kappa / m, theta0, l * np.cos(theta0))]
     # eq 2's loop bound, as stance's (the hip is past the foot and the leg past its rest)
@@ -253,6 +261,7 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
     reason = np.empty(len(l), dtype=np.int64)
     kernels.parallel(lambda sl: kernels.steady_search(
         *(a[sl] for a in flat), max_steps[sl], cand[sl], float(h), float(GRAVITY),
-        *(a[sl] for a in (cop, push, ramp, start)), int(iters), float(REL_TOL), v[sl],
+        *(a[sl] for a in (cop, push, ramp, start)), int(iters), float(REL_TOL),
+        float(FIX_TOL), v[sl],
         reason[sl]), kernels.chunks(len(l)))
     return v, reason

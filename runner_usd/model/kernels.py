@@ -409,8 +409,8 @@ def _eq2(x, y_cur, y_prev, l, k_over_m, h, gravity):  # pragma: no cover - compi
 def _rest(x, x_start, l, push, ramp):  # pragma: no cover - compiled
     """The spring's rest length with the push-off (runner_usd.model.foot): l until the hip
     passes x_start, then a smoothstep to l + push by x = ramp; and its derivative in x.
-    ``push`` (m) is the push-off's gain times the spring's peak compression so far while the
-    leg shortens (:func:`_stance_one`)."""
+    ``push`` (m) is the push-off's gain times the leg's peak shortening so far, l − d
+    (:func:`_stance_one`)."""
     if push == 0.0 or x <= x_start:
         return l, 0.0
     span = ramp - x_start
@@ -485,16 +485,14 @@ def _stance_one(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, pus
     running = True
     stop = max_steps - 1
     r_prev = l
-    squeeze = 0.0  # the spring's peak compression while the leg shortens, m
+    squeeze = 0.0  # the leg's peak shortening so far, l − d, m (< l: the loop bound's cap)
     for k in range(max_steps):
         x = x0 + u * (k * h)
         r, _ = _rest(x, x0 * start, l, push * squeeze, ramp)
         d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m, h, gravity)
-        # the leg still shortens: its compression's peak so far, at most l (the rest length's
-        # growth feeds the compression back, and on a soft spring landing hard it runs away;
-        # the loop bound, l·(1 + sin θ₀ + push) of x, counts on the cap)
-        if d < d_prev or k == 0:
-            squeeze = min(max(squeeze, r - d), l)
+        # a running maximum over the samples, with no condition on which count: the push-off,
+        # and so the step map, is continuous in the touchdown velocity
+        squeeze = max(squeeze, l - d)
         if k > 0:
             if d > r:
                 n, y_nm1, y_n, y_n1, y_n2 = k - 1, y_prev2, y_prev, y_cur, y_next
@@ -546,8 +544,8 @@ def stance(l, xdot, k_over_m, theta0, v_td, h, max_steps, gravity, cop, push, ra
         Signed g, m/s².
     cop, push, ramp, start : (N,) float64
         The rolling foot (runner_usd.model.foot): the centre of pressure's speed as a share of
-        ẋ (1), the push-off's gain (1: the rest length grows by it times the spring's peak
-        compression while the leg shortens), the hip's place over the centre of pressure
+        ẋ (1), the push-off's gain (1: the rest length grows by it times the leg's peak
+        shortening so far, l − d), the hip's place over the centre of pressure
         where it is complete (m) and where it starts, as a share of the touchdown's (1: at
         touchdown, 0: over the centre of pressure). With cop = push = 0 this is eq 2 as
         printed.
@@ -602,12 +600,13 @@ def _step_map_one(l, xdot, k_over_m, theta0, y_f, v_td, h, max_steps, gravity, c
 
 @numba.njit(cache=True, nogil=True)
 def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, cop, push, ramp,
-                  start, iters, rel_tol, v_out, reason_out):  # pragma: no cover - compiled
+                  start, iters, rel_tol, fix_tol, v_out, reason_out):  # pragma: no cover - compiled
     """The steady touchdown velocity: :func:`runner_usd.model.hopper.steady_touchdown_velocity`.
 
     Each individual's candidates are tried in order (from small |v| to large) only until the
-    first sign change of f(v) = step(v) − v, which is all the scan of the whole grid used; then
-    Illinois regula falsi, operation for operation as the batched numpy (whose bits it gives).
+    first sign change of f(v) = step(v) − v whose bracket holds a root; each bracket is closed
+    by Illinois regula falsi, operation for operation as the batched numpy (whose bits it
+    gives).
 
     Parameters
     ----------
@@ -626,6 +625,10 @@ def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, c
         At most this many rounds of regula falsi.
     rel_tol : float
         The bracket's closing width relative to |v|.
+    fix_tol : float
+        The largest |step(v) − v| (m/s) accepted as a fixed point: a bracket whose regula
+        falsi closes on a jump of the step map, not on a root, is passed over and the scan
+        goes on to the next sign change.
     v_out : (N,) float64
         Written: the steady touchdown velocity, m/s (NaN where none).
     reason_out : (N,) int64
@@ -635,12 +638,13 @@ def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, c
     for i in range(N):
         li, xi, ki, ti, yi, ms = l[i], xdot[i], k_over_m[i], theta0[i], y_f[i], max_steps[i]
         ci, pi, ri, si = cop[i], push[i], ramp[i], start[i]
-        has = False
+        found = False
         all_failed = True
         first_reason = 0
-        a = b = fa = fb = 0.0
+        c = 0.0
         f_prev = np.nan
-        for j in range(M):
+        j = 0
+        while j < M and not found:
             vn, r = _step_map_one(li, xi, ki, ti, yi, cand[i, j], h, ms, gravity, ci, pi, ri,
                                   si)
             if j == 0:
@@ -649,41 +653,52 @@ def steady_search(l, xdot, k_over_m, theta0, y_f, max_steps, cand, h, gravity, c
                 all_failed = False
             f = vn - cand[i, j]
             if j > 0 and f_prev * f <= 0 and np.isfinite(f_prev) and np.isfinite(f):
-                has = True
-                a, b, fa, fb = cand[i, j - 1], cand[i, j], f_prev, f
-                break
+                c, fc = _regula_falsi(cand[i, j - 1], cand[i, j], f_prev, f, li, xi, ki, ti,
+                                      yi, h, ms, gravity, ci, pi, ri, si, iters, rel_tol)
+                # a sign change across a jump of the step map is no fixed point: scan on
+                found = abs(fc) <= fix_tol
             f_prev = f
-        if not has:
+            j += 1
+        if not found:
             v_out[i] = np.nan
             reason_out[i] = first_reason if all_failed else 3
             continue
-        side = 0.0
-        c = 0.5 * (a + b)
-        for _ in range(iters):
-            den = fb - fa
-            c = (a * fb - b * fa) / den if den != 0 else 0.5 * (a + b)
-            vc, _ = _step_map_one(li, xi, ki, ti, yi, c, h, ms, gravity, ci, pi, ri, si)
-            fc = vc - c
-            if np.isnan(fc):  # np.nan_to_num
-                fc = 0.0
-            elif np.isinf(fc):
-                fc = 1.7976931348623157e308 if fc > 0 else -1.7976931348623157e308
-            right = fc * fb > 0  # c replaces b
-            left = (not right) and fc * fa > 0  # c replaces a
-            if right:
-                if side == -1:
-                    fa = fa / 2
-                b, fb, side = c, fc, -1.0
-            elif left:
-                if side == 1:
-                    fb = fb / 2
-                a, fa, side = c, fc, 1.0
-            else:
-                a, b, fa, fb = c, c, 0.0, 0.0
-            if not abs(b - a) > rel_tol * abs(c):
-                break
         v_out[i] = c
         reason_out[i] = 0
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _regula_falsi(a, b, fa, fb, li, xi, ki, ti, yi, h, ms, gravity, ci, pi, ri, si, iters,
+                  rel_tol):  # pragma: no cover - compiled
+    """Illinois regula falsi on f(v) = step(v) − v in the bracket [a, b] (f(a)·f(b) ≤ 0),
+    operation for operation as the batched numpy; returns the root and f there."""
+    side = 0.0
+    c = 0.5 * (a + b)
+    fc = 0.0
+    for _ in range(iters):
+        den = fb - fa
+        c = (a * fb - b * fa) / den if den != 0 else 0.5 * (a + b)
+        vc, _ = _step_map_one(li, xi, ki, ti, yi, c, h, ms, gravity, ci, pi, ri, si)
+        fc = vc - c
+        if np.isnan(fc):  # np.nan_to_num
+            fc = 0.0
+        elif np.isinf(fc):
+            fc = 1.7976931348623157e308 if fc > 0 else -1.7976931348623157e308
+        right = fc * fb > 0  # c replaces b
+        left = (not right) and fc * fa > 0  # c replaces a
+        if right:
+            if side == -1:
+                fa = fa / 2
+            b, fb, side = c, fc, -1.0
+        elif left:
+            if side == 1:
+                fb = fb / 2
+            a, fa, side = c, fc, 1.0
+        else:
+            a, b, fa, fb = c, c, 0.0, 0.0
+        if not abs(b - a) > rel_tol * abs(c):
+            break
+    return c, fc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -699,14 +714,11 @@ def stance_samples(l, xdot, k_over_m, theta0, v_td, h, gravity, K, cop, push, ra
         y_prev = y_cur - v_td[i] * h
         samples[i, 0], samples[i, 1] = y_prev, y_cur
         squeeze = 0.0  # as _stance_one's
-        d_prev = l[i]
         for k in range(K - 2):
             x = x0 + u * (k * h)
             r, _ = _rest(x, x0 * start[i], l[i], push[i] * squeeze, ramp[i])
             d, y_next = _eq2(x, y_cur, y_prev, r, k_over_m[i], h, gravity)
-            if d < d_prev or k == 0:
-                squeeze = min(max(squeeze, r - d), l[i])
-            d_prev = d
+            squeeze = max(squeeze, l[i] - d)
             y_prev, y_cur = y_cur, y_next
             samples[i, k + 2] = y_cur
     return samples

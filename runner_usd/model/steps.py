@@ -35,7 +35,7 @@ LEFT, RIGHT = 0, 1
 # kept on the line itself, where the ground force has no moment about it, holds the trunk
 # upright on average, while runners lean forward a few degrees, more at speed (Novacheck 1998,
 # Gait & Posture 7:77–95).
-TARGET_LEAD = 0.0040  # s
+TARGET_LEAD = 0.00471  # s
 _RATE_DT = 1e-6  # s, the one-sided difference for a stance's rates at its ends
 
 
