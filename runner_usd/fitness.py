@@ -48,15 +48,18 @@ E_r = E_θ + E_m:
   90–130° (Novacheck 1998). Its weights, :data:`NATURAL_WEIGHTS`, are a fit of the six weights,
   eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off gain and
   its ramp (:data:`runner_usd.model.foot.PUSH_GAIN`, :data:`runner_usd.model.foot.PUSH_RAMP`),
-  each loss the distance outside the human ranges of :mod:`runner_usd.realism` of fresh
-  128 × 40 evolutions at **2, 3, 5, 7 and 10 m/s**, on the natural model with its knee range:
-  CMA-ES (popsize 8) first over seed 0 (10 iterations from weights (12.0, 0.0901, 0.0487,
-  0.0047, 0.770, 3.59), a lead of 3.9 ms, a gain of 1.35 and a ramp of 0.65·l), then over
-  seeds 0 and 1 (8 iterations from the first's best: weights (9.58, 0.0854, 0.120, 0.0119,
-  0.557, 8.69), a lead of 4.4 ms, a gain of 1.08 and a ramp of 0.59·l). Held out:
-  the speeds between (4, 6 and 8 m/s) and seed 2. ``runner-usd bench realism`` measures the
-  result with fresh evolutions from the natural model's default gene (re-evolved with these
-  weights); the README quotes it.
+  each loss the distance outside the human ranges of :mod:`runner_usd.realism` (interpolated
+  between the published speeds, :func:`runner_usd.realism.human_range_at`) of fresh 128 × 40
+  evolutions of seeds 0 and 1, on the natural model with its knee range, by CMA-ES (popsize
+  8): first at **2, 3, 5, 7 and 10 m/s** (10 iterations, σ 0.2, from weights (9.46, 0.0763,
+  0.124, 0.00785, 0.722, 10.4), a lead of 4.0 ms, a gain of 2.0 and a ramp of 0.585·l), then
+  with **8** (6 iterations, σ 0.15) and **9 m/s** (5 iterations, σ 0.12) added, each from the
+  one before's best. Without them the fit ran stiff and landed hard there (4.2 body weights
+  and 25 kN/m at 8 m/s, 5.4 and 38 at 9): steady cycles of a human contact exist at those
+  speeds on a narrower band of κ and θ₀ than at 7 or 10. Held out: 4 and 6 m/s, the speeds
+  halfway between (2.5, 3.5, … 9.5 m/s) and seed 2. ``runner-usd bench realism`` measures
+  the result with fresh evolutions from the natural model's default gene; the README quotes
+  it.
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
@@ -115,7 +118,7 @@ KNEE_WEIGHT = 0.0165  # 1
 SUPPORT_WEIGHT = 0.0049  # 1
 # The same four, a bounce and a fold weight for the natural model (runner_usd.variant; the
 # fit is in the module docstring): swing, force, knee, support, bounce, fold.
-NATURAL_WEIGHTS = (11.50, 0.04717, 0.1165, 0.005700, 1.266, 13.33)  # 1
+NATURAL_WEIGHTS = (11.49856, 0.04717, 0.1165, 0.0057, 1.2661, 13.33417)  # 1
 KNEE_REFERENCE = np.radians(40.0)  # rad, a runner's knee flexion at mid-stance (Novacheck 1998)
 # The passive knee moment that resists deep flexion grows about e-fold per 20° (Riener & Edrich
 # 1999, J Biomech 32:539–544: exponent 0.0495 per degree of knee flexion).

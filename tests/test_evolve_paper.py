@@ -48,10 +48,10 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
                 x.append((score(simulate(r.gene)).effort[0] - ref["effort"]) / ref["angular"])
         assert all(b > a for a, b in zip(e, e[1:], strict=False)), (seed, e)
         # near the aim (γ and E_m trade against it in eq 16, and a 128 × 40 evolution stops
-        # short of it: measured within 0.12 of it for every seed at 10 m/s, and at 5 m/s
-        # within 0.28, 0.24–0.53 for an aim of 0.25; E_θ,0 is 3–5 % of E_r there, so 0.28 of
-        # it is about 1 % of E_r)
-        assert np.all(np.abs(np.array(x) - target) < 0.3 + 0.1 * target), (seed, x)
+        # short of it: measured within 0.06 of it for every seed at 10 m/s, and at 5 m/s
+        # within 0.19, 0.24–0.43 for an aim of 0.25; E_θ,0 is 3–4 % of E_r there, so 0.19 of
+        # it is under 1 % of E_r)
+        assert np.all(np.abs(np.array(x) - target) < 0.2 + 0.1 * target), (seed, x)
         xs.append(x)
     median = np.median(np.array(xs), axis=0)
-    assert np.all(np.abs(median - target) < 0.3), xs
+    assert np.all(np.abs(median - target) < 0.2), xs

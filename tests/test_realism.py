@@ -49,7 +49,7 @@ def test_slow_jog_contact_and_cadence_are_human(runs):
         lo, hi = human_range(2.0, k)
         assert lo <= median(runs, 2.0, k) <= hi, (k, median(runs, 2.0, k))
     # A known miss (the README's realism table): the jog's leg, as the sources measure it,
-    # is stiff, 24-31 kN/m over the seeds against 7-20 (its body drops little from touchdown
+    # is stiff, 19-30 kN/m over the seeds against 7-20 (its body drops little from touchdown
     # to mid-stance). It stays under 1.6 times the band's top.
     lo, hi = human_range(2.0, "leg_stiffness")
     assert lo <= median(runs, 2.0, "leg_stiffness") <= 1.6 * hi
@@ -111,10 +111,8 @@ def test_the_swing_knee_folds_as_runners_do(runs, run5):
     # swing cost blind to the fold gave at speed (runner_usd.fitness, the fold cost)
     lo, hi = RANGES[5.0]["knee_flexion_swing"]
     assert lo <= run5[1]["knee_flexion_swing"] <= hi, run5[1]["knee_flexion_swing"]
-    assert lo <= median(runs, 10.0, "knee_flexion_swing") <= hi
-    # a known miss (the README's realism table): the jog folds a little less, 71-96° over the
-    # seeds, a median within 5 % under the band
-    assert 0.95 * lo <= median(runs, 2.0, "knee_flexion_swing") <= hi
+    for v in (2.0, 10.0):
+        assert lo <= median(runs, v, "knee_flexion_swing") <= hi, v
 
 
 def test_the_evolved_run_lands_without_a_hitch(run5):
