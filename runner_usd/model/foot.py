@@ -23,7 +23,7 @@ longer than its leg's sweep for two reasons, and the model takes both:
   of pressure; the spring does the push-off's positive work. The push follows the load because
   the stretch–shortening cycle's positive work does: tendon returns what the stance's
   compression stored, and a muscle shortens harder after a larger stretch (Komi 2000, J Biomech
-  33:1197–1206); at 5 m/s the adult's leg shortens about 0.06 m and pushes off by about 0.12 m.
+  33:1197–1206); at 5 m/s the adult's leg shortens about 0.07 m and pushes off by about 0.14 m.
   The shortening is a running maximum over eq 2's samples, with no condition on which samples
   count, so the push-off, and with it the step map, is continuous in the touchdown velocity.
   Measured and not kept: the spring's compression r − d over the samples where the leg still
@@ -48,18 +48,20 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
 **Part of the natural model** (:mod:`runner_usd.variant`, the default); the paper's model
 (``--model paper``) keeps the fixed, flat foot bit for bit. What the rolling foot does:
 
-* It opens human stances: among 4,000 random genes at 5 m/s, 44 of 44 with a human contact time
-  and cadence also have a human stance knee (35–50°; the fixed foot: none).
+* It opens human stances: among 4,000 random genes at 5 m/s (κ 5–40 kN/m, θ₀ 0.05–0.6 rad,
+  the rest the default's), 9 of 9 with a human contact time and cadence also have a human
+  stance knee (35–50°; on the fixed foot none of 5).
 * PUSH_GAIN and PUSH_RAMP are a fit, with the objective's weights
   (:data:`runner_usd.fitness.NATURAL_WEIGHTS`, whose docstring has the data and the held-out
-  speeds): 1.13, complete 0.58·l past the centre of pressure. Less push-off, and the runs land
+  speeds): 2.10, complete 0.63·l past the centre of pressure. Less push-off, and the runs land
   far ahead of the hip and crouch; more, and they land under the hip on a stiff leg or bound.
   At a jog it sets the contact. A push-off of a fixed share of the leg (0.175·l, refitted the
   same way) put the jog wrong: on a stiff leg it puts in more energy than the jog's short
   flight and the braking of eq 2's constant ẋ take out, so the only steady cycle is a bound,
   and the steady jogs were soft-sprung, long (0.37 s) and slow (135 steps/min). A push in
-  proportion to the compression is small on a stiff leg, which compresses little, so stiff
-  jogs run steadily: 0.30–0.33 s at 152–161 steps/min (runners 0.28–0.36 s, 150–170).
+  proportion to the shortening is small on a stiff leg, which shortens little, so stiff
+  jogs run steadily: at 2 m/s 0.30–0.31 s at 164–165 steps/min in two seeds of three, the
+  third 0.37 s at 135 (runners 0.28–0.36 s, 150–170).
   Measured and not kept: a fixed push-off of 0.12 or 0.14·l opens stiffer jogs but they stay
   under 150 steps/min and the faster runs suffer; a Hunt–Crossley damper in the leg opens them
   too, but costs the sprints more (0.3 s/m: 5.9 BW and 277 steps/min at 10 m/s).
