@@ -251,7 +251,8 @@ def steady_touchdown_velocity(l, xdot, kappa, m, theta0, h, grid=24, iters=24, c
     # Each individual's scan stops at its first sign change that holds a root, and its
     # Illinois regula falsi runs until its bracket has closed to REL_TOL of v (or for ``iters``
     # rounds): when to stop depends on the individual alone, so a gene's result does not depend
-    # on the rest of its batch. Compiled (kernels.steady_search), with the numbers of the batched numpy scan.
+    # on the rest of its batch. Compiled (kernels.steady_search), with the numbers of the
+    # batched numpy scan.
     cop, push, ramp, start = (np.ascontiguousarray(a) for a in (cop, push, ramp, start))
     flat = [np.ascontiguousarray(a) for a in (l, xdot, kappa / m, theta0, l * np.cos(theta0))]
     # eq 2's loop bound, as stance's (the hip is past the foot and the leg past its rest)
