@@ -69,8 +69,8 @@ E_r = E_θ + E_m:
   γ = mean of r² over the four leg angles and both switches of each step (takeoff as printed,
   and touchdown, which a looping clip shows too). γ ∈ [0, 1], smooth in the genes; over the
   genes an evolution scores it spreads about 0.32–0.56 (5–95 %) on the paper's model and is
-  about 40 % of eval, about 0.08–0.38 and a fifth of eval on the natural one, and it reorders
-  about 40–55 % of the pairs whose E_r differ by under 1 % (measured by ``runner-usd bench
+  about 40 % of eval, about 0.08–0.39 and a fifth of eval on the natural one, and it reorders
+  about 40–50 % of the pairs whose E_r differ by under 1 % (measured by ``runner-usd bench
   realism``).
 * **β.** β = 0 is eq 15 with E_r. For β > 0, eq 16 as printed aims E_r itself at β/(1−β), and
   the least E_r of a speed (0.6–0.9 with the metabolic part) lies above the targets of β = 0.2

@@ -114,10 +114,9 @@ DEFAULT = np.array([g.default for g in GENES])  # (G,) float64
 # natural model's rolling foot, so the natural model starts from a steady 5 m/s run of the
 # default adult: a β = 0 evolution (128 × 40, seed 6) to 3 digits, made with a push-off of a
 # fixed share of the leg (the alternative runner_usd.model.foot measured). With the push in
-# proportion to the compression it runs with every realism metric inside at 5 m/s, and 77 % of
-# its ±5 % κ / ±2 % θ₀ neighbours run: more than any of 12 seeds' re-evolutions from it
-# (41–73 %), whose swing genes also started the other speeds' evolutions worse (125 of 150
-# realism metrics inside over 5 speeds × 3 seeds, against 138 from this gene).
+# proportion to the leg's peak shortening it runs with every realism metric inside at 5 m/s,
+# and 80 % of its ±5 % κ / ±2 % θ₀ neighbours run (400 of them). Re-evolved from it (12 seeds,
+# on an earlier push-off rule), its swing genes started the other speeds' evolutions worse.
 MODEL_DEFAULTS: dict[str, dict[str, float]] = {
     variant.PAPER: {},
     variant.NATURAL: {"stiffness": 14100.0, "landing_angle": 0.244, "alpha": 0.562,
