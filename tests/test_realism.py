@@ -10,7 +10,7 @@ import pytest
 from runner_usd.evolve import EvolveSpec, evolve
 from runner_usd.gait import metrics
 from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
-from runner_usd.realism import RANGES, gait_summary, human_range
+from runner_usd.realism import RANGES, gait_summary, human_range, human_range_at
 
 SEEDS = (0, 1, 2)
 
@@ -149,6 +149,23 @@ def test_head_steady_and_arms_counter_swing_with_flexed_elbows(run5):
         assert np.all((elbow > 60) & (elbow < 110))
 
 
+@pytest.mark.parametrize("speed", [4.0, 6.0])
+def test_runs_at_speeds_no_fit_saw_are_human(speed):
+    # the objective's weights and the push-off were fitted at 2, 3, 5, 7, 8, 9 and 10 m/s
+    # (runner_usd.fitness); 4 and 6 m/s are held out. Every metric's median over three seeds
+    # inside the band interpolated between the published speeds (realism.human_range_at).
+    out = []
+    for seed in SEEDS:
+        r = evolve(EvolveSpec(speed=speed, beta=0.0, population=128, generations=40),
+                   seed=seed, progress=False)
+        assert r.gene is not None
+        out.append(gait_summary(simulate(r.gene)))
+    for k in out[0]:
+        lo, hi = human_range_at(speed, k)
+        m = float(np.median([o[k] for o in out]))
+        assert lo <= m <= hi, (speed, k, m, (lo, hi))
+
+
 def test_the_realism_benchmark_reports_every_metric_with_its_range_and_source():
     from runner_usd.bench.realism import report, run
     from runner_usd.realism import METRICS
@@ -167,7 +184,6 @@ def test_the_realism_benchmark_reports_every_metric_with_its_range_and_source():
 def test_the_realism_benchmark_checks_speeds_between_the_published_ones():
     # a speed the objective was not fitted at, against the bands between 3 and 5 m/s
     from runner_usd.bench.realism import report, run
-    from runner_usd.realism import human_range_at
 
     res = run(speeds=[4.0], seeds=(0,), population=16, generations=2)
     sp = res["speeds"][0]
