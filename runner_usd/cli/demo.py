@@ -35,8 +35,9 @@ def add_arguments(p):
     p.add_argument("--beta", type=float, default=0.0, help="emotion dial, 0 <= beta < 1")
     add_model(p)
     p.add_argument("--seed", type=int, default=1)
-    # 256 x 60 finds a gait of natural cadence (~190 steps/min at 5 m/s) in ~12 s here;
-    # 128 x 30 stops at a stiff, high-cadence one (~340 steps/min)
+    # 256 x 60: a human 5 m/s run (189 steps/min, 0.20 s contacts, 2.7 BW for seed 1) in
+    # about 4 s of evolution here; 128 x 30 finds one as economical for this seed, with a
+    # margin for the seeds and speeds a user asks for
     p.add_argument("--population", type=int, default=256, help="individuals per generation")
     p.add_argument("--generations", type=int, default=60, help="generations")
     p.add_argument("--size", default="640x360", help="render resolution WxH")
