@@ -325,12 +325,16 @@ def test_the_compiled_stance_is_the_numpy_loop_bit_for_bit():
         np.testing.assert_array_equal(getattr(new, k), old[k], err_msg=k)
 
 
+def _steps_of(g, steady):
+    """The steady cycles of genes g, or four free hops from a touchdown at −1 m/s."""
+    geo = _geometry(g)
+    return steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
+
+
 @pytest.mark.parametrize("model", variant.NAMES, indirect=True)  # natural and paper
 @pytest.mark.parametrize("steady", [True, False])
 def test_the_compiled_leg_kinematics_are_the_numpy_code_to_1e_12(steady, model):
-    g = _genes(128)
-    geo = _geometry(g)
-    st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
+    st = _steps_of(_genes(128), steady)
     ok = st.reason == 0
     assert ok.sum() > (20 if model == variant.NATURAL else 50)  # fewer run on its foot
     sub = st.take(np.flatnonzero(ok))
@@ -356,9 +360,7 @@ def test_the_fused_leg_points_are_legs_at_and_leg_grid_bit_for_bit(steady, model
     # those of the two kernels run one after the other, bit for bit.
     from runner_usd.model import kernels
 
-    g = _genes(128)
-    geo = _geometry(g)
-    st = steady_steps(g, geo, DEFAULT_H) if steady else free_steps(g, geo, DEFAULT_H, 4, -1.0)
+    st = _steps_of(_genes(128), steady)
     sub = st.take(np.flatnonzero(st.reason == 0))
     B = len(sub.l)
     rng = np.random.default_rng(5)
