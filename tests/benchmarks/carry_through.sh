@@ -10,7 +10,10 @@ here=$(cd "$(dirname "$0")/../.." && pwd)
 py=${PYTHON:-$here/.venv/bin/python}
 work=$(mktemp -d)
 trap 'git -C "$here" worktree remove --force "$work/theirs" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
-git -C "$here" worktree add --detach "$work/theirs" "$commit" >/dev/null 2>&1
+if ! git -C "$here" worktree add --detach "$work/theirs" "$commit" >/dev/null 2>&1; then
+  echo "carry_through.sh: $commit: not a commit of this repository" >&2
+  exit 2
+fi
 sed 's/^\[batch\]/[batch]\nmodel = "paper"/' "$here/samples/section5.toml" > "$work/section5_paper.toml"
 cli() {  # cli CHECKOUT ARGS...: that checkout's runner-usd (its package first on the path)
   local tree=$1; shift
