@@ -301,12 +301,20 @@ def metabolic(sim) -> dict[str, np.ndarray]:
         on[np.flatnonzero(stance), 1 - (np.flatnonzero(stance) // 2) % 2] = 1.0
         share = np.einsum("bkpm,pk,bpm->b", fold, on, sim.node_dt.reshape(B, P, M))
         swing = swing * share / np.maximum(np.sum(sim.node_dt, axis=1), 1e-12)
-    F = np.maximum(1.0 + sim.node_vacc.reshape(B, P, M)[:, stance] / _G, 0.0)  # (B, S, M), BW
-    dt = sim.node_dt.reshape(B, P, M)[:, stance]
     unit = np.sqrt(_G * l) / dist
-    force = unit * np.sum((F ** 3 * dt).reshape(B, -1), axis=1)
-    arm = np.sin(0.5 * sim.node_knee.reshape(B, P, M)[:, stance]) / np.sin(0.5 * KNEE_REFERENCE)
-    knee = unit * np.sum(((F * arm) ** 3 * dt).reshape(B, -1), axis=1)
+    cubes = np.empty((2, B))  # ∫ (F/mg)³ dt and ∫ (F/mg · arm)³ dt over stance, s
+
+    def part(sl):  # row blocks on threads (numpy lets go of the GIL): each row on its own
+        b = sl.stop - sl.start
+        F = np.maximum(1.0 + sim.node_vacc[sl].reshape(b, P, M)[:, stance] / _G, 0.0)  # BW
+        dt = sim.node_dt[sl].reshape(b, P, M)[:, stance]
+        arm = (np.sin(0.5 * sim.node_knee[sl].reshape(b, P, M)[:, stance])
+               / np.sin(0.5 * KNEE_REFERENCE))
+        cubes[0, sl] = np.sum((F ** 3 * dt).reshape(b, -1), axis=1)
+        cubes[1, sl] = np.sum(((F * arm) ** 3 * dt).reshape(b, -1), axis=1)
+
+    kernels.parallel(part, kernels.chunks(B))
+    force, knee = unit * cubes[0], unit * cubes[1]
     support = l * np.mean(1.0 / np.maximum(st.ts, 1e-9), axis=1) / xdot
     out = {"swing": swing, "force": force, "knee": knee, "support": support}
     if variant.natural():
@@ -323,13 +331,17 @@ def metabolic(sim) -> dict[str, np.ndarray]:
 
 def _fold(sim):
     """∫ (τ_p(θ_k)/τ_p(KNEE_RANGE))³ dt over both knees, s, (B,): the cubed passive moment
-    τ_p ∝ exp(θ_k/:data:`FOLD_SCALE`) of each knee's flexion θ_k at the nodes (recovered from
-    the leg's inertia share, ``node_fold``), relative to its value at the knee's range of
-    motion (:data:`runner_usd.model.simulate.KNEE_RANGE`)."""
-    A, Bi = sim.character.swing_inertia()
-    knee = np.arccos(np.clip((sim.node_fold * (A + Bi) - A) / Bi, -1.0, 1.0))  # (B, 2, P·M)
-    rel = np.exp(3.0 * (knee - KNEE_RANGE) / FOLD_SCALE)
-    return np.sum(rel * sim.node_dt[:, None, :], axis=(1, 2))
+    τ_p ∝ exp(θ_k/:data:`FOLD_SCALE`) of each knee's flexion θ_k at the nodes
+    (``node_knees``), relative to its value at the knee's range of motion
+    (:data:`runner_usd.model.simulate.KNEE_RANGE`)."""
+    out = np.empty(sim.size)
+
+    def part(sl):  # row blocks on threads, as metabolic's
+        rel = np.exp(3.0 * (sim.node_knees[sl] - KNEE_RANGE) / FOLD_SCALE)  # (b, 2, P·M)
+        out[sl] = np.sum(rel * sim.node_dt[sl, None, :], axis=(1, 2))
+
+    kernels.parallel(part, kernels.chunks(sim.size))
+    return out
 
 
 def _bounce(st, dist):

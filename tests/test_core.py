@@ -240,7 +240,8 @@ def test_natural_metabolic_parts_of_a_small_case_by_hand():
     sim = SimpleNamespace(
         node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05),
         node_vacc=np.zeros((1, P * M)), node_knee=np.full((1, P * M), fitness.KNEE_REFERENCE),
-        node_fold=fold, distance=np.array([2.0]), size=1, character=body,
+        node_fold=fold, node_knees=np.array(knees)[None, :, None].repeat(P * M, axis=2),
+        distance=np.array([2.0]), size=1, character=body,
         genes=genes.default_gene(speed=v, leg_length=l)[None, :], steps=steps)
     with variant.using(variant.NATURAL):
         m = fitness.metabolic(sim)

@@ -84,6 +84,10 @@ def test_the_swing_costs_less_on_a_folded_leg(model):
     assert sim.feasible.all(), sim.reason_names()
     fold = sim.node_fold
     assert ((fold > 0) & (fold <= 1 + 1e-12)).all()
+    # the share is that of the knees' flexion at the same nodes (the fold cost reads those)
+    A, B = sim.character.swing_inertia()
+    assert np.allclose(fold, (A + B * np.cos(sim.node_knees)) / (A + B), rtol=0, atol=1e-15)
+    assert sim.node_knees.max() > 1.5  # rad: the swing knee folds past 85°
     with variant.using(variant.PAPER):  # the same runs, each swing at the straight leg's cost
         flat = fitness.metabolic(simulate(g, grids=False))["swing"]
     share = fitness.metabolic(sim)["swing"] / flat

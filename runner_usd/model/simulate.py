@@ -169,6 +169,8 @@ class Simulation:
         in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
     node_knee : (B, P·M) float64
         Knee flexion of the supporting leg at the stance nodes, rad (0 at flight nodes).
+    node_knees : (B, 2, P·M) float64
+        Each knee's (left, right) flexion at the nodes, rad.
     node_fold : (B, 2, P·M) float64
         Each leg's (left, right) moment of inertia about the hip at the nodes, as a share of
         the straight leg's (:meth:`runner_usd.character.Character.swing_inertia`).
@@ -199,6 +201,7 @@ class Simulation:
     node_dt: np.ndarray
     node_vacc: np.ndarray
     node_knee: np.ndarray
+    node_knees: np.ndarray
     node_fold: np.ndarray
     inertia: np.ndarray
     switch_rates: dict
@@ -332,7 +335,7 @@ def _mirrored(steps: Steps) -> bool:
 
 # the node series of the second step from the first's (_mirrored)
 _OTHER_LEG = {"thigh_l": "thigh_r", "knee_l": "knee_r", "thigh_r": "thigh_l", "knee_r": "knee_l",
-              "fold_l": "fold_r", "fold_r": "fold_l"}
+              "fold_l": "fold_r", "fold_r": "fold_l", "flex_l": "flex_r", "flex_r": "flex_l"}
 
 
 def _leg_mass(geo: Geometry, character: Character):
@@ -461,6 +464,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_knee": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
+        "node_knees": np.zeros((B, 2, 2 * steps.num_steps * EFFORT_NODES)),
         "node_fold": np.zeros((B, 2, 2 * steps.num_steps * EFFORT_NODES)),
     }
     # Chunks bound memory; results do not depend on them.
@@ -472,7 +476,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
     for arr in (out["angles"], out["node_acc"], out["node_vacc"],
-                out["node_knee"], out["node_fold"],
+                out["node_knee"], out["node_knees"], out["node_fold"],
                 *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
@@ -483,7 +487,8 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
-        node_vacc=out["node_vacc"], node_knee=out["node_knee"], node_fold=out["node_fold"],
+        node_vacc=out["node_vacc"], node_knee=out["node_knee"],
+        node_knees=out["node_knees"], node_fold=out["node_fold"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -573,10 +578,12 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
         # each leg's inertia about the hip as a share of the straight leg's
         for k in ("l", "r"):
             node[f"fold_{k}"] = (I_a + I_b * np.cos(gn[f"knee_{k}"])) / (I_a + I_b)
+            node[f"flex_{k}"] = gn[f"knee_{k}"]
         dst = [(out["node_acc"][:, j], k) for j, k in enumerate(("thigh_l", "knee_l", "thigh_r",
                                                                 "knee_r"))]
         dst += [(out["node_dt"], "dt"), (out["node_vacc"], "vacc"), (out["node_knee"], "knee"),
-                (out["node_fold"][:, 0], "fold_l"), (out["node_fold"][:, 1], "fold_r")]
+                (out["node_fold"][:, 0], "fold_l"), (out["node_fold"][:, 1], "fold_r"),
+                (out["node_knees"][:, 0], "flex_l"), (out["node_knees"][:, 1], "flex_r")]
         node["dt"] = dt
         for a, k in dst:
             a[rows, :half] = node[k]
