@@ -19,6 +19,7 @@ METRIC_UNITS = {
     "stride_frequency": "strides/min", "stride_length": "m", "duty_factor": "1",
     "cm_vertical_excursion": "m", "peak_vertical_force": "body weights",
     "trunk_lean": "deg", "foot_slide": "m", "average_velocity": "m/s",
+    "knee_lift": "deg", "arm_swing": "deg",
 }
 _G = STANDARD_GRAVITY  # m/s²
 
@@ -37,7 +38,11 @@ def metrics(motion: Motion) -> dict[str, float]:
     stride; peak vertical force is m·(ÿ − g) / (m·|g|) at the pelvis (the hopper's mass); trunk lean
     is the mean forward pitch of the spine (+: forward); foot slide is the largest horizontal
     travel of a foot's pinned point while it is in contact, the ankle or the toe tip, whichever
-    moved less (0 when the feet are pinned).
+    moved less (0 when the feet are pinned). Knee lift is the left thigh's (hip to knee) peak
+    angle forward of straight down; arm swing the range of the left upper arm's (shoulder to
+    elbow) angle forward of straight down over the clip; both in the plane of travel and the
+    world's up axis, y (0 without those joints). They are what a brisker run changes besides
+    its cadence.
     """
     fps = motion.fps
     dt = 1.0 / fps
@@ -78,6 +83,17 @@ def metrics(motion: Motion) -> dict[str, float]:
             slide = max(slide, min(travel))
     travel = motion.root_translation[-1, 0] - motion.root_translation[0, 0]
     span = motion.times[-1] - motion.times[0]
+    lift = swing = 0.0
+    if motion.has_joints("l_hip", "l_knee", "l_shoulder", "l_elbow"):
+        pos = motion.joint_positions()[:n]
+        ahead = np.sign(travel) if travel else 1.0  # +x, the model's travel, or back along it
+
+        def forward_of_down(a, b):  # deg, the segment a → b's angle forward of straight down
+            d = pos[:, motion.joint(b)] - pos[:, motion.joint(a)]
+            return np.degrees(np.arctan2(ahead * d[:, 0], -d[:, 1]))
+
+        lift = float(np.max(forward_of_down("l_hip", "l_knee")))
+        swing = float(np.ptp(forward_of_down("l_shoulder", "l_elbow")))
     return {
         "contact_time": float(contact_time),
         "flight_time": float(flight_time),
@@ -90,4 +106,6 @@ def metrics(motion: Motion) -> dict[str, float]:
         "trunk_lean": lean,
         "foot_slide": slide,
         "average_velocity": float(travel / span) if span else 0.0,
+        "knee_lift": lift,
+        "arm_swing": swing,
     }

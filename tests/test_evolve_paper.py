@@ -35,6 +35,7 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
     betas = (0.0, 0.2, 0.45, 0.7)
     target = np.array(betas[1:]) / (1 - np.array(betas[1:]))
     xs = []
+    looks = {0.0: [], 0.7: []}  # (cadence, knee lift) of the economical and the brisk runs
     for seed in (0, 1, 2):
         e, x = [], []
         for beta in betas:
@@ -42,6 +43,9 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
                        seed=seed, progress=False)
             assert r.gene is not None
             e.append(r.scores["effort"])
+            if beta in looks:
+                met = metrics(simulate(r.gene).motion(0, fps=240))
+                looks[beta].append((met["step_frequency"], met["knee_lift"]))
             if beta > 0:
                 ref = r.extra["beta_reference"]
                 assert ref["effort"] == e[0]  # the same evolution at β = 0
@@ -55,3 +59,8 @@ def test_beta_raises_effort_strictly_above_the_speeds_most_economical_run(speed)
         xs.append(x)
     median = np.median(np.array(xs), axis=0)
     assert np.all(np.abs(median - target) < 0.2), xs
+    # visibly brisker at β = 0.7: quicker steps or a higher knee (medians over the seeds;
+    # measured at 10 m/s cadence 253 → 282 steps/min, knee lift 65° → 67°; at 5 m/s cadence
+    # 188 → 191, knee lift 35° → 71°)
+    (cad0, lift0), (cad1, lift1) = (np.median(np.array(looks[b]), axis=0) for b in (0.0, 0.7))
+    assert cad1 >= 1.05 * cad0 or lift1 >= lift0 + 10, looks

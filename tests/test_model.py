@@ -331,3 +331,17 @@ def test_the_foot_leaves_on_its_toes_and_lands_flat(paper_model):
         assert np.abs(np.diff(down)).max() < 3.0  # no jump at 120 fps (3° a frame)
         td = np.flatnonzero(np.diff(m.contact[:, k].astype(int)) == 1) + 1
         assert len(td) and np.abs(down[td - 1]).max() < 1.0  # flat again for the landing
+
+
+def test_knee_lift_and_arm_swing_read_the_posed_limbs():
+    # knee lift: the thigh's peak angle forward of straight down, which is the model's hip
+    # angle (the pelvis does not pitch); arm swing: the upper arm's range, the shoulder's
+    # angle plus the trunk's lean under it (eq 11's arms hang from the leaning spine)
+    sim = simulate(G.default_gene())
+    m = sim.motion(0, fps=240)
+    met = metrics(m)
+    n = int(sim.grid_n[0]) + 1
+    thigh, arm, lean = (sim.angles[0, k, :n] for k in (0, 4, 6))
+    assert met["knee_lift"] == pytest.approx(np.degrees(thigh.max()), abs=0.5)
+    assert met["arm_swing"] == pytest.approx(np.degrees(np.ptp(arm - lean)), abs=2.0)
+    assert 40 < met["knee_lift"] < 90 and 30 < met["arm_swing"] < 90  # deg, a run's
