@@ -333,6 +333,14 @@ class Character:
         p1 = joint_positions[..., a["distal"], :]
         return p0 + (p1 - p0) * a["com"][:, None]
 
+    def _once(self, key, compute):
+        """A value derived from this character, computed on first use: a character is frozen,
+        and the model asks for its inertias on every call."""
+        memo = self.__dict__.setdefault("_derived", {})  # beside the fields, not one of them
+        if key not in memo:
+            memo[key] = compute()
+        return memo[key]
+
     def inertia_about(self, joint: str, axis: int) -> float:
         """Moment of inertia of everything distal to the joint of role ``joint`` about an axis
         through it, at rest.
@@ -351,6 +359,9 @@ class Character:
         -------
         float, kg·m²
         """
+        return self._once(("inertia_about", joint, axis), lambda: self._inertia(joint, axis))
+
+    def _inertia(self, joint: str, axis: int) -> float:
         j = _P[joint]
         desc = self._descendants(j)
         a = self.segment_arrays()
@@ -378,6 +389,9 @@ class Character:
         -------
         A, B : float, kg·m²
         """
+        return self._once("swing_inertia", self._swing_inertia)
+
+    def _swing_inertia(self) -> tuple[float, float]:
         P = self.rest_positions
         a = self.segment_arrays()
         com = self.segment_com(P)

@@ -3,6 +3,7 @@ fitness terms γ and E_r against values worked out by hand on small cases."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -88,6 +89,11 @@ def test_inertia_about_a_joint_is_the_parallel_axis_sum_by_hand():
         r = com - p[ch.index("l_knee")]
         total += m * ((s.gyration * np.linalg.norm(b - a)) ** 2 + r[0] ** 2 + r[1] ** 2)
     assert ch.inertia_about("l_knee", 2) == pytest.approx(total, rel=1e-12)
+    # computed once per character, and a changed character computes its own
+    assert ch.inertia_about("l_knee", 2) == ch.inertia_about("l_knee", 2)
+    heavy = dataclasses.replace(ch, mass=2 * ch.mass)
+    assert heavy.inertia_about("l_knee", 2) == pytest.approx(2 * total, rel=1e-12)
+    assert heavy.swing_inertia()[0] == pytest.approx(2 * ch.swing_inertia()[0], rel=1e-12)
 
 
 # --- rotation --------------------------------------------------------------------------------
