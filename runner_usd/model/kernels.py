@@ -90,8 +90,8 @@ def chunks(n: int) -> list[slice]:
     if getattr(_in_block, "on", False):
         return [slice(0, n)]
     k = max(1, min(THREADS, n // _MIN_CHUNK))
-    edges = np.linspace(0, n, k + 1).astype(int)
-    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    edges = [n * i // k for i in range(k + 1)]  # (a linspace costs more than the split saves)
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
 def parallel(fn, parts) -> list:
