@@ -263,12 +263,14 @@ def test_gl_in_a_spawned_process_and_a_clear_error_after_fork():
 
 def test_soft_shadows_have_a_penumbra_hard_ones_do_not():
     """Where the figure frame is darker than its clean plate (shadow, and the figure itself in
-    both), the four soft-shadow lights leave a wide band of slight darkening: the penumbra."""
+    both), the soft shadow's filtered shadow map leaves a wide band of slight darkening: the
+    penumbra. One shadow-casting light either way (one shadow-map pass)."""
     clip = read_clip(RUN)
     w, h = 320, 180
 
     def shadow_profile(soft):
         scene = ReviewScene(clip, "side", w / h, soft_shadows=soft)
+        assert len(scene.scene.spot_light_nodes) == 1
         scene.set_figure_visible(False)
         plate = render_frame(scene, 5, w, h).astype(float).mean(-1)
         scene.set_figure_visible(True)
@@ -279,6 +281,17 @@ def test_soft_shadows_have_a_penumbra_hard_ones_do_not():
     soft_partial, soft_all = shadow_profile(True)
     hard_partial, hard_all = shadow_profile(False)
     assert soft_all > 0 and hard_all > 0
-    # measured 0.16 against 0.06
+    # measured 0.153 against 0.062 (a filter radius of 0 gives the hard 0.062)
     assert soft_partial / soft_all > 2 * hard_partial / hard_all, (soft_partial, soft_all,
                                                                    hard_partial, hard_all)
+
+
+def test_soft_shadows_do_not_shadow_the_ground_itself():
+    """With the figure hidden, the soft-shadowed ground equals the ground rendered without
+    shadows: the wide filter's taps do not see the ground (or its 1-2 mm lines) as occluders."""
+    scene = ReviewScene(read_clip(RUN), "side", 320 / 180)
+    scene.set_figure_visible(False)
+    for i in (0, 12, 25):
+        soft = render_frame(scene, i, 320, 180).astype(int)
+        bare, _ = renderer(320, 180).render(scene.scene, flags=0)  # no shadow maps at all
+        assert np.abs(soft - bare).max() <= 2, i

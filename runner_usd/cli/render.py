@@ -60,7 +60,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--codec", default="h264", choices=("h264", "prores"),
                         help="movie codec: H.264 MP4 (default) or ProRes 422 .mov")
     parser.add_argument("--hard-shadows", action="store_true",
-                        help="one shadow light instead of four (about 2.5x faster on llvmpipe)")
+                        help="hard-edged shadows instead of soft ones (about the same speed)")
     parser.add_argument("--gl", choices=("auto", "egl", "osmesa"), default=None,
                         help="GL platform (default: $RUNNER_USD_GL or auto: EGL, then OSMesa)")
     parser.add_argument("--force", action="store_true", help="overwrite existing files")

@@ -84,7 +84,8 @@ def render_clip(source, out_dir: str, *, frames=None, size=(640, 360), fps: floa
         How many times the movie plays a looping clip (its seam frame is shown once per cycle).
     codec : {"h264", "prores"}
     soft_shadows : bool
-        Soft shadows (default) or hard ones, about 2.5× faster on a software renderer.
+        Soft shadows (default) or hard ones; one shadow-map pass either way, about the same
+        time per frame.
 
     Returns
     -------

@@ -36,11 +36,10 @@ _GROUND_TILE = 60.0  # m, ground mesh length; moved in whole 10 m steps to follo
 _GROUND_WIDTH = (-12.0, 8.0)  # m, lateral extent (camera side is +)
 _KEY = 1.8  # key light, lux (pyrender units)
 _SPOT = 55.0  # shadow-casting spot light, candela (about 5 m above the runner)
-# Soft shadows: the spot split into four lights over a small square (an area light in samples),
-# so the shadow's edge is a penumbra; each light adds a shadow-map pass (about 2.5x the time per
-# frame on llvmpipe), so hard shadows (one light) stay an option.
-SOFT_SHADOW_SAMPLES = 4
-_SOFT_SPREAD = 0.15  # 1, half-width of the square, in figure heights
+# Soft shadows: the spot's shadow map filtered over a disk this wide seen from the light (the
+# renderer's mesh.frag), so the shadow's edge is a penumbra at the cost of one shadow-map pass;
+# for the hips' shadow, about the penumbra of a light 0.4 figure heights across.
+SOFT_SHADOW_RADIUS = 0.010  # rad
 _AMBIENT = (0.22, 0.22, 0.24)
 
 
@@ -265,7 +264,13 @@ class ReviewScene:
         The camera dollies with the runner (default); False: it stays at the clip's middle,
         so the figure crosses the frame.
     soft_shadows : bool
-        Soft shadows (:data:`SOFT_SHADOW_SAMPLES` lights, default) or hard ones (one light).
+        Soft shadows (default: the shadow map filtered over :data:`SOFT_SHADOW_RADIUS`) or hard
+        ones (pyrender's own 3x3 filter); one shadow-casting light either way.
+
+    Attributes
+    ----------
+    shadow_radius : float
+        The soft-shadow filter's radius seen from the light, rad (0: hard shadows).
     """
 
     def __init__(self, clip: Clip, camera: str = "side", aspect: float = 16 / 9,
@@ -277,7 +282,7 @@ class ReviewScene:
         import pyrender
 
         self.clip, self.camera_kind, self.follow = clip, camera, bool(follow)
-        self.shadow_samples = SOFT_SHADOW_SAMPLES if soft_shadows else 1
+        self.shadow_radius = SOFT_SHADOW_RADIUS if soft_shadows else 0.0
         self.bones = bones(clip)
         self.height = figure_height(clip)
         self.scene = pyrender.Scene(bg_color=(*_BG, 1.0), ambient_light=_AMBIENT)
@@ -302,13 +307,9 @@ class ReviewScene:
         self.camera_node = self.scene.add(cam, name="camera")
         key = pyrender.DirectionalLight(color=(1.0, 0.98, 0.95), intensity=_KEY)
         self.key_node = self.scene.add(key, name="key")
-        n = self.shadow_samples
-        self.spot_nodes = []
-        for k in range(n):
-            spot = pyrender.SpotLight(color=(1.0, 1.0, 1.0), intensity=_SPOT / n,
-                                      innerConeAngle=math.radians(15),
-                                      outerConeAngle=math.radians(35))
-            self.spot_nodes.append(self.scene.add(spot, name=f"shadow_{k}"))
+        spot = pyrender.SpotLight(color=(1.0, 1.0, 1.0), intensity=_SPOT,
+                                  innerConeAngle=math.radians(15), outerConeAngle=math.radians(35))
+        self.spot_node = self.scene.add(spot, name="shadow")
         self._precompute(aspect)
 
     def _precompute(self, aspect: float) -> None:
@@ -337,12 +338,8 @@ class ReviewScene:
         self.key_pose = _look_at(np.zeros((1, 3)) - key_dir, np.zeros((1, 3)))[0]
         # Shadow light: above the runner, slightly toward the camera and ahead, following it.
         light_at = s[:, None] * f + lat[:, None] * r
-        spread = _SOFT_SPREAD if self.shadow_samples > 1 else 0.0
-        corners = [(a, b) for a in (-1.0, 1.0) for b in (-1.0, 1.0)][:self.shadow_samples]
-        self.spot_poses = [
-            _look_at(light_at + 3.2 * H * up + (1.2 + spread * a) * H * r
-                     + (0.6 + spread * b) * H * f + 1e-3 * f, light_at + 0.3 * H * up)
-            for a, b in corners]
+        self.spot_poses = _look_at(light_at + 3.2 * H * up + 1.2 * H * r + 0.6 * H * f
+                                   + 1e-3 * f, light_at + 0.3 * H * up)
         # Ground: its 1 m marks stay put in the world; the tile jumps by whole 10 m.
         step = np.round(s / 10.0) * 10.0
         g = np.zeros((len(s), 4, 4))
@@ -385,8 +382,7 @@ class ReviewScene:
         for node, m in zip(self.bone_nodes, self.bone_poses[i], strict=True):
             sp(node, m)
         sp(self.camera_node, self.camera_poses[i])
-        for node, poses in zip(self.spot_nodes, self.spot_poses, strict=True):
-            sp(node, poses[i])
+        sp(self.spot_node, self.spot_poses[i])
         sp(self.ground_node, self.ground_poses[i])
         if self.skin:
             self._pose_skin(i)

@@ -12,7 +12,7 @@ import numpy as np
 
 from .clip import Clip
 from .frames import format_value, header, write_image
-from .offscreen import SHADOW_FLAGS, renderer
+from .offscreen import render
 from .scene import cycle_frames, strobe_scene
 
 __all__ = ["contact_sheet", "strobe_image", "SHEET_TILE_W", "MAX_TILES"]
@@ -125,7 +125,7 @@ def strobe_image(clip: Clip, path: str, count: int = 8, height: int = 360,
     height = max(int(height), STROBE_MIN_H)
     scene, (w, h), idx = strobe_scene(clip, count, travel, height)
     w = min(w, 8192)
-    color, _ = renderer(w, h).render(scene, flags=SHADOW_FLAGS)
+    color = render(scene, w, h)  # hard shadows: its spot is far above a long row of poses
     band = max(16, h // 12)  # title band above the picture, so text never covers a pose
     img = np.empty((h + band, w, 3), np.uint8)
     img[:band] = _BAND

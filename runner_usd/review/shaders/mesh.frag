@@ -1,4 +1,12 @@
 #version 330 core
+// pyrender's mesh.frag (pyrender-maintained 1.0.1, MIT License, Copyright (c) 2019 Matthew Matl),
+// changed for runner_usd's review renders in one place only: shadow_calc. With the define
+// SOFT_SHADOW_RADIUS (radians, the filter's angular radius seen from the light;
+// runner_usd/review/offscreen.py sets it) it filters the shadow map over a 16-tap golden-angle
+// disk turned per pixel, with a normal offset and a receiver-plane depth bias, so one spot light
+// and one shadow-map pass give a soft shadow's penumbra (an area light sampled by several spot
+// lights costs a shadow-map pass and a lighting per light). Without the define it is pyrender's
+// own 3x3 PCF: hard shadows.
 ///////////////////////////////////////////////////////////////////////////////
 // Structs
 ///////////////////////////////////////////////////////////////////////////////
@@ -292,6 +300,56 @@ float PCF(sampler2D depths, vec2 size, vec2 uv, float compare){
     return result/9.0;
 }
 
+#ifdef SOFT_SHADOW_RADIUS
+// Unit-disk taps on a golden-angle (Vogel) spiral, r = sqrt((k + 0.5) / 16): evenly spread, no
+// two at one radius, so turned per pixel they read as fine grain rather than bands.
+const int N_SOFT_TAPS = 16;
+const vec2 soft_taps[N_SOFT_TAPS] = vec2[](
+    vec2(0.1768, 0.0000), vec2(-0.2258, 0.2068), vec2(0.0346, -0.3938), vec2(0.2846, 0.3712),
+    vec2(-0.5222, -0.0924), vec2(0.4947, -0.3147), vec2(-0.1655, 0.6155), vec2(-0.3156, -0.6076),
+    vec2(0.6846, 0.2500), vec2(-0.7123, 0.2940), vec2(0.3434, -0.7337), vec2(0.2537, 0.8089),
+    vec2(-0.7647, -0.4432), vec2(0.8971, -0.1972), vec2(-0.5475, 0.7788), vec2(-0.1265, -0.9761)
+);
+
+float shadow_calc(mat4 light_matrix, sampler2D shadow_map, float nl)
+{
+    // The light's x scale, cot(fov / 2): its matrix's first row is the view's x axis times it.
+    float cot_half = length(vec3(light_matrix[0][0], light_matrix[1][0], light_matrix[2][0]));
+    float size = float(textureSize(shadow_map, 0).x);
+    // Normal offset: look up one shadow-map texel off the surface, above the ground's 1-2 mm
+    // lines and the texels' own steps, which a filter this wide would otherwise see as occluders.
+    float w0 = (light_matrix * vec4(frag_position, 1.0)).w;
+    vec3 p = frag_position + normalize(get_normal()) * (2.0 * w0 / (cot_half * size));
+    vec4 proj_coords = light_matrix * vec4(p, 1.0);
+    vec3 light_coords = proj_coords.xyz / proj_coords.w * 0.5 + 0.5;
+    float compare = light_coords.z - max(0.001 * (1.0 - nl), 0.0001) / proj_coords.w;
+    // Receiver-plane depth bias: the surface's depth gradient in shadow-map uv, so a tap far
+    // from the centre compares against the receiver's depth there, not at the centre (a flat
+    // bias wide enough for the filter would lift the shadows off their feet).
+    vec3 dx = dFdx(light_coords);
+    vec3 dy = dFdy(light_coords);
+    float det = dx.x * dy.y - dx.y * dy.x;
+    vec2 dz_duv = abs(det) > 1e-12
+        ? vec2(dx.z * dy.y - dx.y * dy.z, dx.x * dy.z - dx.z * dy.x) / det : vec2(0.0);
+    dz_duv = clamp(dz_duv, -0.5, 0.5);  // grazing and silhouette pixels (the ground: ~0.08)
+    // The disk's radius in uv (half of normalised device coordinates), turned per pixel by
+    // interleaved gradient noise (Jimenez 2014).
+    float radius_uv = 0.5 * tan(SOFT_SHADOW_RADIUS) * cot_half;
+    float a = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy,
+                                                        vec2(0.06711056, 0.00583715))));
+    mat2 turn = radius_uv * mat2(cos(a), sin(a), -sin(a), cos(a));
+    float shadow = 0.0;
+    for (int k = 0; k < N_SOFT_TAPS; k++) {
+        vec2 off = turn * soft_taps[k];
+        float d = texture(shadow_map, light_coords.xy + off).r;
+        shadow += compare + dot(dz_duv, off) > d ? 1.0 : 0.0;
+    }
+    // beyond the light's far plane: lit (tested last, so the derivatives above see every pixel)
+    return light_coords.z > 1.0 ? 0.0 : shadow / float(N_SOFT_TAPS);
+}
+
+#else
+
 float shadow_calc(mat4 light_matrix, sampler2D shadow_map, float nl)
 {
     // Compute light texture UV coords
@@ -307,6 +365,8 @@ float shadow_calc(mat4 light_matrix, sampler2D shadow_map, float nl)
     }
     return shadow;
 }
+
+#endif
 
 ///////////////////////////////////////////////////////////////////////////////
 // MAIN
