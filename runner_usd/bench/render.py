@@ -8,10 +8,13 @@ Side by side in one process, on the same scene (one clip, the same renderer) at 
 - *animated pipeline*: a new pose every frame and each frame written as PNG by the writer thread
   (what ``runner-usd render`` does), timed until the last file is on disk;
 - *pipeline + movie*: the same, each frame also encoded (with its burn-in) into an H.264 MP4 on
-  the writer thread (``runner-usd render --movie``), timed until the movie is closed.
+  the writer thread (``runner-usd render --movie``), timed until the movie is closed;
+- *hard shadows*: animated, render only, on the same clip with hard shadows
+  (``runner-usd render --hard-shadows``), against the soft ones of *animated, render only*.
 
 Goals: pipeline / static ≤ 1.5 (pose updates and frame writing must not dominate); the movie
-adds at most 20 % to rendering the same frames to PNG (movie / pipeline ≤ 1.2).
+adds at most 20 % to rendering the same frames to PNG (movie / pipeline ≤ 1.2); soft shadows
+cost at most 20 % more than hard ones (soft / hard ≤ 1.2).
 Rounds alternate the modes and the median is reported, so a busy machine hurts all alike.
 
 Run: ``python -m runner_usd.bench.render [--sizes 640x360,1920x1080] [--frames 24] [--json]``
@@ -30,6 +33,7 @@ import numpy as np
 
 from ..review import frames as fr
 from ..review.movie import MovieWriter
+from ..review.offscreen import render
 from ..review.render import gl_info, parse_size, render_frame, renderer
 from .usd_write import sample_motion
 
@@ -49,10 +53,9 @@ def _clip_file(tmp: str, frames: int) -> str:
 def _time_static(scene, size, n):
     w, h = size
     scene.pose(0)
-    r = renderer(w, h)
     t0 = time.perf_counter()
     for _ in range(n):
-        r.render(scene.scene, flags=128)
+        render(scene.scene, w, h, scene.shadow_radius)
     return (time.perf_counter() - t0) / n
 
 
@@ -98,8 +101,9 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
     -------
     dict
         ``gl`` (platform, renderer), ``cpus``, ``format`` and per size ``"WxH"``: ``static_s``,
-        ``render_s``, ``pipeline_s`` (seconds per frame), ``fps`` (pipeline frames per second),
-        ``render_ratio`` (render / static) and ``ratio`` (pipeline / static).
+        ``render_s``, ``pipeline_s``, ``movie_s``, ``hard_s`` (seconds per frame), ``fps``
+        (pipeline frames per second), ``render_ratio`` (render / static), ``ratio`` (pipeline /
+        static), ``movie_ratio`` (movie / pipeline) and ``soft_ratio`` (render / hard).
     """
     # deferred: usd-core (pxr), loaded on first use
     from ..review.clip import read_clip
@@ -112,9 +116,11 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
         for w, h in sizes:
             n = frames if w * h <= 1_000_000 else max(4, frames // 3)
             scene = ReviewScene(clip, "side", w / h)
+            hard = ReviewScene(clip, "side", w / h, soft_shadows=False)
             renderer(w, h)
-            _time_static(scene, (w, h), 2)  # warm-up: shaders, shadow map, framebuffers
-            res = {"static": [], "render": [], "pipeline": [], "movie": []}
+            for sc in (scene, hard):  # warm-up: shaders, shadow map, framebuffers
+                _time_static(sc, (w, h), 2)
+            res = {"static": [], "render": [], "pipeline": [], "movie": [], "hard": []}
             for r in range(rounds):
                 d = os.path.join(tmp, f"{w}x{h}_{r}")
                 dm = d + "_movie"
@@ -124,6 +130,7 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
                 res["render"].append(_time_animated(scene, (w, h), n))
                 res["pipeline"].append(_time_animated(scene, (w, h), n, d, fmt))
                 res["movie"].append(_time_animated(scene, (w, h), n, dm, fmt, movie=True))
+                res["hard"].append(_time_animated(hard, (w, h), n))
             med = {k: float(np.median(v)) for k, v in res.items()}
             out["sizes"][f"{w}x{h}"] = {
                 "frames": n, "static_s": med["static"], "render_s": med["render"],
@@ -132,6 +139,7 @@ def run(sizes=SIZES, frames: int = 24, rounds: int = 3, fmt: str = "png",
                 "render_ratio": med["render"] / med["static"],
                 "ratio": med["pipeline"] / med["static"],
                 "movie_s": med["movie"], "movie_ratio": med["movie"] / med["pipeline"],
+                "hard_s": med["hard"], "soft_ratio": med["render"] / med["hard"],
             }
         out["gl"] = gl_info()
     return out
@@ -142,12 +150,17 @@ def report(r: dict) -> str:
              f"writer thread; {r['gl']['platform']} {r['gl']['renderer']}, {r['cpus']} CPUs, "
              f"median of {r['rounds']} rounds",
              f"  {'size':>10s}{'static':>12s}{'animated':>12s}{'pipeline':>12s}{'fps':>8s}"
-             f"{'anim/static':>13s}{'pipe/static':>13s}{'+movie':>12s}{'movie/pipe':>12s}"]
+             f"{'anim/static':>13s}{'pipe/static':>13s}{'+movie':>12s}{'movie/pipe':>12s}"
+             f"{'hard':>10s}{'soft/hard':>11s}"]
     for k, v in r["sizes"].items():
         lines.append(f"  {k:>10s}{v['static_s'] * 1e3:10.1f}ms{v['render_s'] * 1e3:10.1f}ms"
                      f"{v['pipeline_s'] * 1e3:10.1f}ms{v['fps']:8.1f}{v['render_ratio']:12.2f}x"
-                     f"{v['ratio']:12.2f}x{v['movie_s'] * 1e3:10.1f}ms{v['movie_ratio']:11.2f}x")
-    lines.append("  goals: pipeline / static <= 1.5x; movie / pipeline <= 1.2x")
+                     f"{v['ratio']:12.2f}x{v['movie_s'] * 1e3:10.1f}ms{v['movie_ratio']:11.2f}x"
+                     f"{v['hard_s'] * 1e3:8.1f}ms{v['soft_ratio']:10.2f}x")
+    lines.append("  animated, static, pipeline and movie: soft shadows; hard: --hard-shadows, "
+                 "render only")
+    lines.append("  goals: pipeline / static <= 1.5x; movie / pipeline <= 1.2x; "
+                 "soft / hard <= 1.2x")
     return "\n".join(lines)
 
 
