@@ -81,7 +81,10 @@ def renderer(width: int, height: int):
             inner._program_cache  # noqa: B018 - there to be replaced
             programs = _program_cache(pyrender)
         except AttributeError:
-            r.delete()
+            try:
+                r.delete()
+            except Exception:  # a renderer of unknown shape: the error below is the one to see
+                pass
             raise gl.GLError(f"pyrender {getattr(pyrender, '__version__', '?')} has no "
                              "OffscreenRenderer._renderer._program_cache (a ShaderProgramCache) "
                              "for runner_usd's shaders in runner_usd/review/shaders") from None
