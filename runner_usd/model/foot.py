@@ -72,6 +72,17 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
+* Known defect: the push-off makes the steady cycle a sensitive fixed point. A deeper landing
+  shortens the leg more and so pushes off harder, so the step map's slope at its fixed point,
+  S' = d step / d v_td, is above 1 (measured at evolved genes: 1.7 at 7.5 m/s, 3.8–4.0 at
+  5 m/s, median 7–8 on a κ × θ₀ grid at 2–3 m/s; the paper's fixed foot: −1.3…1.9). The
+  touchdown velocity then moves by −f_p / (S' − 1) for a change p of a gene or of the speed:
+  at the 7.5 m/s run's gene, 0.25 m/s faster cuts the cadence from 204 to 176 steps/min, and
+  the human cycles are slivers of the gene space that move with speed (at 8.5 m/s none with a
+  human cadence, at 2 m/s only with θ₀ near its bound). A push in proportion to the body weight's
+  static compression instead (g·m/κ) gives stable cycles (S' −0.7…0.5 at 5–10 m/s) and more
+  human ones at 8.5–10 m/s, but at 2–3 m/s none: the form of the push-off, not its fit, is
+  what the jog and 8.5 m/s need.
 """
 
 from __future__ import annotations
