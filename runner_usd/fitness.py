@@ -303,13 +303,15 @@ def metabolic(sim) -> dict[str, np.ndarray]:
         swing = swing * share / np.maximum(np.sum(sim.node_dt, axis=1), 1e-12)
     unit = np.sqrt(_G * l) / dist
     cubes = np.empty((2, B))  # ∫ (F/mg)³ dt and ∫ (F/mg · arm)³ dt over stance, s
+    on = np.flatnonzero(stance)  # the stance phases
 
     def part(sl):  # row blocks on threads (numpy lets go of the GIL): each row on its own
         b = sl.stop - sl.start
         F = np.maximum(1.0 + sim.node_vacc[sl].reshape(b, P, M)[:, stance] / _G, 0.0)  # BW
         dt = sim.node_dt[sl].reshape(b, P, M)[:, stance]
-        arm = (np.sin(0.5 * sim.node_knee[sl].reshape(b, P, M)[:, stance])
-               / np.sin(0.5 * KNEE_REFERENCE))
+        # the supporting knee: step p // 2 stands on leg (p // 2) % 2
+        knee = sim.node_knees[sl].reshape(b, 2, P, M)[:, (on // 2) % 2, on]
+        arm = np.sin(0.5 * knee) / np.sin(0.5 * KNEE_REFERENCE)
         cubes[0, sl] = np.sum((F ** 3 * dt).reshape(b, -1), axis=1)
         cubes[1, sl] = np.sum(((F * arm) ** 3 * dt).reshape(b, -1), axis=1)
 

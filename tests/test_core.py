@@ -207,7 +207,7 @@ def test_metabolic_parts_of_a_small_case_by_hand():
     knee = np.full((1, P * M), 2 * math.asin(2 * math.sin(ref / 2)))  # twice the moment arm
     sim = SimpleNamespace(
         node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05), node_vacc=vacc,
-        node_knee=knee, distance=np.array([2.0]), size=1,
+        node_knees=np.repeat(knee[:, None], 2, axis=1), distance=np.array([2.0]), size=1,
         genes=genes.default_gene(speed=v, leg_length=l)[None, :],
         steps=SimpleNamespace(num_steps=2, duration=np.array([0.5]), ts=np.array([[0.2, 0.25]])))
     with variant.using(variant.PAPER):
@@ -245,8 +245,8 @@ def test_natural_metabolic_parts_of_a_small_case_by_hand():
                             v_to=np.array([[1.0, 0.5]]))
     sim = SimpleNamespace(
         node_acc=np.zeros((1, 8, P * M)), node_dt=np.full((1, P * M), 0.05),
-        node_vacc=np.zeros((1, P * M)), node_knee=np.full((1, P * M), fitness.KNEE_REFERENCE),
-        node_fold=fold, node_knees=np.array(knees)[None, :, None].repeat(P * M, axis=2),
+        node_vacc=np.zeros((1, P * M)), node_fold=fold,
+        node_knees=np.array(knees)[None, :, None].repeat(P * M, axis=2),
         distance=np.array([2.0]), size=1, character=body,
         genes=genes.default_gene(speed=v, leg_length=l)[None, :], steps=steps)
     with variant.using(variant.NATURAL):

@@ -249,7 +249,7 @@ def test_scoring_without_grids_gives_the_same_scores_and_no_motion(model):
     a, b = score(full), evaluate(X)
     for f in a.__dataclass_fields__:
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
-    for name in ("node_acc", "node_vacc", "node_knee", "node_knees", "node_fold", "node_dt",
+    for name in ("node_acc", "node_vacc", "node_knees", "node_fold", "node_dt",
                  "balance_residual"):
         assert np.array_equal(getattr(full, name), getattr(lean, name)), name
     assert lean.angles.shape[-1] == 0 and lean.cm.shape[1] == 0

@@ -219,7 +219,8 @@ def roofline(batch: int = 4096, rate: float | None = None) -> dict:
     X = population(batch)
     sim = simulate(X)
     nbytes = sum(a.nbytes for a in (sim.angles, sim.Z, sim.X, sim.cm, sim.target, sim.grid_t,
-                                    sim.node_acc, sim.node_dt, sim.node_vacc, sim.node_knee))
+                                    sim.node_acc, sim.node_dt, sim.node_vacc, sim.node_knees,
+                                    sim.node_fold))
     per_gene = nbytes / batch
     a = np.ones(2**25)  # 256 MiB
     b = np.empty_like(a)

@@ -167,8 +167,6 @@ class Simulation:
     node_vacc : (B, P·M) float64
         Hip vertical acceleration at the nodes, m/s² (in-phase second differences, as θ̈):
         in stance m·(ÿ − g) is the ground's vertical force on the hopper's mass (eq 2).
-    node_knee : (B, P·M) float64
-        Knee flexion of the supporting leg at the stance nodes, rad (0 at flight nodes).
     node_knees : (B, 2, P·M) float64
         Each knee's (left, right) flexion at the nodes, rad.
     node_fold : (B, 2, P·M) float64
@@ -200,7 +198,6 @@ class Simulation:
     node_acc: np.ndarray
     node_dt: np.ndarray
     node_vacc: np.ndarray
-    node_knee: np.ndarray
     node_knees: np.ndarray
     node_fold: np.ndarray
     inertia: np.ndarray
@@ -463,7 +460,6 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         "node_acc": np.zeros((B, K, 2 * steps.num_steps * EFFORT_NODES)),
         "node_dt": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_vacc": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
-        "node_knee": np.zeros((B, 2 * steps.num_steps * EFFORT_NODES)),
         "node_knees": np.zeros((B, 2, 2 * steps.num_steps * EFFORT_NODES)),
         "node_fold": np.zeros((B, 2, 2 * steps.num_steps * EFFORT_NODES)),
     }
@@ -476,7 +472,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
     feasible = reason == 0
     # Infeasible individuals keep finite placeholder arrays (never NaN), set in place.
     for arr in (out["angles"], out["node_acc"], out["node_vacc"],
-                out["node_knee"], out["node_knees"], out["node_fold"],
+                out["node_knees"], out["node_fold"],
                 *out["rates"].values()):
         _finite(arr)
         arr[~feasible] = 0.0
@@ -487,8 +483,7 @@ def simulate(genes, character: Character | None = None, h: float = DEFAULT_H, *,
         genes=genes, character=character, steps=steps, geometry=geo, feasible=feasible,
         reason=reason, grid_t=out["grid_t"], grid_h=out["grid_h"], grid_n=n_grid,
         angles=out["angles"], node_acc=out["node_acc"], node_dt=out["node_dt"],
-        node_vacc=out["node_vacc"], node_knee=out["node_knee"],
-        node_knees=out["node_knees"], node_fold=out["node_fold"],
+        node_vacc=out["node_vacc"], node_knees=out["node_knees"], node_fold=out["node_fold"],
         inertia=_inertia(character, geo),
         switch_rates=out["rates"], distance=np.where(feasible, xdot * steps.duration, 1.0),
         Z=out["Z"], X=out["X"], cm=out["cm"], target=out["target"],
@@ -571,23 +566,19 @@ def _run_live(steps: Steps, geo: Geometry, genes, character, n_grid, h, steady, 
             node[k], dt = _phase_acc(gn[k], ln)
         hip_y = gn["pelvis_y"] - geo_sl.ankle_height[:, None]
         node["vacc"], _ = _phase_acc(hip_y, ln)
-        phase = np.arange(half) // EFFORT_NODES  # stance, flight of each step
-        on_left = (phase % 2 == 0) & ((phase // 2) % 2 == 0)
-        on_right = (phase % 2 == 0) & ((phase // 2) % 2 == 1)
-        node["knee"] = np.where(on_left, gn["knee_l"], np.where(on_right, gn["knee_r"], 0.0))
         # each leg's inertia about the hip as a share of the straight leg's
         for k in ("l", "r"):
             node[f"fold_{k}"] = (I_a + I_b * np.cos(gn[f"knee_{k}"])) / (I_a + I_b)
             node[f"flex_{k}"] = gn[f"knee_{k}"]
         dst = [(out["node_acc"][:, j], k) for j, k in enumerate(("thigh_l", "knee_l", "thigh_r",
                                                                 "knee_r"))]
-        dst += [(out["node_dt"], "dt"), (out["node_vacc"], "vacc"), (out["node_knee"], "knee"),
+        dst += [(out["node_dt"], "dt"), (out["node_vacc"], "vacc"),
                 (out["node_fold"][:, 0], "fold_l"), (out["node_fold"][:, 1], "fold_r"),
                 (out["node_knees"][:, 0], "flex_l"), (out["node_knees"][:, 1], "flex_r")]
         node["dt"] = dt
         for a, k in dst:
             a[rows, :half] = node[k]
-            if mirror:  # the second step: the other leg's (the supporting knee's is its own)
+            if mirror:  # the second step: the other leg's
                 a[rows, half:] = node[_OTHER_LEG.get(k, k)]
         reach[sl], low[sl] = g["reach"], g["low"]
         knee_max[sl] = np.maximum(np.max(g["knee_l"], axis=1), np.max(g["knee_r"], axis=1))
