@@ -7,6 +7,7 @@ inside or out (see the README for the measured table).
 import numpy as np
 import pytest
 
+from runner_usd import genes as G
 from runner_usd.evolve import EvolveSpec, evolve
 from runner_usd.gait import metrics
 from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
@@ -179,6 +180,33 @@ def test_the_realism_benchmark_reports_every_metric_with_its_range_and_source():
     text = report(res)
     assert "contact time" in text and "D12" in text and "gamma over" in text
     assert not sp["interpolated"] and "interpolated" not in text
+
+
+def test_the_realism_benchmark_reports_each_runs_speeds_with_a_steady_cycle():
+    from runner_usd.bench.realism import SPEED_STEP, report, run, steady_speeds
+    from runner_usd.model import DEFAULT_H, foot, hopper
+
+    res = run(speeds=[5.0], seeds=(0,), population=16, generations=2)
+    ((lo, hi),) = res["speeds"][0]["steady_speeds"]
+    assert lo <= 5.0 <= hi and "steady cycle of each run's gene" in report(res)
+    # the window is where the hopper has a steady cycle, and it ends where that stops: the
+    # natural default gene at 5 m/s, checked against the hopper one speed at a time
+    gene = G.default_gene()
+    lo, hi = steady_speeds(gene)
+    assert 4.7 - 1e-9 <= lo <= 5.0 <= hi <= 5.3 + 1e-9 and hi - lo >= SPEED_STEP
+
+    def steady(v):
+        l, m = gene[G.INDEX["leg_length"]], gene[G.INDEX["mass"]]
+        args = [np.array([x]) for x in (l, v, gene[G.INDEX["stiffness"]], m,
+                                        gene[G.INDEX["landing_angle"]])]
+        _, reason = hopper.steady_touchdown_velocity(*args, DEFAULT_H,
+                                                     **foot.stance_foot(args[0]))
+        return reason[0] == hopper.REASON_OK
+
+    assert steady(lo) and steady(hi) and steady(0.5 * (lo + hi))
+    for edge, outside in ((lo, lo - SPEED_STEP), (hi, hi + SPEED_STEP)):
+        assert abs(edge - 5.0) > 0.3 - 1e-9 or not steady(outside)
+    assert np.isnan(steady_speeds(G.default_gene(stiffness=5000.0, landing_angle=0.6))).all()
 
 
 def test_the_realism_benchmark_checks_speeds_between_the_published_ones():

@@ -5,7 +5,9 @@ bands interpolated between the published ones, :func:`runner_usd.realism.human_r
 speeds the objective was not fitted at), evolves the default adult at β = 0 for a few seeds and
 prints each metric: the human range and its source, ours (median and spread over the seeds),
 and whether the median is inside. Also how far each run's cadence is from the safety
-net of :data:`runner_usd.model.MIN_CYCLE_PERIOD` / ``MAX_CYCLE_PERIOD``.
+net of :data:`runner_usd.model.MIN_CYCLE_PERIOD` / ``MAX_CYCLE_PERIOD``, and over which speeds
+around the asked one each run's gene still has a steady cycle (:func:`steady_speeds`: a run
+whose cycle vanishes a step faster or slower sits on the edge of its own existence).
 """
 
 from __future__ import annotations
@@ -21,10 +23,13 @@ from .. import genes as gt
 from .. import variant
 from ..evolve import EvolveSpec, evolve
 from ..fitness import eval_eq15, evaluate
-from ..model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
+from ..model import DEFAULT_H, MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, foot, hopper, simulate
 from ..realism import METRICS, RANGES, SPEEDS, gait_summary, human_range_at
 
-__all__ = ["run", "report", "main"]
+__all__ = ["run", "report", "main", "steady_speeds", "SPEED_SPAN", "SPEED_STEP"]
+
+SPEED_SPAN = 0.3  # m/s, how far around the asked speed steady_speeds looks
+SPEED_STEP = 0.05  # m/s, its step
 
 
 def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 40) -> dict:
@@ -37,6 +42,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
         per_seed = []
         seen = []  # (γ, E_r) of every feasible gene the evolutions scored
         at_bound: dict[str, int] = {}  # free gene -> runs whose best sits within 1 % of a bound
+        windows = []  # per run, the speeds (lo, hi) over which its gene has a steady cycle
         for s in seeds:
             r = evolve(EvolveSpec(speed=v, beta=0.0, population=population,
                                   generations=generations), seed=s, progress=False,
@@ -44,6 +50,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
             if r.gene is None:
                 continue
             per_seed.append(gait_summary(simulate(r.gene)))
+            windows.append(steady_speeds(r.gene))
             for name in near_bounds(r.gene, r.spec):
                 at_bound[name] = at_bound.get(name, 0) + 1
         rows = []
@@ -60,6 +67,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
                               "interpolated": v not in RANGES,
                               "cadence_bound_margin": float(margin),
                               "genes_at_a_bound": at_bound,
+                              "steady_speeds": [list(w) for w in windows],
                               "gamma": gamma_ranking(np.concatenate(seen) if seen else
                                                      np.empty((0, 2))),
                               "seconds": time.perf_counter() - t})
@@ -73,6 +81,38 @@ def near_bounds(gene, spec, within: float = 0.01) -> list[str]:
     u = (np.asarray(gene) - gt.LOW) / (gt.HIGH - gt.LOW)
     return [n for i, n in enumerate(gt.NAMES)
             if n not in fixed and (u[i] < within or u[i] > 1 - within)]
+
+
+def steady_speeds(gene, span: float = SPEED_SPAN, step: float = SPEED_STEP) -> tuple:
+    """The speeds around a gene's own at which its hopper still has a steady cycle.
+
+    The gene's stance and flight (eq 2–4, on the model's foot: :mod:`runner_usd.model.foot`)
+    are searched for a steady touchdown velocity at ẋ + k·step for |k·step| ≤ span, all at
+    once (:func:`runner_usd.model.hopper.steady_touchdown_velocity`); the other genes stay.
+
+    Returns
+    -------
+    (lo, hi) : floats, m/s
+        The contiguous run of speeds around the gene's own that have a steady cycle, at most
+        ẋ ± span; (nan, nan) if its own speed has none.
+    """
+    k = int(round(span / step))
+    dv = np.arange(-k, k + 1) * step
+    g = np.repeat(np.asarray(gene, dtype=np.float64)[None], len(dv), 0)
+    g[:, gt.INDEX["speed"]] += dv
+    l, xdot, kappa, m, theta0 = (g[:, gt.INDEX[n]] for n in
+                                 ("leg_length", "speed", "stiffness", "mass", "landing_angle"))
+    _, reason = hopper.steady_touchdown_velocity(l, xdot, kappa, m, theta0, DEFAULT_H,
+                                                 **foot.stance_foot(l))
+    ok = reason == hopper.REASON_OK
+    if not ok[k]:
+        return (float("nan"), float("nan"))
+    lo = hi = k
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    while hi < len(dv) - 1 and ok[hi + 1]:
+        hi += 1
+    return (round(float(xdot[lo]), 9), round(float(xdot[hi]), 9))
 
 
 def _recording(seen: list):
@@ -130,6 +170,13 @@ def report(res: dict) -> str:
                      f"{100 * sp['cadence_bound_margin']:.0f} % away; genes within 1 % of a "
                      "bound: " + (", ".join(f"{k} ({v} runs)" for k, v in
                                             sorted(sp["genes_at_a_bound"].items())) or "none"))
+        if sp.get("steady_speeds"):
+            v, step = sp["speed"], SPEED_STEP
+            edge = sum(min(v - lo, hi - v) < step / 2 for lo, hi in sp["steady_speeds"])
+            lines.append(f"    steady cycle of each run's gene within +-{SPEED_SPAN:g} m/s: "
+                         + ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in sp["steady_speeds"])
+                         + f" m/s; {edge} of {len(sp['steady_speeds'])} runs lose it "
+                         f"{step:g} m/s away")
         gm = sp.get("gamma", {})
         if "p50" in gm:
             lines.append(f"    gamma over {gm['genes']} feasible genes scored: {gm['p5']:.3f} / "

@@ -72,17 +72,36 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
 * Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
   impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
   vertical (1.8 rad), which the swing's toe clearance then clips.
-* Known defect: the push-off makes the steady cycle a sensitive fixed point. A deeper landing
-  shortens the leg more and so pushes off harder, so the step map's slope at its fixed point,
-  S' = d step / d v_td, is above 1 (measured at evolved genes: 1.7 at 7.5 m/s, 3.8–4.0 at
-  5 m/s, median 7–8 on a κ × θ₀ grid at 2–3 m/s; the paper's fixed foot: −1.3…1.9). The
-  touchdown velocity then moves by −f_p / (S' − 1) for a change p of a gene or of the speed:
-  at the 7.5 m/s run's gene, 0.25 m/s faster cuts the cadence from 204 to 176 steps/min, and
-  the human cycles are slivers of the gene space that move with speed (at 8.5 m/s none with a
-  human cadence, at 2 m/s only with θ₀ near its bound). A push in proportion to the body weight's
-  static compression instead (g·m/κ) gives stable cycles (S' −0.7…0.5 at 5–10 m/s) and more
-  human ones at 8.5–10 m/s, but at 2–3 m/s none: the form of the push-off, not its fit, is
-  what the jog and 8.5 m/s need.
+* Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
+  run is a root of f(v) = step(v) − v over the touchdown velocity v
+  (:func:`runner_usd.model.hopper.steady_touchdown_velocity`). With a push in proportion to
+  the shortening, the push's work grows about as the force times the lengthening, s², as the
+  landing's kinetic energy does: at most v the push returns more than the landing brought (f
+  is negative, the hop grows), and f is positive only on a sliver of the scan (1–3 % of it at
+  the evolved genes of 2, 3, 5 and 9 m/s). The genetic algorithm prefers the sliver's edge,
+  where the cycle is about to vanish: at 9 m/s f's top is 0.003–0.005 m/s above zero, and
+  the cycle is gone 0.05 m/s slower; at 2 and 3 m/s it is gone 0.05 m/s faster (measured over
+  seeds 0–2, ``runner-usd bench realism`` prints each run's speeds with a steady cycle; at 5, 7,
+  8.5 and 10 m/s the cycles hold over 0.15–0.6 m/s). A gene's run then changes abruptly with
+  the speed, and between the edges a speed can have no human cycle at all: at 8.5 m/s the
+  runs are stiff (0.10 s contacts, 4.6 body weights, 28 kN/m), and the cadence stays at
+  190–210 steps/min from 7.5 to 8.75 m/s and jumps to 253–259 at 9. The step map's slope at
+  the root, S' = d step / d v, moves the touchdown velocity by −f_p / (S' − 1) for a change p
+  of a gene or of the speed, without bound where S' → 1 at the sliver's edge (measured 1.7 at
+  7.5 m/s, 3.8–4.0 at 5 m/s; the paper's fixed foot −1.3…1.9).
+  Measured and not kept, the form of the push: in proportion to the static compression g·m/κ
+  alone the work grows as s and f crosses zero once, from gain to loss (S' −0.7…0.5 at
+  5–10 m/s), but on a κ × θ₀ grid no cycle at 2–3 m/s had a human cadence. As the geometric
+  mean of the two, G·√(s·g·m/κ) (work as s^1.5), the 9 m/s gene's f crosses zero once and its
+  root moves smoothly with the speed (v_td −0.51 → −0.45 m/s from 8.8 to 9.1 m/s); with the
+  weights refitted at 2, 3, 5, 7 and 10 m/s (CMA-ES, 20 iterations) the held-out 8.5 m/s run
+  was human (0.125 s, 225 steps/min, 3.5 body weights, 14 kN/m) and the cadence rose steadily
+  with speed (152 at 2 m/s, 188 at 5, 207 at 7, 225 at 8.5, 234 at 10), but over all speeds
+  from 2 to 10 m/s in steps of 0.5 (seeds 0–2) 18 metric medians of 170 fell outside against
+  this form's 14: the stance knee at 50–52° from 7 m/s up (runners 35–50°), the bounce low at
+  3–5.5 m/s, and at 10 m/s the thigh lifted to 89–93° forward of straight down (this form's
+  65–68°). Refits were rugged: rounding the fitted weights to five digits moved the 10 m/s
+  thigh to 107–121°.
 """
 
 from __future__ import annotations
