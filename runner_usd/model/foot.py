@@ -101,7 +101,11 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   this form's 14: the stance knee at 50–52° from 7 m/s up (runners 35–50°), the bounce low at
   3–5.5 m/s, and at 10 m/s the thigh lifted to 89–93° forward of straight down (this form's
   65–68°). Refits were rugged: rounding the fitted weights to five digits moved the 10 m/s
-  thigh to 107–121°.
+  thigh to 107–121°. A gain scaled with the Froude number, G·(Fr / 1.74)^a (a = 0.4 and 0.8,
+  the same gain at 5 m/s, not refitted), left the jogs on the edge (2.00–2.00 m/s) and lost
+  the sprint at a = 0.4 (0.087 s contacts, 5.5 body weights at 10 m/s). At the jog every form
+  tried lands on the edge: there the swing cost's pull towards fewer steps, not the push's
+  form, sets where the run stops.
 """
 
 from __future__ import annotations
