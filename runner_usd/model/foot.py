@@ -104,9 +104,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   thigh to 107–121°. A gain scaled with the Froude number, G·(Fr / 1.74)^a (a = 0.4 and 0.8,
   the same gain at 5 m/s, not refitted), left the jogs on the edge (2.00–2.00 m/s) and lost
   the sprint at a = 0.4 (0.087 s contacts, 5.5 body weights at 10 m/s). At the jog every form
-  tried lands on the edge, which points at the objective (fewer steps cost less swing, so the
-  evolution follows the steady root to where it ends) rather than at the push's form; not yet
-  measured.
+  tried lands on the edge. Nor is it the swing cost's pull towards fewer steps: at 0.3, 0.5 and
+  0.7 times its weight every seed's 2, 3 and 9 m/s runs stayed on the edge (within 0.05 m/s).
+  The edge is where the scan's first root (a stable hop: the landing speeds below it grow, those
+  above it shrink) meets the second and both vanish; what in the objective favours it is open.
 """
 
 from __future__ import annotations
