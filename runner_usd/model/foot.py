@@ -106,8 +106,14 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   the sprint at a = 0.4 (0.087 s contacts, 5.5 body weights at 10 m/s). At the jog every form
   tried lands on the edge. Nor is it the swing cost's pull towards fewer steps: at 0.3, 0.5 and
   0.7 times its weight every seed's 2, 3 and 9 m/s runs stayed on the edge (within 0.05 m/s).
-  The edge is where the scan's first root (a stable hop: the landing speeds below it grow, those
-  above it shrink) meets the second and both vanish; what in the objective favours it is open.
+  The edge is the least bouncy steady hop, which the objective's force, knee and bounce costs
+  rightly prefer. At 9 m/s it is where the scan's first root (a stable hop) meets the second
+  and both vanish: over 600 neighbours of the evolved gene (κ and θ₀ ±3 %) the height of f's
+  top correlates 0.99 with the landing speed, and 0.98–0.99 with the force, knee and bounce
+  costs. At 2 m/s the root sits where the flight of eq 4 begins to exist (softer landings
+  take off too slowly to reach the touchdown height): f jumps from no flight to its root. In a
+  hopper whose ẋ is free, hops of little bounce continue down to grounded running; here they
+  end, and the run sits at the end.
 """
 
 from __future__ import annotations
