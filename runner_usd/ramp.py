@@ -33,6 +33,17 @@ How the run is made
    current CM is eq 10 of the posed skeleton, the target CM (eq 9) is blended like the root.
 
 The bodies of A and B must be the same size (equal leg length): one skeleton carries the run.
+
+**Repair** (*departure*: the paper blends genes and says no more). Evolved genes sit on the
+edge of the speeds at which their steady cycle exists (:mod:`runner_usd.model.foot`, measured
+by ``runner-usd bench realism``), so a blend of two of them can have none: between the β = 0
+runs of 3 and 7 m/s, two of eight blends did not. Such a cycle runs instead the nearest gene
+that has one and differs from the blend only in the two genes that decide the hopper's cycle,
+κ (geometrically) and θ₀, each by at most :data:`REPAIR_SPAN` of itself: a grid of
+(2·:data:`REPAIR_STEPS` + 1)² candidates, simulated in one batch, nearest first in units of
+the span. The speed, and with it the ramp's progress, stays the blend's. The repaired cycles
+are reported (``ramp_repaired`` in the Motion's ``extra``); ``repair=False`` refuses instead,
+and so does a ramp whose A or B itself has no steady cycle (the user's genes are not changed).
 """
 
 from __future__ import annotations
@@ -48,8 +59,9 @@ from .model import REASONS, simulate
 from .motion import Motion
 from .rotation import hemisphere_align
 
-__all__ = ["FINE_FPS", "GEOMETRIC", "RampInfeasibleError", "ramp_weights",
-           "blend_genes", "ramp_genes", "ramp_motion", "stitch", "slerp", "smoothstep"]
+__all__ = ["FINE_FPS", "GEOMETRIC", "REPAIR_SPAN", "REPAIR_STEPS", "RampInfeasibleError",
+           "ramp_weights", "blend_genes", "ramp_genes", "repair_genes", "ramp_motion", "stitch",
+           "slerp", "smoothstep"]
 
 # samples/s at which each cycle is taken from the model (the Motion allows up to 1000): output
 # frames interpolate between samples, and at this rate a stance foot stays within ~0.02 mm
@@ -57,6 +69,11 @@ FINE_FPS = 960.0
 # As runner_usd.cli.blend.GEOMETRIC (tests/test_ramp.py checks that they agree): ratio-scale
 # genes spanning decades blend geometrically (the stance dynamics depend on κ/m).
 GEOMETRIC = ("stiffness", "mass")
+
+
+# A blend without a steady cycle runs the nearest gene that has one (the module docstring):
+REPAIR_SPAN = 0.2  # 1, the largest change of κ and of θ₀, as a share of the blend's value
+REPAIR_STEPS = 8  # candidates on each side of the blend along each of the two genes
 
 
 class RampInfeasibleError(RunnerError):
@@ -101,6 +118,47 @@ def blend_genes(a, b, w) -> np.ndarray:
 def ramp_genes(a, b, cycles: int) -> np.ndarray:
     """The gene of every cycle, (K, G) float64 (:func:`ramp_weights`, :func:`blend_genes`)."""
     return blend_genes(a, b, ramp_weights(cycles))
+
+
+def repair_genes(genes, rows, character=None, span: float = REPAIR_SPAN,
+                 steps: int = REPAIR_STEPS):
+    """The nearest genes with a steady cycle, for the rows of ``genes`` that have none.
+
+    Parameters
+    ----------
+    genes : (K, G) float64
+    rows : (R,) int
+        The rows to repair.
+    character : Character, optional
+    span, steps : float, int
+        κ is tried at κ·(1 + span)^u and θ₀ at θ₀·(1 + span·v) for u, v on 2·steps + 1 even
+        points of [−1, 1], within the genes' bounds; the nearest (u² + v² least, then the
+        order of the grid) with a steady cycle is taken.
+
+    Returns
+    -------
+    repaired : (K, G) float64
+        ``genes`` with each repairable row replaced.
+    found : (R,) bool
+        Whether each row found one.
+    """
+    genes = np.asarray(genes, np.float64)
+    rows = np.asarray(rows, dtype=np.int64)
+    u = np.linspace(-1.0, 1.0, 2 * steps + 1)
+    U, V = (x.ravel() for x in np.meshgrid(u, u, indexing="ij"))
+    order = np.argsort(U * U + V * V, kind="stable")  # nearest first
+    ik, it = _genes.INDEX["stiffness"], _genes.INDEX["landing_angle"]
+    cand = np.repeat(genes[rows][:, None, :], len(U), axis=1)  # (R, C, G)
+    cand[:, :, ik] *= (1.0 + span) ** U[None]
+    cand[:, :, it] *= 1.0 + span * V[None]
+    cand = np.clip(cand, _genes.LOW, _genes.HIGH)
+    sim = simulate(cand.reshape(-1, _genes.G), character=character, grids=False)
+    ok = sim.feasible.reshape(len(rows), -1)[:, order]
+    found = ok.any(axis=1)
+    pick = order[np.argmax(ok, axis=1)]
+    out = genes.copy()
+    out[rows[found]] = cand[found, pick[found]]
+    return out, found
 
 
 def smoothstep(x) -> np.ndarray:
@@ -332,7 +390,8 @@ def stitch(cycles: list[Motion], fps: float, character=None, crossfade: bool = T
     return out
 
 
-def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None) -> Motion:
+def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None,
+                repair: bool = True) -> Motion:
     """The speed ramp from gene ``a`` to gene ``b`` over ``cycles`` gait cycles.
 
     Parameters
@@ -344,12 +403,16 @@ def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None) -> Motion:
     fps : float
         Output frames per second.
     character : Character, optional
+    repair : bool
+        Run a blend that has no steady cycle on the nearest gene that has one
+        (:func:`repair_genes`); False: refuse.
 
     Returns
     -------
     Motion
-        See :func:`stitch`; ``extra`` also holds ``ramp_genes`` (K, G) and ``ramp_weights``
-        (K,).
+        See :func:`stitch`; ``extra`` also holds ``ramp_genes`` (K, G, the genes run),
+        ``ramp_blend`` (K, G, the blends), ``ramp_weights`` (K,) and ``ramp_repaired`` (the
+        indices of the cycles whose gene is not the blend).
 
     Raises
     ------
@@ -357,7 +420,8 @@ def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None) -> Motion:
         Bad genes, cycles or fps, or genes of differently sized bodies.
     RampInfeasibleError
         An intermediate gene is invalid (e.g. α crosses the eq 8 singularity) or has no
-        steady cycle; the message names the first such cycle, its weight and speed.
+        steady cycle (and no repair found one); the message names the first such cycle, its
+        weight and speed.
     """
     ga = np.asarray(a, np.float64).reshape(-1)
     gb = np.asarray(b, np.float64).reshape(-1)
@@ -387,13 +451,24 @@ def ramp_motion(a, b, cycles: int, fps: float = 24.0, character=None) -> Motion:
                                   f"{e.allowed})") from None
     sim = simulate(G, character=character)  # all K cycles in one batch
     bad = np.flatnonzero(~sim.feasible)
+    run = G
+    ends = bad[(bad == 0) | (bad == K - 1)]  # A and B themselves: the user's genes, not repaired
+    if len(bad) and repair and not len(ends):
+        run, found = repair_genes(G, bad, character=sim.character)
+        if found.all():
+            sim = simulate(run, character=character)
+            bad = np.flatnonzero(~sim.feasible)  # none: each repaired gene was simulated
+        else:
+            bad = bad[~found]
     if len(bad):
         k = int(bad[0])
         more = f"; {len(bad)} of {K} cycles infeasible" if len(bad) > 1 else ""
+        fix = " and no repair found one" if repair and not len(ends) else ""
         raise RampInfeasibleError(f"{where(k)} has no steady cycle "
-                                  f"({REASONS[int(sim.reason[k])]}){more}")
+                                  f"({REASONS[int(sim.reason[k])]}){fix}{more}")
     rate = FINE_FPS if fps <= FINE_FPS else float(fps)
     parts = [sim.motion(k, fps=rate, cycles=1) for k in range(K)]  # one Motion per cycle
     out = stitch(parts, fps, character=sim.character)
-    out.extra.update(ramp_genes=G, ramp_weights=w)
+    out.extra.update(ramp_genes=run, ramp_blend=G, ramp_weights=w,
+                     ramp_repaired=np.flatnonzero(np.any(run != G, axis=1)))
     return out

@@ -8,6 +8,8 @@ between them has a steady cycle).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import DATA
@@ -218,7 +220,7 @@ def test_bad_input_is_one_line_and_nothing_written(tmp_path, cli_run, capsys, ca
         a = str(_asset(tmp_path / "a.gene.usda", alpha=0.3))
         b = str(_asset(tmp_path / "b.gene.usda", alpha=0.7))
         cycles = "3"
-    elif case == "infeasible":  # the default body has no steady cycle at 3 m/s
+    elif case == "infeasible":  # the default body has no steady cycle at 3 m/s: B itself
         b = str(_asset(tmp_path / "slow.gene.usda", speed=3.0))
     elif case == "exists":
         out.write_text("#usda 1.0\n")
@@ -230,3 +232,61 @@ def test_bad_input_is_one_line_and_nothing_written(tmp_path, cli_run, capsys, ca
         assert out.read_text() == "#usda 1.0\n"
     else:
         assert not out.exists()
+
+
+# tests/data/ramp_natural_3ms.gene.usda and ramp_natural_7ms.gene.usda: the natural model's
+# β = 0 runs of the default adult at 3 and 7 m/s (`runner-usd evolve`, 128 × 40 by default,
+# seed 0), whose blends at 4.71 and 6.43 m/s (cycles 4 and 7 of 8) have no steady cycle.
+NATURAL = DATA / "ramp_natural_3ms.gene.usda", DATA / "ramp_natural_7ms.gene.usda"
+
+
+@pytest.fixture(scope="module")
+def natural_ab():
+    a, b = (gene_asset.read_gene_asset(f) for f in NATURAL)
+    assert a.model == b.model == variant.NATURAL
+    return a.gene, b.gene
+
+
+def test_a_blend_without_a_steady_cycle_runs_the_nearest_gene_that_has_one(natural_ab):
+    from runner_usd.model import simulate
+
+    with variant.using(variant.NATURAL):
+        blends = ramp.ramp_genes(*natural_ab, K)
+        bad = np.flatnonzero(~simulate(blends, grids=False).feasible)
+        assert len(bad) >= 1  # the case the fixtures were chosen for
+        with pytest.raises(ramp.RampInfeasibleError, match="has no steady cycle"):
+            ramp.ramp_motion(*natural_ab, K, repair=False)
+        m = ramp.ramp_motion(*natural_ab, K)
+        run, blend = m.extra["ramp_genes"], m.extra["ramp_blend"]
+        np.testing.assert_array_equal(blend, blends)
+        np.testing.assert_array_equal(m.extra["ramp_repaired"], bad)
+        assert simulate(run, grids=False).feasible.all()
+        others = [n for n in genes.NAMES if n not in ("stiffness", "landing_angle")]
+        cols = [genes.INDEX[n] for n in others]
+        np.testing.assert_array_equal(run[:, cols], blend[:, cols])  # the speed among them
+        good = np.setdiff1d(np.arange(K), bad)
+        np.testing.assert_array_equal(run[good], blend[good])
+        for n in ("stiffness", "landing_angle"):
+            rel = np.abs(run[bad, genes.INDEX[n]] / blend[bad, genes.INDEX[n]] - 1)
+            assert np.all(rel <= ramp.REPAIR_SPAN + 1e-12), (n, rel)
+        speeds = run[:, genes.INDEX["speed"]]
+        assert np.all(np.diff(speeds) > 0) and speeds[0] == 3.0 and speeds[-1] == 7.0
+
+
+def test_cli_reports_each_repaired_cycle(tmp_path, cli_run, capsys):
+    out = tmp_path / "ramp.usda"
+    code = cli_run("ramp", [str(NATURAL[0]), str(NATURAL[1]), "--cycles", str(K),
+                            "--out", str(out), "--json"])
+    assert code == 0 and out.exists()
+    cap = capsys.readouterr()
+    rep = json.loads(cap.out)["repaired"]
+    assert [r["cycle"] for r in rep] == [4, 7]
+    lines = [x for x in cap.err.splitlines() if "the blend has no steady cycle" in x]
+    assert len(lines) == 2 and "cycle 4 of 8 (4.71 m/s)" in lines[0]
+    assert all(r["stiffness"][0] != r["stiffness"][1] or
+               r["landing_angle"][0] != r["landing_angle"][1] for r in rep)
+    code = cli_run("ramp", [str(NATURAL[0]), str(NATURAL[1]), "--cycles", str(K),
+                            "--out", str(tmp_path / "refused.usda"), "--no-repair"])
+    assert code == 1 and not (tmp_path / "refused.usda").exists()
+    assert "nothing written" in capsys.readouterr().err
+    assert cli_run("validate", [str(out)]) == 0  # the repaired ramp is a valid file

@@ -21,7 +21,10 @@ cycle k of K runs the gene k/(K-1) of the way from A to B (blended as by `runner
 each its own steady cycle, chained with continuous travel and crossfaded seams. Up axis, units
 and root motion follow A's recorded delivery options. The RunnerGeneAPI values on the
 animation are A's; customData runner.ramp lists every cycle (weight, speed, start time).
-exit 1 (nothing written) when an intermediate gene is invalid or has no steady cycle"""
+A blend with no steady cycle runs the nearest gene that has one (stiffness and landing angle
+within 20 %; each such cycle is one line on stderr and in --json's "repaired").
+exit 1 (nothing written) when an intermediate gene is invalid or has no steady cycle and no
+repair (or --no-repair) gives one"""
 
 
 def add_arguments(parser) -> None:
@@ -37,6 +40,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     parser.add_argument("--character", default=None, metavar="NAME|FILE",
                         help="run the ramp on this body (default: the inputs' own)")
+    parser.add_argument("--no-repair", action="store_true",
+                        help="refuse a blend that has no steady cycle instead of running the "
+                             "nearest gene that has one")
 
 
 def run(args) -> int:
@@ -61,7 +67,8 @@ def _ramp(args, out, a, b, body) -> int:
     dl, _ = delivery.read_delivery_options(args.a)
     fps = float(args.fps) if args.fps is not None else float(dl.fps)
     try:  # a ParameterError (e.g. bodies of different sizes) is bad input: exit 2
-        motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps, character=body)
+        motion = ramp.ramp_motion(a.gene, b.gene, args.cycles, fps=fps, character=body,
+                                  repair=not args.no_repair)
     except ramp.RampInfeasibleError as err:
         print(f"runner-usd ramp: {args.a} -> {args.b}: {err}; nothing written",
               file=sys.stderr)
@@ -73,6 +80,21 @@ def _ramp(args, out, a, b, body) -> int:
     info = {"from": genes.gene_hash(a.gene), "to": genes.gene_hash(b.gene),
             "weights": e["ramp_weights"], "speeds": e["ramp_genes"][:, genes.INDEX["speed"]],
             "cycleStart": e["cycle_start"], "seamStart": e["seam_windows"][:, 0]}
+    repaired = []
+    for k in e["ramp_repaired"]:  # the cycles whose blend had no steady cycle
+        was, ran = e["ramp_blend"][k], e["ramp_genes"][k]
+        repaired.append({"cycle": int(k) + 1, **{n: [float(was[genes.INDEX[n]]),
+                                                     float(ran[genes.INDEX[n]])]
+                                                 for n in ("stiffness", "landing_angle")}})
+        if not args.quiet:
+            r = repaired[-1]
+            print(f"runner-usd ramp: cycle {r['cycle']} of {args.cycles} "
+                  f"({ran[genes.INDEX['speed']]:.3g} m/s): the blend has no steady cycle; ran "
+                  f"stiffness {r['stiffness'][0]:.0f} -> {r['stiffness'][1]:.0f} N/m, "
+                  f"landing_angle {r['landing_angle'][0]:.4g} -> {r['landing_angle'][1]:.4g} "
+                  "rad", file=sys.stderr)
+    if repaired:
+        info["repaired"] = [r["cycle"] for r in repaired]
     spec = f"ramp {Path(args.a).name} {Path(args.b).name} cycles {args.cycles}"
     path = animation.write_animation(
         motion, out, force=args.force, up_axis=dl.up_axis, meters_per_unit=dl.meters_per_unit,
@@ -85,7 +107,7 @@ def _ramp(args, out, a, b, body) -> int:
             "weights": [float(x) for x in e["ramp_weights"]],
             "speeds": [float(x) for x in info["speeds"]],
             "cycle_start": [float(x) for x in e["cycle_start"]],
-            "seam_windows": e["seam_windows"].tolist()}, indent=2))
+            "seam_windows": e["seam_windows"].tolist(), "repaired": repaired}, indent=2))
     elif not args.quiet:
         print(path)
     return EXIT_OK
