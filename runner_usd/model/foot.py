@@ -103,8 +103,9 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   65–68°). Refits were rugged: rounding the fitted weights to five digits moved the 10 m/s
   thigh to 107–121°. A gain scaled with the Froude number, G·(Fr / 1.74)^a (a = 0.4 and 0.8,
   the same gain at 5 m/s, not refitted), left the jogs on the edge (2.00–2.00 m/s) and lost
-  the sprint at a = 0.4 (0.087 s contacts, 5.5 body weights at 10 m/s). At the jog every form
-  tried lands on the edge. Nor is it the swing cost's pull towards fewer steps: at 0.3, 0.5 and
+  the sprint at a = 0.4 (0.087 s contacts, 5.5 body weights at 10 m/s). No form tried moved
+  the jog off the edge (the square-root form's 2 m/s gene had no cycle 0.25 m/s to either
+  side). Nor is it the swing cost's pull towards fewer steps: at 0.3, 0.5 and
   0.7 times its weight every seed's 2, 3 and 9 m/s runs stayed on the edge (within 0.05 m/s).
   The edge is the least bouncy steady hop, which the objective's force, knee and bounce costs
   rightly prefer. At 9 m/s it is where the scan's first root (a stable hop) meets the second
