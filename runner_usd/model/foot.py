@@ -115,6 +115,14 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   take off too slowly to reach the touchdown height): f jumps from no flight to its root. In a
   hopper whose ẋ is free, hops of little bounce continue down to grounded running; here they
   end, and the run sits at the end.
+  Measured on the hopper alone, not yet in the model: a push-off regulated to the cycle, its
+  gain solved per gene so that a chosen touchdown velocity repeats (bisection on 0–6), gives
+  steady cycles for any landing. On a grid of 24 κ (6–40 kN/m) × 24 θ₀ (0.05–0.5 rad) × 15
+  touchdown velocities (−0.1…−1.5 m/s), those with a human contact time, cadence and peak
+  force lie on 18, 9, 17, 22, 48 and 63 of the 576 (κ, θ₀) pairs at 2, 3, 5, 7, 8.5 and
+  10 m/s, against 1, 2, 2, 2, 1 and 4 with this fixed gain; the jog's at θ₀ 0.07–0.28 (off
+  the bound), with gains of 0.01–3.4 (median 0.35–0.76, below this one's 2.1). The touchdown
+  velocity would then be a gene, and the push-off's work a cost.
 """
 
 from __future__ import annotations
