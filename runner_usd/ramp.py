@@ -34,16 +34,16 @@ How the run is made
 
 The bodies of A and B must be the same size (equal leg length): one skeleton carries the run.
 
-**Repair** (*departure*: the paper blends genes and says no more). Evolved genes can sit on
-the edge of the speeds at which their steady cycle exists (:mod:`runner_usd.model.foot`,
-measured by ``runner-usd bench realism``), so a blend of two of them can have none: between
-the β = 0 runs of 3 and 7 m/s, two of eight blends did not. Such a cycle runs instead the
-nearest gene that has one and differs from the blend only in the two genes that decide the hopper's cycle,
-κ (geometrically) and θ₀, each by at most :data:`REPAIR_SPAN` of itself: a grid of
-(2·:data:`REPAIR_STEPS` + 1)² candidates, simulated in one batch, nearest first in units of
-the span. The speed, and with it the ramp's progress, stays the blend's. The repaired cycles
-are reported (``ramp_repaired`` in the Motion's ``extra``); ``repair=False`` refuses instead,
-and so does a ramp whose A or B itself has no steady cycle (the user's genes are not changed).
+**Repair** (*departure*: the paper blends genes and says no more). Evolved genes can sit on the
+edge of the speeds at which their steady cycle exists (:mod:`runner_usd.model.foot`, measured by
+``runner-usd bench realism``), so a blend of two of them can have none: between the β = 0 runs
+of 3 and 7 m/s, two of eight blends did not. Such a cycle runs instead the nearest gene that has
+one and differs from the blend only in the two genes that decide the hopper's cycle, κ
+(geometrically) and θ₀, each by at most :data:`REPAIR_SPAN` of itself: a grid of
+(2·:data:`REPAIR_STEPS` + 1)² candidates, simulated in one batch, nearest first in units of the
+span. The speed, and with it the ramp's progress, stays the blend's. The repaired cycles are
+reported (``ramp_repaired`` in the Motion's ``extra``); ``repair=False`` refuses instead, and so
+does a ramp whose A or B itself has no steady cycle (the user's genes are not changed).
 """
 
 from __future__ import annotations
