@@ -115,14 +115,29 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   take off too slowly to reach the touchdown height): f jumps from no flight to its root. In a
   hopper whose ẋ is free, hops of little bounce continue down to grounded running; here they
   end, and the run sits at the end.
-  Measured on the hopper alone, not yet in the model: a push-off regulated to the cycle, its
-  gain solved per gene so that a chosen touchdown velocity repeats (bisection on 0–6), gives
-  steady cycles for any landing. On a grid of 24 κ (6–40 kN/m) × 24 θ₀ (0.05–0.5 rad) × 15
-  touchdown velocities (−0.1…−1.5 m/s), those with a human contact time, cadence and peak
-  force lie on 18, 9, 17, 22, 48 and 63 of the 576 (κ, θ₀) pairs at 2, 3, 5, 7, 8.5 and
-  10 m/s, against 1, 2, 2, 2, 1 and 4 with this fixed gain; the jog's at θ₀ 0.07–0.28 (off
-  the bound), with gains of 0.01–3.4 (median 0.35–0.76, below this one's 2.1). The touchdown
-  velocity would then be a gene, and the push-off's work a cost.
+  Measured and not kept, a push-off regulated to the cycle. On the hopper alone, its gain solved
+  per gene so that a chosen touchdown velocity repeats gives steady cycles for any landing the
+  stance can rebound from. On a grid of 24 κ (6–40 kN/m) × 24 θ₀ (0.05–0.5 rad) × 15 touchdown
+  velocities (−0.1…−1.5 m/s), those with a human contact time, cadence and peak force lie on 18,
+  9, 17, 22, 48 and 63 of the 576 (κ, θ₀) pairs at 2, 3, 5, 7, 8.5 and 10 m/s, against 1, 2, 2,
+  2, 1 and 4 with this fixed gain. In the whole model: the touchdown speed a twelfth gene, the
+  gain found per gene by Illinois regula falsi on [0, 6], and the push-off's departure from this
+  gain charged as muscle work, |1 − 2.101/G| of its positive work per metre and body weight at a
+  weight of 8, the other weights these. Over 2–10 m/s in steps of 0.5 (seeds 0–2, 128 × 40,
+  bands interpolated), 11 metric medians of 170 fell outside, against this fixed gain's 14
+  measured beside it. The evolved gains stayed within 0.01 of 2.101: cycles of nearly this
+  push-off, at genes where its sliver had just closed (f's top is within millimetres per second
+  of zero over wide bands of κ and θ₀), so the regulated runs are this push-off's without the
+  edge. 8.5 m/s became human (0.121–0.125 s, 215–230 steps/min, 3.5–3.8 body weights, 15–17
+  kN/m), the seeds agreed (at 5 m/s all three 0.192–0.196 s at 189 steps/min), and every blend
+  of the 3 → 7 m/s ramp had a cycle (gains 2.10–2.54). But at 2 m/s every seed took a long, slow
+  jog (0.39–0.40 s at 126–129 steps/min, against 0.28–0.36 s and 150–170), and 3 and 7 m/s sat
+  just outside the cadence bands (153–160 and 209–212): the objective prefers the slow jog, and
+  the edge had hidden it, holding two seeds of three at 0.30 s and 165 steps/min. A weight of 20
+  or 100 gave the same jog; refits of the ramp, the elastic gain, the push-off weight and the
+  swing weight (CMA-ES, 10 iterations at 2, 2.5, 3, 5, 7, 8.5 and 10 m/s, seeds 0–1) lowered
+  their own loss from 11.1 to 7.4 but scored 16 and 18 of 170 over all speeds. The regulated
+  push-off needs an objective that prices the jog's long stance first.
 """
 
 from __future__ import annotations
