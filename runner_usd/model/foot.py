@@ -136,8 +136,13 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   the edge had hidden it, holding two seeds of three at 0.30 s and 165 steps/min. A weight of 20
   or 100 gave the same jog; refits of the ramp, the elastic gain, the push-off weight and the
   swing weight (CMA-ES, 10 iterations at 2, 2.5, 3, 5, 7, 8.5 and 10 m/s, seeds 0–1) lowered
-  their own loss from 11.1 to 7.4 but scored 16 and 18 of 170 over all speeds. The regulated
-  push-off needs an objective that prices the jog's long stance first.
+  their own loss from 11.1 to 7.4 but scored 16 and 18 of 170 over all speeds. Scored by the
+  objective, the edge's jog of seed 0 (165 steps/min, 0.30 s) cost 1.28 against the slow jog's
+  0.99 (126, 0.39 s): its swing cost 0.36 against 0.12 and eq 14's limb effort 0.27 against 0.07
+  outweigh the knee's 0.31 against 0.42. The swing cost's f⁴ was measured at a fixed amplitude
+  (Doke, Donelan & Kuo 2005), and a jog's short steps swing the leg through a smaller angle,
+  which it does not count: the regulated push-off needs an objective that prices the jog's steps
+  first.
 """
 
 from __future__ import annotations
