@@ -141,8 +141,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   0.99 (126, 0.39 s): its swing cost 0.36 against 0.12 and eq 14's limb effort 0.27 against 0.07
   outweigh the knee's 0.31 against 0.42. The swing cost's f⁴ was measured at a fixed amplitude
   (Doke, Donelan & Kuo 2005), and a jog's short steps swing the leg through a smaller angle,
-  which it does not count: the regulated push-off needs an objective that prices the jog's steps
-  first.
+  which it does not count; but scaling it by the thigh's range (A/95° or its square) left the
+  jog at 129–136 steps/min and shrank the swing at 5–8.5 m/s (swing knee 55–63°), and halving
+  the swing weight or doubling the knee's left it at 128–140. The regulated push-off needs an
+  objective that prices the jog's steps first.
 """
 
 from __future__ import annotations
