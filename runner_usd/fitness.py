@@ -59,7 +59,8 @@ E_r = E_θ + E_m:
   speeds on a narrower band of κ and θ₀ than at 7 or 10. Held out: 4 and 6 m/s, the speeds
   halfway between (2.5, 3.5, … 9.5 m/s) and seed 2. ``runner-usd bench realism`` measures
   the result with fresh evolutions from the natural model's default gene; the README quotes
-  it.
+  it. ``tests/benchmarks/refit_weights.py`` measures this loss at any speeds and seeds, and
+  runs the fit.
 * **γ, a bounded reading.** Eq 14 prints Σᵢ (max{θ̇_j, θ̇_s + θ̈_s}/min{…} − 1)², undefined
   when the two rates have opposite signs or one is zero — and eq 7 starts every flight at a
   rate of its own, so the knee's rate flips sign at takeoff for every gene and a
