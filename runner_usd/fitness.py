@@ -48,8 +48,9 @@ E_r = E_θ + E_m:
   90–130° (Novacheck 1998). Its weights, :data:`NATURAL_WEIGHTS`, are a fit of the six weights,
   eq 9's lead (:data:`runner_usd.model.steps.TARGET_LEAD`) and the foot's push-off gain and
   its ramp (:data:`runner_usd.model.foot.PUSH_GAIN`, :data:`runner_usd.model.foot.PUSH_RAMP`),
-  each loss the distance outside the human ranges of :mod:`runner_usd.realism` (interpolated
-  between the published speeds, :func:`runner_usd.realism.human_range_at`) of fresh 128 × 40
+  each run's loss the distance outside the human ranges of :mod:`runner_usd.realism` in
+  units of their widths, plus 0.3 for each metric outside (the ranges interpolated
+  between the published speeds, :func:`runner_usd.realism.human_range_at`), of fresh 128 × 40
   evolutions of seeds 0 and 1, on the natural model with its knee range, by CMA-ES (popsize
   8): first at **2, 3, 5, 7 and 10 m/s** (10 iterations, σ 0.2, from weights (9.46, 0.0763,
   0.124, 0.00785, 0.722, 10.4), a lead of 4.0 ms, a gain of 2.0 and a ramp of 0.585·l), then
