@@ -231,3 +231,32 @@ def test_leg_stiffness_is_measured_as_the_sources_do():
 
     assert leg_stiffness(1855.0, 0.05, 5.0, 0.19, 0.93) == pytest.approx(10279.67, rel=1e-5)
     assert leg_stiffness(1855.0, 0.0, 0.0, 0.19, 0.93) == float("inf")  # no compression
+
+
+def test_the_refit_script_measures_what_the_realism_benchmark_does(monkeypatch):
+    # tests/benchmarks/refit_weights.py: a run's metrics are the benchmark's for the same spec
+    # and seed, its loss is zero exactly when every metric is inside, and bad input is one line
+    import importlib.util
+    from pathlib import Path
+
+    from runner_usd import fitness
+    from runner_usd.bench.realism import run
+    from runner_usd.model import foot, steps
+
+    path = Path(__file__).parent / "benchmarks" / "refit_weights.py"
+    spec = importlib.util.spec_from_file_location("refit_weights", path)
+    refit = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(refit)
+    one = refit.run_one((None, 5.0, 0))  # the model as it is
+    bench = {r["metric"]: r["ours"] for r in run(speeds=[5.0], seeds=(0,))["speeds"][0]["rows"]}
+    assert one["metrics"] == bench
+    assert (one["loss"] == 0) == (not one["outside"])
+    for mod, name in ((fitness, "NATURAL_WEIGHTS"), (steps, "TARGET_LEAD"), (foot, "PUSH_GAIN"),
+                      (foot, "PUSH_RAMP")):  # restored after the test: _apply sets them
+        monkeypatch.setattr(mod, name, getattr(mod, name))
+    x = refit.current()
+    x[7] = 1.0  # half the push-off's gain: another run
+    other = refit.run_one((x, 5.0, 0))
+    assert other["metrics"] != one["metrics"] and foot.PUSH_GAIN == 1.0
+    assert refit.main(["--start", "[1, 2]"]) == 2
+    assert refit.main(["--speeds", "fast"]) == 2

@@ -58,9 +58,11 @@ def _apply(x) -> None:
 
 
 def run_one(job) -> dict:
-    """One evolution's metrics and loss: ``job`` = (parameters, speed, seed)."""
+    """One evolution's metrics and loss: ``job`` = (parameters, speed, seed); parameters None
+    run the model's own constants as they are."""
     x, speed, seed = job
-    _apply(x)
+    if x is not None:
+        _apply(x)
     from runner_usd.evolve import EvolveSpec, evolve
     from runner_usd.model import simulate
     from runner_usd.realism import METRICS, gait_summary, human_range_at
@@ -82,10 +84,12 @@ def run_one(job) -> dict:
 
 
 def measure(pool, x, speeds, seeds) -> dict:
-    """Every run of ``x`` at ``speeds`` × ``seeds``; the medians outside per speed."""
+    """Every run of ``x`` (None: the model's own) at ``speeds`` × ``seeds``; the medians outside
+    per speed."""
     from runner_usd.realism import METRICS, human_range_at
 
-    runs = pool.map(run_one, [(list(x), v, s) for v in speeds for s in seeds], chunksize=1)
+    runs = pool.map(run_one, [(None if x is None else list(x), v, s) for v in speeds
+                              for s in seeds], chunksize=1)
     medians_outside = []
     for v in speeds:
         ok = [r["metrics"] for r in runs if r["speed"] == v and r["metrics"] is not None]
@@ -160,7 +164,7 @@ def main(argv=None) -> int:
         return 2
     with Pool(a.workers) as pool:
         if not a.fit:
-            res = measure(pool, x0, speeds, seeds)
+            res = measure(pool, x0 if a.start else None, speeds, seeds)
             res["params"] = dict(zip(PARAMS, x0, strict=True))
             print(json.dumps(res, indent=1) if a.json else _report(res))
             return 0
