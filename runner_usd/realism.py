@@ -117,7 +117,9 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     stiffness as the sources measure it (:func:`leg_stiffness`; the spring's κ is the stiffness
     of the model's leg from hip to ankle, not of the sources' leg from hip to ground); the knee
     flexion at touchdown is read from the Motion's knee rotation at the first frame of a
-    contact, its peaks in stance (the contact frames) and in swing (the others).
+    contact, its peaks in stance (the contact frames) and in swing (the others). Besides, with
+    no band: ``horizontal_impulse``, the stance's net horizontal impulse as a share of its
+    vertical (:meth:`runner_usd.model.steps.Steps.horizontal_impulse`; 0 in a real steady run).
     """
     m = sim.motion(i, fps=240)
     out = {k: float(v) for k, v in metrics(m).items() if k in METRICS}
@@ -141,4 +143,5 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     qw = m.joint_rotations[:, knee][~c]  # and while it swings
     fold = 2 * np.arctan2(np.linalg.norm(qw[:, :3], axis=1), np.abs(qw[:, 3]))
     out["knee_flexion_swing"] = float(np.degrees(fold.max())) if len(fold) else 0.0
+    out["horizontal_impulse"] = float(sim.steps.horizontal_impulse()[i])
     return out

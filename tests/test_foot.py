@@ -159,3 +159,23 @@ def test_the_natural_model_is_scored_with_its_own_weights(model):
     np.testing.assert_allclose(m["total"], expect, rtol=1e-15)
     assert w[:4] != (fitness.SWING_WEIGHT, fitness.FORCE_WEIGHT, fitness.KNEE_WEIGHT,
                      fitness.SUPPORT_WEIGHT)
+
+
+def test_the_rolling_stance_has_a_net_forward_impulse_that_the_papers_has_not():
+    """Steps.horizontal_impulse: eq 2's ignored horizontal force, summed over the stance. The
+    paper's stance over a fixed foot is symmetric (it takes off where it landed, mirrored) and
+    has almost none; the rolling foot's lands near the vertical and takes off far behind: a
+    known defect of the natural model (model/foot.py), which bench realism prints per run."""
+    from runner_usd import variant
+
+    with variant.using("paper"):
+        st = simulate(G.default_gene()[None]).steps
+        x0 = -st.l[0] * np.sin(st.theta0[0])
+        assert abs(st.x_to[0, 0] + x0) < 0.01  # symmetric
+        assert abs(st.horizontal_impulse()[0]) < 0.01
+    st = simulate(G.default_gene()[None]).steps
+    imp = st.horizontal_impulse()[0]
+    # between the spring line's tilts at touchdown (back) and at takeoff (forward)
+    y0 = st.l[0] * np.cos(st.theta0[0])
+    lo, hi = -st.l[0] * np.sin(st.theta0[0]) / y0, st.x_to[0, 0] / st.y_to[0, 0]
+    assert lo < 0 < 0.1 < imp < hi

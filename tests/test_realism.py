@@ -11,7 +11,7 @@ from runner_usd import genes as G
 from runner_usd.evolve import EvolveSpec, evolve
 from runner_usd.gait import metrics
 from runner_usd.model import MAX_CYCLE_PERIOD, MIN_CYCLE_PERIOD, simulate
-from runner_usd.realism import RANGES, gait_summary, human_range, human_range_at
+from runner_usd.realism import METRICS, RANGES, gait_summary, human_range, human_range_at
 
 SEEDS = (0, 1, 2)
 
@@ -161,7 +161,7 @@ def test_runs_at_speeds_no_fit_saw_are_human(speed):
                    seed=seed, progress=False)
         assert r.gene is not None
         out.append(gait_summary(simulate(r.gene)))
-    for k in out[0]:
+    for k in METRICS:
         lo, hi = human_range_at(speed, k)
         m = float(np.median([o[k] for o in out]))
         assert lo <= m <= hi, (speed, k, m, (lo, hi))
@@ -189,6 +189,9 @@ def test_the_realism_benchmark_reports_each_runs_speeds_with_a_steady_cycle():
     res = run(speeds=[5.0], seeds=(0,), population=16, generations=2)
     ((lo, hi),) = res["speeds"][0]["steady_speeds"]
     assert lo <= 5.0 <= hi and "steady cycle of each run's gene" in report(res)
+    # the rolling foot's known defect, printed per run (tests/test_foot.py checks its sum)
+    (imp,) = res["speeds"][0]["horizontal_impulse"]
+    assert 0.1 < imp < 0.5 and f"{imp:+.3f}" in report(res)
     # the window is where the hopper has a steady cycle, and it ends where that stops: the
     # natural default gene at 5 m/s, checked against the hopper one speed at a time
     gene = G.default_gene()

@@ -68,6 +68,7 @@ def run(speeds=None, seeds=(0, 1, 2), population: int = 128, generations: int = 
                               "cadence_bound_margin": float(margin),
                               "genes_at_a_bound": at_bound,
                               "steady_speeds": [list(w) for w in windows],
+                              "horizontal_impulse": [p["horizontal_impulse"] for p in per_seed],
                               "gamma": gamma_ranking(np.concatenate(seen) if seen else
                                                      np.empty((0, 2))),
                               "seconds": time.perf_counter() - t})
@@ -177,6 +178,10 @@ def report(res: dict) -> str:
                          + ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in sp["steady_speeds"])
                          + f" m/s; {edge} of {len(sp['steady_speeds'])} runs lose it "
                          f"{step:g} m/s away")
+        if sp.get("horizontal_impulse"):
+            lines.append("    net horizontal impulse of each run's stance, share of the vertical "
+                         "(a steady run has none; Steps.horizontal_impulse): "
+                         + ", ".join(f"{x:+.3f}" for x in sp["horizontal_impulse"]))
         gm = sp.get("gamma", {})
         if "p50" in gm:
             lines.append(f"    gamma over {gm['genes']} feasible genes scored: {gm['p5']:.3f} / "

@@ -69,9 +69,24 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
   with ``runner-usd bench realism`` and looked at, the README has the table.
-* Known defects: eq 2 holds ẋ constant, and the asymmetric stance has a net forward horizontal
-  impulse that a real steady run does not; at takeoff a stiff gene's foot can turn past the
-  vertical (1.8 rad), which the swing's toe clearance then clips.
+* Known defect: eq 2 holds ẋ constant, and the spring's ignored horizontal force does not
+  balance over the stance as a real steady run's ground force does (its braking and
+  propulsive impulses are equal). :meth:`runner_usd.model.steps.Steps.horizontal_impulse`
+  sums it as a share of the vertical, and ``bench realism`` prints it per run: +0.22 to
+  +0.36 for the evolved runs at 2, 3, 5, 7 and 10 m/s (seeds 0–2; the paper's fixed foot's
+  default gene: 0.002). They take off
+  with the hip 0.43–0.58 m past the centre of pressure on a leg the push-off has lengthened,
+  about where runners' feet leave (above), and at 5 m/s land as runners do (the hip 0.21 m
+  behind it, θ₀ 0.25 rad); the jog lands near the vertical (0.04 m, θ₀ at its bound 0.05).
+  Measured and not kept (seed 0), the impulse charged in the
+  objective: squared, with a weight of 10, the evolutions cut it by a fifth at most, by
+  stiffening rather than by landing farther ahead (5 m/s: 0.158 s at 210 steps/min, 3.0 BW
+  and 23 kN/m, where they ran 0.196 s, 189, 2.7 and 13); with 40 they ran pogo sticks
+  (0.06–0.2 s, 4–6 BW) at about 0.1. Balancing it takes a ground force that is not the
+  spring's line (an ankle's moment about the centre of pressure), or eq 2 with the
+  horizontal motion integrated.
+* Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
+  the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
   run is a root of f(v) = step(v) − v over the touchdown velocity v
   (:func:`runner_usd.model.hopper.steady_touchdown_velocity`). With a push in proportion to

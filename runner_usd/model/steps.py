@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import genes as G
 from .. import variant
+from ..constants import STANDARD_GRAVITY
 from . import foot, hopper, kernels, legs
 
 __all__ = ["Steps", "steady_steps", "free_steps", "LEFT", "RIGHT"]
@@ -124,6 +125,26 @@ class Steps:
     def stride(self) -> np.ndarray:
         """Forward travel per duration (one cycle when steady), (B,) m."""
         return self.xdot * self.duration
+
+    def horizontal_impulse(self, gravity: float = STANDARD_GRAVITY) -> np.ndarray:
+        """The spring's net horizontal impulse over the stances, a share of its vertical, (B,).
+
+        Eq 2 integrates the spring's vertical component and holds ẋ constant; its horizontal
+        component, F_x = F_y·x/y along the line from the centre of pressure to the hip (x the
+        hip's place over it, x₀ + (1 − cop)·ẋ·t), is what this sums over the stance samples
+        (+: forward). A real run at a steady speed has none: its braking and propulsive
+        impulses are equal (Munro, Miller & Fuglevand 1987, J Biomech 20:147–155). The
+        paper's symmetric stance over a fixed foot has almost none (0.002 for its default
+        gene); the rolling foot's stance lands near the vertical and takes off far behind
+        (:mod:`runner_usd.model.foot`), about +0.25.
+        """
+        t = np.arange(self.y.shape[-1]) * self.h
+        inside = t <= self.ts[..., None]
+        x0 = (-self.l * np.sin(self.theta0))[:, None, None]
+        x = x0 + ((1.0 - self.cop) * self.xdot)[:, None, None] * t
+        fy = np.where(inside, np.maximum(1.0 + self.a / gravity, 0.0), 0.0)  # body weights
+        fx = fy * x / np.maximum(self.y, 1e-9)
+        return np.sum(fx, axis=(1, 2)) / np.maximum(np.sum(fy, axis=(1, 2)), 1e-12)
 
     def take(self, idx) -> Steps:
         """The individuals ``idx`` (an index array or slice) as a new batch."""

@@ -72,7 +72,8 @@ def run_one(job) -> dict:
     if r.gene is None:  # no feasible run: as bad as every metric far outside
         return {"speed": speed, "seed": seed, "metrics": None, "outside": list(METRICS),
                 "loss": len(METRICS) * (2 + MISS_PENALTY)}
-    g = gait_summary(simulate(r.gene))
+    summary = gait_summary(simulate(r.gene))
+    g = {k: summary[k] for k in METRICS}
     loss, outside = 0.0, []
     for k in METRICS:
         lo, hi = human_range_at(speed, k)
@@ -80,7 +81,8 @@ def run_one(job) -> dict:
         loss += d + MISS_PENALTY * (d > 0)
         if d > 0:
             outside.append(k)
-    return {"speed": speed, "seed": seed, "metrics": g, "outside": outside, "loss": loss}
+    return {"speed": speed, "seed": seed, "metrics": g, "outside": outside, "loss": loss,
+            "horizontal_impulse": summary["horizontal_impulse"]}
 
 
 def measure(pool, x, speeds, seeds) -> dict:
