@@ -82,7 +82,11 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   objective: squared, with a weight of 10, the evolutions cut it by a fifth at most, by
   stiffening rather than by landing farther ahead (5 m/s: 0.158 s at 210 steps/min, 3.0 BW
   and 23 kN/m, where they ran 0.196 s, 189, 2.7 and 13); with 40 they ran pogo sticks
-  (0.06–0.2 s, 4–6 BW) at about 0.1. Balancing it takes a ground force that is not the
+  (0.06–0.2 s, 4–6 BW) at about 0.1. Nor is a balanced stance within this foot's reach:
+  over 6,000 random κ (4–60 kN/m) and θ₀ (0.05–0.7 rad) each, the other genes the evolved
+  runs', no steady cycle at 2, 5 or 10 m/s has less than +0.08, +0.11 and +0.17, and the
+  cycles under +0.12 are pogo runs (0.10–0.19 s contacts at 250–300 steps/min at 2 and
+  5 m/s). Balancing it takes a ground force that is not the
   spring's line (an ankle's moment about the centre of pressure), or eq 2 with the
   horizontal motion integrated.
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
