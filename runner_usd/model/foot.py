@@ -82,7 +82,12 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   objective: squared, with a weight of 10, the evolutions cut it by a fifth at most, by
   stiffening rather than by landing farther ahead (5 m/s: 0.158 s at 210 steps/min, 3.0 BW
   and 23 kN/m, where they ran 0.196 s, 189, 2.7 and 13); with 40 they ran pogo sticks
-  (0.06–0.2 s, 4–6 BW) at about 0.1. Nor is a balanced stance within this foot's reach:
+  (0.06–0.2 s, 4–6 BW) at about 0.1. With the push-off regulated to a touchdown-speed gene
+  (below) and the squared impulse's weight refitted with the other seven (CMA-ES, 22
+  iterations, 2–10 m/s in 1 m/s steps, seeds 0–1), the fit's loss over 2–10 m/s in 0.5 m/s
+  steps and seeds 0–2 fell from 27.9 to 22.3, but 15 of 170 medians stayed outside (today
+  14), and the jog still landed near the vertical (θ₀ 0.05–0.07) at 127–141 steps/min. Nor
+  is a balanced stance within this foot's reach:
   over 6,000 random κ (4–60 kN/m) and θ₀ (0.05–0.7 rad) each, the other genes the evolved
   runs', no steady cycle at 2, 5 or 10 m/s has less than +0.08, +0.11 and +0.17, and the
   cycles under +0.12 are pogo runs (0.10–0.19 s contacts at 250–300 steps/min at 2 and
