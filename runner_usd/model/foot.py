@@ -86,7 +86,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   (below) and the squared impulse's weight refitted with the other seven (CMA-ES, 22
   iterations, 2–10 m/s in 1 m/s steps, seeds 0–1), the fit's loss over 2–10 m/s in 0.5 m/s
   steps and seeds 0–2 fell from 27.9 to 22.3, but 15 of 170 medians stayed outside (today
-  14), and the jog still landed near the vertical (θ₀ 0.05–0.07) at 127–141 steps/min. Nor
+  14), and the jog still landed near the vertical (θ₀ 0.05–0.07) at 127–141 steps/min. On
+  this push-off, the same refit of the six weights and the impulse's (12 iterations) reached
+  6.7 against this objective's 8.8 on its own speeds and seeds, but 18 of 170 medians outside
+  and a loss of 33.6 over all of them, every impulse still +0.20 to +0.36. Nor
   is a balanced stance within this foot's reach:
   over 6,000 random κ (4–60 kN/m) and θ₀ (0.05–0.7 rad) each, the other genes the evolved
   runs', no steady cycle at 2, 5 or 10 m/s has less than +0.08, +0.11 and +0.17, and the
