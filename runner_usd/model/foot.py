@@ -69,34 +69,34 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   jumps (γ) and a swing cost blind to the leg's fold both preferred a straight swing leg. The
   natural model's other departures (C¹ blends, a folding leg's inertia) let it fold; measured
   with ``runner-usd bench realism`` and looked at, the README has the table.
-* Known defect: eq 2 holds ẋ constant, and the spring's ignored horizontal force does not
-  balance over the stance as a real steady run's ground force does (its braking and
-  propulsive impulses are equal). :meth:`runner_usd.model.steps.Steps.horizontal_impulse`
-  sums it as a share of the vertical, and ``bench realism`` prints it per run: +0.22 to
+* Known defect: eq 2 holds ẋ constant, and the spring's horizontal force, which it ignores,
+  does not balance over the stance as a steady runner's ground force does (braking and
+  propulsive impulses are equal). :meth:`runner_usd.model.steps.Steps.horizontal_impulse` sums
+  it as a share of the vertical impulse, and ``bench realism`` prints it per run: +0.22 to
   +0.36 for the evolved runs at 2, 3, 5, 7 and 10 m/s (seeds 0–2; the paper's fixed foot's
-  default gene: 0.002). They take off
-  with the hip 0.43–0.58 m past the centre of pressure on a leg the push-off has lengthened,
-  about where runners' feet leave (above), and at 5 m/s land as runners do (the hip 0.21 m
-  behind it, θ₀ 0.25 rad); the jog lands near the vertical (0.04 m, θ₀ at its bound 0.05).
-  Measured and not kept (seed 0), the impulse charged in the
-  objective: squared, with a weight of 10, the evolutions cut it by a fifth at most, by
-  stiffening rather than by landing farther ahead (5 m/s: 0.158 s at 210 steps/min, 3.0 BW
-  and 23 kN/m, where they ran 0.196 s, 189, 2.7 and 13); with 40 they ran pogo sticks
-  (0.06–0.2 s, 4–6 BW) at about 0.1. With the push-off regulated to a touchdown-speed gene
-  (below) and the squared impulse's weight refitted with the other seven (CMA-ES, 22
-  iterations, 2–10 m/s in 1 m/s steps, seeds 0–1), the fit's loss over 2–10 m/s in 0.5 m/s
-  steps and seeds 0–2 fell from 27.9 to 22.3, but 15 of 170 medians stayed outside (today
-  14), and the jog still landed near the vertical (θ₀ 0.05–0.07) at 127–141 steps/min. On
-  this push-off, the same refit of the six weights and the impulse's (12 iterations) reached
-  6.7 against this objective's 8.8 on its own speeds and seeds, but 18 of 170 medians outside
-  and a loss of 33.6 over all of them, every impulse still +0.20 to +0.36. Nor
-  is a balanced stance within this foot's reach:
-  over 6,000 random κ (4–60 kN/m) and θ₀ (0.05–0.7 rad) each, the other genes the evolved
-  runs', no steady cycle at 2, 5 or 10 m/s has less than +0.08, +0.11 and +0.17, and the
-  cycles under +0.12 are pogo runs (0.10–0.19 s contacts at 250–300 steps/min at 2 and
-  5 m/s). Balancing it takes a ground force that is not the
-  spring's line (an ankle's moment about the centre of pressure), or eq 2 with the
-  horizontal motion integrated.
+  default gene 0.002). The runs take off with the hip 0.43–0.58 m past the centre of pressure,
+  on a leg the push-off has lengthened, about where runners' feet leave (above); at 5 m/s they
+  land as runners do (the hip 0.21 m behind it, θ₀ 0.25 rad), the jog near the vertical
+  (0.04 m, θ₀ at its bound 0.05). Measured and not kept:
+
+  - the impulse squared in the objective (seed 0): with a weight of 10 the evolutions cut it
+    by a fifth at most, by stiffening rather than by landing farther ahead (5 m/s: 0.158 s at
+    210 steps/min, 3.0 BW and 23 kN/m, where they ran 0.196 s, 189, 2.7 and 13); with 40
+    they ran pogo sticks (0.06–0.2 s, 4–6 BW) at about 0.1;
+  - its weight refitted with the others (CMA-ES, population 10, at 2–10 m/s in 1 m/s steps,
+    seeds 0–1; then measured at 2–10 m/s in 0.5 m/s steps, seeds 0–2). With this push-off
+    (12 iterations) the fit's own loss fell from 8.8 to 6.7, but over all speeds 18 of 170
+    medians fell outside (this objective: 14) at a loss of 33.6 (27.9). With the push-off
+    regulated to a touchdown-speed gene (a later paragraph; 22 iterations) the loss was 22.3
+    with 15 of 170 outside, and the jog still landed near the vertical (θ₀ 0.05–0.07) at
+    127–141 steps/min. The impulses stayed at +0.20 to +0.38 in both;
+  - nor is a balanced stance within this foot's reach: over 6,000 random κ (4–60 kN/m) and θ₀
+    (0.05–0.7 rad) each, the other genes the evolved runs', no steady cycle at 2, 5 or 10 m/s
+    has less than +0.08, +0.11 and +0.17, and the cycles under +0.12 are pogo runs (0.10–0.19
+    s contacts at 250–300 steps/min at 2 and 5 m/s).
+
+  Balancing it takes a ground force off the spring's line (an ankle's moment about the centre
+  of pressure) or eq 2 with the horizontal motion integrated.
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady

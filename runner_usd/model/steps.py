@@ -135,8 +135,8 @@ class Steps:
         (+: forward). A real run at a steady speed has none: its braking and propulsive
         impulses are equal (Munro, Miller & Fuglevand 1987, J Biomech 20:147–155). The
         paper's symmetric stance over a fixed foot has almost none (0.002 for its default
-        gene); the rolling foot's stance lands near the vertical and takes off far behind
-        (:mod:`runner_usd.model.foot`), about +0.25.
+        gene); the rolling foot's, whose push-off lengthens the leg until it takes off far
+        behind, +0.22 to +0.36 (:mod:`runner_usd.model.foot`).
         """
         t = np.arange(self.y.shape[-1]) * self.h
         inside = t <= self.ts[..., None]
