@@ -96,7 +96,13 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
     s contacts at 250–300 steps/min at 2 and 5 m/s).
 
   Balancing it takes a ground force off the spring's line (an ankle's moment about the centre
-  of pressure) or eq 2 with the horizontal motion integrated.
+  of pressure) or eq 2 with the horizontal motion integrated. Integrated, with this foot and
+  push-off, in a scratch probe (14 κ of 6–60 kN/m × 14 θ₀ of 0.05–0.6 rad × gains 0–3, the
+  cycle solved for both touchdown velocities), the push-off had no steady cycle with a human
+  contact and cadence at any gain above 0, since nothing takes out the energy it puts in
+  (here the constant ẋ does); at gain 0 they exist at 2–10 m/s, at θ₀ 0.30–0.60. That model
+  needs a loss beside the push-off, such as the lower leg's collision at touchdown (Clark &
+  Weyand 2014, J Exp Biol 217:2037–2040).
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
