@@ -101,8 +101,8 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   cycle solved for both touchdown velocities), the push-off had no steady cycle with a human
   contact and cadence at any gain above 0, since nothing takes out the energy it puts in
   (here the constant ẋ does); at gain 0 they exist at 2–10 m/s, at θ₀ 0.30–0.60. That model
-  needs a loss beside the push-off, such as the lower leg's collision at touchdown (Clark &
-  Weyand 2014, J Exp Biol 217:2037–2040).
+  needs a loss beside the push-off, such as the lower leg's collision at touchdown (Clark,
+  Ryan & Weyand 2014, J Exp Biol 217:2037–2040).
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
