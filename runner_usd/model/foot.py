@@ -102,7 +102,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   contact and cadence at any gain above 0, since nothing takes out the energy it puts in
   (here the constant ẋ does); at gain 0 they exist at 2–10 m/s, at θ₀ 0.30–0.60. That model
   needs a loss beside the push-off, such as the lower leg's collision at touchdown (Clark,
-  Ryan & Weyand 2014, J Exp Biol 217:2037–2040).
+  Ryan & Weyand 2014, J Exp Biol 217:2037–2040): with 8 % of the mass stopped at each
+  touchdown (its foot moving at half the body's speed), the same probe found steady cycles
+  at every gain, with a human contact and cadence at 5 m/s (gain 0.5) and 10 m/s (1.5–3) on
+  its coarse grid, none at 2 or 3 m/s.
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
