@@ -179,3 +179,30 @@ def test_the_rolling_stance_has_a_net_forward_impulse_that_the_papers_has_not():
     y0 = st.l[0] * np.cos(st.theta0[0])
     lo, hi = -st.l[0] * np.sin(st.theta0[0]) / y0, st.x_to[0, 0] / st.y_to[0, 0]
     assert lo < 0 < 0.1 < imp < hi
+
+
+def _integrated_stance():
+    # tests/benchmarks/integrated_stance.py, the probe of the stance with its horizontal motion
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent / "benchmarks" / "integrated_stance.py"
+    spec = importlib.util.spec_from_file_location("integrated_stance", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_integrated_stance_conserves_energy_without_push_off_or_rolling(monkeypatch, capsys):
+    probe = _integrated_stance()
+    monkeypatch.setattr(foot, "COP_SHARE", 0.0)  # a fixed pivot: a conservative spring-mass
+    l, m, g = 0.846, 70.0, probe.g
+    kappa, theta0, v_td, xdot = (np.array([a]) for a in (15000.0, 0.3, 0.6, 4.0))
+    ts, (x, y, vx, vy), peak = probe.stance(kappa, theta0, 0.0, v_td, xdot, l, m)
+    energy = lambda u, w, h: 0.5 * (u * u + w * w) + g * h  # noqa: E731 (J/kg; spring at rest)
+    e0, e1 = energy(xdot, -v_td, l * np.cos(theta0)), energy(vx, vy, y)
+    assert ts[0] > 0 and peak[0] > 1 and abs(e1[0] - e0[0]) < 1e-3 * e0[0]
+    # with a push-off the stance ends with more energy than it began
+    _, (_, y2, vx2, vy2), _ = probe.stance(kappa, theta0, 2.0, v_td, xdot, l, m)
+    assert energy(vx2, vy2, y2)[0] > e0[0] + 0.05
+    assert probe.main(["--kappa", "1,2"]) == 2 and "not allowed" in capsys.readouterr().err

@@ -97,15 +97,17 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
 
   Balancing it takes a ground force off the spring's line (an ankle's moment about the centre
   of pressure) or eq 2 with the horizontal motion integrated. Integrated, with this foot and
-  push-off, in a scratch probe (14 κ of 6–60 kN/m × 14 θ₀ of 0.05–0.6 rad × gains 0–3, the
-  cycle solved for both touchdown velocities), the push-off had no steady cycle with a human
-  contact and cadence at any gain above 0, since nothing takes out the energy it puts in
-  (here the constant ẋ does); at gain 0 they exist at 2–10 m/s, at θ₀ 0.30–0.60. That model
-  needs a loss beside the push-off, such as the lower leg's collision at touchdown (Clark,
-  Ryan & Weyand 2014, J Exp Biol 217:2037–2040): with 8 % of the mass stopped at each
-  touchdown (its foot moving at half the body's speed), the same probe found steady cycles
-  at every gain, with a human contact and cadence at 5 m/s (gain 0.5) and 10 m/s (1.5–3) on
-  its coarse grid, none at 2 or 3 m/s.
+  push-off (``tests/benchmarks/integrated_stance.py``, the cycle solved for both touchdown
+  velocities over 14 κ of 6–60 kN/m × 14 θ₀ of 0.05–0.6 rad), a push-off has no steady cycle
+  with a human contact and cadence at any gain above 0, since nothing takes out the energy it
+  puts in (here the constant ẋ does); at gain 0 they exist at 2–10 m/s, at θ₀ 0.30–0.60.
+  With a loss beside it, 8 % of the mass (the lower leg) stopped at each touchdown, its foot
+  moving at half the body's speed (Clark, Ryan & Weyand 2014, J Exp Biol 217:2037–2040),
+  there are steady cycles at every gain, and human ones at 2 m/s (gains 0.1–0.3, κ 14.5–16.5
+  kN/m, θ₀ 0.25–0.28 rad: the foot lands ahead, as runners' do), 3 m/s (0.2–0.3), 5 m/s (0.5)
+  and 10 m/s (2; the jogs on the finer grid of its docstring). The gain that balances the
+  loss grows with speed, as a push-off regulated to the cycle's own energy (a later
+  paragraph) would find it.
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady
