@@ -143,5 +143,5 @@ def gait_summary(sim, i: int = 0) -> dict[str, float]:
     qw = m.joint_rotations[:, knee][~c]  # and while it swings
     fold = 2 * np.arctan2(np.linalg.norm(qw[:, :3], axis=1), np.abs(qw[:, 3]))
     out["knee_flexion_swing"] = float(np.degrees(fold.max())) if len(fold) else 0.0
-    out["horizontal_impulse"] = float(sim.steps.horizontal_impulse()[i])
+    out["horizontal_impulse"] = float(sim.steps.take(slice(i, i + 1)).horizontal_impulse()[0])
     return out
