@@ -104,10 +104,10 @@ stances from a big push-off): COP_SHARE within the published band, PUSH_GAIN a f
   With a loss beside it, 8 % of the mass (the lower leg) stopped at each touchdown, its foot
   moving at half the body's speed (Clark, Ryan & Weyand 2014, J Exp Biol 217:2037–2040),
   there are steady cycles at every gain, and human ones at 2 m/s (gains 0.1–0.3, κ 14.5–16.5
-  kN/m, θ₀ 0.25–0.28 rad: the foot lands ahead, as runners' do), 3 m/s (0.2–0.3), 5 m/s (0.5)
-  and 10 m/s (2; the jogs on the finer grid of its docstring). The gain that balances the
-  loss grows with speed, as a push-off regulated to the cycle's own energy (a later
-  paragraph) would find it.
+  kN/m, θ₀ 0.25–0.28 rad: the foot lands ahead, as runners' do), 3 m/s (0.2–0.3), 5 m/s
+  (0.5, θ₀ 0.41), 7 m/s (0.8, θ₀ 0.34–0.43) and 10 m/s (1.2–2.1, θ₀ 0.24–0.43; on the finer
+  grids of its docstring). The gain that balances the loss grows with speed, as a push-off
+  regulated to the cycle's own energy (a later paragraph) would find it.
 * Known defect: at takeoff a stiff gene's foot can turn past the vertical (1.8 rad), which
   the swing's toe clearance then clips.
 * Known defect: the evolved runs sit on the edge of their steady cycle's existence. A steady

@@ -19,6 +19,9 @@ runner_usd.realism at 2, 3, 5, 7 and 10 m/s (mean speed within 10 %).
     python tests/benchmarks/integrated_stance.py --collision 0.08 \
         --gains 0.1,0.2,0.3,0.4,0.6,0.8 --kappa 6000,40000,16 --theta 0.1,0.55,16 \
         --vtd 0.05,1.2,24 --speeds 1.2,4.2,31                           # the jogs, finer
+    python tests/benchmarks/integrated_stance.py --collision 0.08 \
+        --gains 0.3,0.5,0.8,1.2,1.6,2.1 --kappa 8000,40000,16 --theta 0.15,0.5,16 \
+        --vtd 0.05,1.5,24 --speeds 4.2,11,35                            # the runs, finer
 
 About 1–2 minutes and 1 GiB on 2 cores. Numpy only; the model itself is not changed.
 """
