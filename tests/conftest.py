@@ -15,6 +15,17 @@ import runner_usd.usd  # noqa: F401  registers the schema plugin before pxr buil
 DATA = Path(__file__).parent / "data"
 
 
+def benchmark_script(name: str):
+    """tests/benchmarks/NAME.py loaded as a module (the scripts are not a package)."""
+    import importlib.util
+
+    path = Path(__file__).parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 @pytest.fixture(scope="session")
 def motion():
     """One looped cycle of the synthetic runner (tests/usd_fixtures.py), 19 frames at 24 fps."""

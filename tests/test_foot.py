@@ -4,6 +4,7 @@ push-off, and the heel that rises about the toe."""
 from __future__ import annotations
 
 import numpy as np
+from conftest import benchmark_script
 
 from runner_usd import genes as G
 from runner_usd.gait import metrics
@@ -164,8 +165,9 @@ def test_the_natural_model_is_scored_with_its_own_weights(model):
 def test_the_rolling_stance_has_a_net_forward_impulse_that_the_papers_has_not():
     """Steps.horizontal_impulse: eq 2's ignored horizontal force, summed over the stance. The
     paper's stance over a fixed foot is symmetric (it takes off where it landed, mirrored) and
-    has almost none; the rolling foot's lands near the vertical and takes off far behind: a
-    known defect of the natural model (model/foot.py), which bench realism prints per run."""
+    has almost none; the rolling foot's takes off far past the centre of pressure on a leg the
+    push-off lengthened: a known defect of the natural model (model/foot.py), which bench
+    realism prints per run."""
     from runner_usd import variant
 
     with variant.using("paper"):
@@ -181,20 +183,9 @@ def test_the_rolling_stance_has_a_net_forward_impulse_that_the_papers_has_not():
     assert lo < 0 < 0.1 < imp < hi
 
 
-def _integrated_stance():
-    # tests/benchmarks/integrated_stance.py, the probe of the stance with its horizontal motion
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).parent / "benchmarks" / "integrated_stance.py"
-    spec = importlib.util.spec_from_file_location("integrated_stance", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_the_integrated_stance_conserves_energy_without_push_off_or_rolling(monkeypatch, capsys):
-    probe = _integrated_stance()
+    # tests/benchmarks/integrated_stance.py, the probe of the stance with its horizontal motion
+    probe = benchmark_script("integrated_stance")
     monkeypatch.setattr(foot, "COP_SHARE", 0.0)  # a fixed pivot: a conservative spring-mass
     l, m, g = 0.846, 70.0, probe.g
     kappa, theta0, v_td, xdot = (np.array([a]) for a in (15000.0, 0.3, 0.6, 4.0))
@@ -205,4 +196,6 @@ def test_the_integrated_stance_conserves_energy_without_push_off_or_rolling(monk
     # with a push-off the stance ends with more energy than it began
     _, (_, y2, vx2, vy2), _ = probe.stance(kappa, theta0, 2.0, v_td, xdot, l, m)
     assert energy(vx2, vy2, y2)[0] > e0[0] + 0.05
-    assert probe.main(["--kappa", "1,2"]) == 2 and "not allowed" in capsys.readouterr().err
+    for bad in (["--kappa", "1,2"], ["--gains", "a"], ["--collision", "1"]):
+        assert probe.main(bad) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1

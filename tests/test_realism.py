@@ -239,17 +239,13 @@ def test_leg_stiffness_is_measured_as_the_sources_do():
 def test_the_refit_script_measures_what_the_realism_benchmark_does(monkeypatch):
     # tests/benchmarks/refit_weights.py: a run's metrics are the benchmark's for the same spec
     # and seed, its loss is zero exactly when every metric is inside, and bad input is one line
-    import importlib.util
-    from pathlib import Path
+    from conftest import benchmark_script
 
     from runner_usd import fitness
     from runner_usd.bench.realism import run
     from runner_usd.model import foot, steps
 
-    path = Path(__file__).parent / "benchmarks" / "refit_weights.py"
-    spec = importlib.util.spec_from_file_location("refit_weights", path)
-    refit = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(refit)
+    refit = benchmark_script("refit_weights")
     one = refit.run_one((None, 5.0, 0))  # the model as it is
     bench = {r["metric"]: r["ours"] for r in run(speeds=[5.0], seeds=(0,))["speeds"][0]["rows"]}
     assert one["metrics"] == bench

@@ -86,8 +86,8 @@ def stance(kappa, theta0, gain, v_td, xdot_td, l, m):
 
 
 def cycles(kappas, thetas, gains, v_tds, xdots, collision, foot_speed, l, m):
-    """The steady cycles of the grid: an (n, 8) array of κ, θ₀, gain, v_td, ẋ_td, contact
-    time (s), cadence (steps/min) and mean speed (m/s), plus peak force (BW) as a 9th column."""
+    """The steady cycles of the grid: an (n, 9) array of κ, θ₀, gain, v_td, ẋ_td, contact
+    time (s), cadence (steps/min), mean speed (m/s) and peak vertical force (BW)."""
     K, TH, GG, VT, XD = np.meshgrid(kappas, thetas, gains, v_tds, xdots, indexing="ij")
     ts, (x, y, vx, vy), peak = stance(K, TH, GG, VT, XD, l, m)
     y_td = l * np.cos(TH)
@@ -138,13 +138,12 @@ def report(found: np.ndarray) -> str:
     return "\n".join(lines)
 
 
-def _floats(text, name):
+def _floats(text):
+    """Comma-separated numbers, or None."""
     try:
-        out = [float(s) for s in text.split(",")]
+        return [float(s) for s in text.split(",")]
     except ValueError:
-        raise SystemExit(f"integrated_stance.py: {name} = {text!r} is not allowed; allowed: "
-                         "comma-separated numbers") from None
-    return out
+        return None
 
 
 def main(argv=None) -> int:
@@ -162,19 +161,23 @@ def main(argv=None) -> int:
         p.add_argument(f"--{name}", default=default,
                        help=f"touchdown grid lo,hi,n ({unit}; default {default})")
     a = p.parse_args(argv)
-    gains = _floats(a.gains, "--gains")
+    gains = _floats(a.gains)
+    if not gains or min(gains) < 0:
+        print(f"integrated_stance.py: --gains = {a.gains!r} is not allowed; allowed: "
+              "comma-separated numbers >= 0", file=sys.stderr)
+        return 2
     axes = {}
     for name in grids:
-        v = _floats(getattr(a, name), f"--{name}")
-        if len(v) != 3 or not 0 < v[0] < v[1] or v[2] < 2 or v[2] != int(v[2]):
+        v = _floats(getattr(a, name))
+        if v is None or len(v) != 3 or not 0 < v[0] < v[1] or v[2] < 2 or v[2] != int(v[2]):
             print(f"integrated_stance.py: --{name} = {getattr(a, name)!r} is not allowed; "
                   "allowed: lo,hi,n with 0 < lo < hi and a whole n >= 2", file=sys.stderr)
             return 2
         space = np.geomspace if name == "kappa" else np.linspace
         axes[name] = space(v[0], v[1], int(v[2]))
-    if not (0 <= a.collision < 1 and 0 <= a.foot_speed <= 1 and min(gains) >= 0):
-        print("integrated_stance.py: --collision in [0, 1), --foot-speed in [0, 1] and "
-              "gains >= 0", file=sys.stderr)
+    if not (0 <= a.collision < 1 and 0 <= a.foot_speed <= 1):
+        print(f"integrated_stance.py: --collision = {a.collision:g}, --foot-speed = "
+              f"{a.foot_speed:g}: allowed [0, 1) and [0, 1]", file=sys.stderr)
         return 2
     gene = G.default_gene()
     l, m = gene[G.INDEX["leg_length"]], gene[G.INDEX["mass"]]
